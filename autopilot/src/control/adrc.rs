@@ -1,0 +1,465 @@
+//! # ESO-based active disturbance rejection outer loop (paper 3.2.1, 3.2.2; ERRATA)
+//!
+//! Inputs: measured [`VehicleState`] (inertial position m, velocity m/s, Euler angles rad) and
+//! a [`PositionSetpoint`]. Output: [`AttitudeSetpoint`] (collective thrust u1 N, φ_d, θ_d,
+//! ψ_d rad). Frames: paper inertial (x fwd, y left, z up), R = Rz(ψ)Ry(θ)Rx(φ).
+//!
+//! One [`Eso`] per inertial axis, each on ÿ = y3 + b·u:
+//! - z (3.2.1): b·u = u1/(m_Q + m_l); u1 = (u_z0 − ẑ3)(m_Q + m_l). In hover ẑ3 → −g.
+//! - x (3.2.2): ẍ ≈ g·θ + x3. The ESO input is g·θ **measured** (ERRATA: the printed g·θ_d
+//!   makes the loop diverge; [`XInput::DesiredPitch`] keeps it only for a test);
+//!   θ_d = (u_x0 − x̂3)/g.
+//! - y (same construction): positive roll tilts thrust toward −y (Rx(φ)[0,0,1] =
+//!   [0, −sin φ, cos φ]), so ÿ ≈ −g·φ + y3, input −g·φ measured, φ_d = −(u_y0 − ŷ3)/g.
+//! - Heading ψ ≠ 0: with R = Rz Ry Rx the small-angle horizontal thrust acceleration is
+//!   a = g·[cψ θ + sψ φ, sψ θ − cψ φ] ([`horizontal_from_tilt`]); the ESO inputs use it and
+//!   the commanded inertial accelerations are turned into (φ_d, θ_d) by its inverse
+//!   ([`tilt_from_horizontal`]). At ψ = 0 this is exactly the paper's form.
+//! - PD law (eq. after 45): u_0 = −k_p(y − y_d) − k_d(ẏ − ẏ_d) + ÿ_d with ẏ the **measured**
+//!   velocity (the paper writes ż_1, a measured state), or ŷ2 if chosen in [`AdrcConfig`].
+//!
+//! Limits: tilt magnitude √(φ_d² + θ_d²) ≤ `tilt_limit_rad` (direction kept), thrust in
+//! [0, `max_thrust_n`]. Non-finite inputs hold the last command; the output is always finite.
+//!
+//! Per tick: `step` (ESO correction with the measured positions, control law), then, after
+//! the mixer, `commit` with the thrust actually applied (ESO prediction).
+
+use serde::{Deserialize, Serialize};
+
+use crate::estimation::eso::{Eso, EsoDiscretisation};
+use crate::types::{AttitudeSetpoint, ConfigError, PositionSetpoint, VehicleState};
+
+/// Horizontal small-angle thrust acceleration per unit g produced by roll φ and pitch θ at
+/// heading ψ (inertial x, y): [cψ θ + sψ φ, sψ θ − cψ φ]. From R = Rz(ψ)Ry(θ)Rx(φ).
+pub fn horizontal_from_tilt(roll: f64, pitch: f64, yaw: f64) -> [f64; 2] {
+    let (s, c) = yaw.sin_cos();
+    [c * pitch + s * roll, s * pitch - c * roll]
+}
+
+/// Inverse of [`horizontal_from_tilt`]: (roll φ, pitch θ) giving the horizontal acceleration
+/// per unit g `h` (inertial x, y) at heading ψ.
+pub fn tilt_from_horizontal(h: [f64; 2], yaw: f64) -> (f64, f64) {
+    let (s, c) = yaw.sin_cos();
+    (s * h[0] - c * h[1], c * h[0] + s * h[1])
+}
+
+/// Scale (φ, θ) so that √(φ² + θ²) ≤ `limit`, keeping the direction.
+pub fn limit_tilt(roll: f64, pitch: f64, limit: f64) -> (f64, f64) {
+    let mag = roll.hypot(pitch);
+    if mag > limit && mag > 0.0 {
+        let k = limit / mag;
+        (roll * k, pitch * k)
+    } else {
+        (roll, pitch)
+    }
+}
+
+/// What the x and y ESOs take as their input.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum XInput {
+    /// g times the measured pitch/roll (ERRATA). Default.
+    #[default]
+    MeasuredPitch,
+    /// g times the commanded θ_d/φ_d, as printed in 3.2.2: diverges (kept for a test).
+    DesiredPitch,
+}
+
+/// Which velocity the PD law uses.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum VelocitySource {
+    /// The measured velocity of [`VehicleState`] (the paper's ż_1). Default.
+    #[default]
+    Measured,
+    /// The ESO's ŷ2.
+    Observer,
+}
+
+/// PD gains of the three axes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct AdrcGains {
+    /// k_p per axis [x, y, z], 1/s². Default [2, 2, 2] (Table 5). Range [0, 1e3].
+    pub kp: [f64; 3],
+    /// k_d per axis [x, y, z], 1/s. Default [1, 1, 1] (Table 5). Range [0, 1e3].
+    pub kd: [f64; 3],
+}
+
+impl Default for AdrcGains {
+    fn default() -> Self {
+        Self {
+            kp: [2.0; 3],
+            kd: [1.0; 3],
+        }
+    }
+}
+
+/// Configuration of the ADRC outer loop.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct AdrcConfig {
+    /// PD gains (Table 5).
+    pub gains: AdrcGains,
+    /// ESO bandwidth Ω, rad/s (gains 3Ω, 3Ω², Ω³). Default 1000 (Table 3). Range [1e-3, 1e5].
+    pub eso_bandwidth_rad_s: f64,
+    /// ESO discretisation. Default [`EsoDiscretisation::Current`].
+    pub eso_discretisation: EsoDiscretisation,
+    /// m_Q + m_l, kg. Default 1.7 (Table 1). Range (0, 1e4].
+    pub total_mass_kg: f64,
+    /// g, m/s². Default 9.81. Range (0, 100].
+    pub gravity_m_s2: f64,
+    /// Outer-loop sample time T, s. Default 0.004 (250 Hz). Range [1e-5, 1].
+    pub sample_time_s: f64,
+    /// Largest tilt √(φ_d² + θ_d²), rad. Default 35° = 0.6109. Range (0, 1.5].
+    pub tilt_limit_rad: f64,
+    /// Largest collective thrust, N. Default 40 (≈ 2.4 × hover). Range (0, 1e5].
+    pub max_thrust_n: f64,
+    /// Input of the x/y ESOs. Default [`XInput::MeasuredPitch`].
+    pub x_input: XInput,
+    /// Velocity used by the PD law. Default [`VelocitySource::Measured`].
+    pub velocity_source: VelocitySource,
+}
+
+impl Default for AdrcConfig {
+    fn default() -> Self {
+        Self {
+            gains: AdrcGains::default(),
+            eso_bandwidth_rad_s: 1000.0,
+            eso_discretisation: EsoDiscretisation::Current,
+            total_mass_kg: 1.7,
+            gravity_m_s2: 9.81,
+            sample_time_s: 0.004,
+            tilt_limit_rad: 35f64.to_radians(),
+            max_thrust_n: 40.0,
+            x_input: XInput::MeasuredPitch,
+            velocity_source: VelocitySource::Measured,
+        }
+    }
+}
+
+impl AdrcConfig {
+    /// Check every field against its documented range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for i in 0..3 {
+            ConfigError::check("gains.kp", self.gains.kp[i], 0.0, 1e3)?;
+            ConfigError::check("gains.kd", self.gains.kd[i], 0.0, 1e3)?;
+        }
+        ConfigError::check("eso_bandwidth_rad_s", self.eso_bandwidth_rad_s, 1e-3, 1e5)?;
+        ConfigError::check("total_mass_kg", self.total_mass_kg, 1e-6, 1e4)?;
+        ConfigError::check("gravity_m_s2", self.gravity_m_s2, 1e-6, 100.0)?;
+        ConfigError::check("sample_time_s", self.sample_time_s, 1e-5, 1.0)?;
+        ConfigError::check("tilt_limit_rad", self.tilt_limit_rad, 1e-6, 1.5)?;
+        ConfigError::check("max_thrust_n", self.max_thrust_n, 1e-6, 1e5)
+    }
+}
+
+/// The ADRC outer loop: three ESOs and three PD laws.
+#[derive(Debug, Clone)]
+pub struct Adrc {
+    cfg: AdrcConfig,
+    eso: [Eso; 3],
+    /// Last command (held when an input is non-finite).
+    last: AttitudeSetpoint,
+}
+
+fn finite_state(s: &VehicleState) -> bool {
+    s.position_m
+        .iter()
+        .chain(&s.velocity_m_s)
+        .chain(&s.euler_rad)
+        .all(|v| v.is_finite())
+}
+
+fn finite_setpoint(sp: &PositionSetpoint) -> bool {
+    sp.position_m
+        .iter()
+        .chain(&sp.velocity_m_s)
+        .chain(&sp.acceleration_m_s2)
+        .all(|v| v.is_finite())
+        && sp.yaw_rad.is_finite()
+}
+
+impl Adrc {
+    /// Outer loop with `cfg`; invalid configurations fall back to [`AdrcConfig::default`]
+    /// (call [`AdrcConfig::validate`] or [`Adrc::try_new`] to report them). Call
+    /// [`Adrc::reset`] with the current state before the first `step`.
+    pub fn new(cfg: &AdrcConfig) -> Self {
+        let cfg = if cfg.validate().is_ok() {
+            *cfg
+        } else {
+            AdrcConfig::default()
+        };
+        let mk = || {
+            Eso::new(
+                cfg.eso_bandwidth_rad_s,
+                cfg.sample_time_s,
+                cfg.eso_discretisation,
+            )
+        };
+        let mut adrc = Self {
+            cfg,
+            eso: [mk(), mk(), mk()],
+            last: AttitudeSetpoint::default(),
+        };
+        adrc.reset(&VehicleState::default());
+        adrc
+    }
+
+    /// Like [`Adrc::new`] but rejects an invalid configuration.
+    pub fn try_new(cfg: &AdrcConfig) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        Ok(Self::new(cfg))
+    }
+
+    /// Live retuning: takes the new gains, limits and ESO settings, keeping the ESO states.
+    pub fn set_config(&mut self, cfg: &AdrcConfig) -> Result<(), ConfigError> {
+        cfg.validate()?;
+        self.cfg = *cfg;
+        for e in &mut self.eso {
+            e.set_bandwidth(cfg.eso_bandwidth_rad_s);
+            e.set_sample_time(cfg.sample_time_s);
+            e.set_method(cfg.eso_discretisation);
+        }
+        Ok(())
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &AdrcConfig {
+        &self.cfg
+    }
+
+    /// Restart the observers at the measured position and velocity, with the hover
+    /// disturbances (TD_x = TD_y = 0, TD_z = −g), and the held command at level hover.
+    pub fn reset(&mut self, state: &VehicleState) {
+        if !finite_state(state) {
+            return;
+        }
+        let g = self.cfg.gravity_m_s2;
+        for (i, e) in self.eso.iter_mut().enumerate() {
+            let d = if i == 2 { -g } else { 0.0 };
+            e.reset(state.position_m[i], state.velocity_m_s[i], d);
+        }
+        self.last = AttitudeSetpoint {
+            thrust_n: (self.cfg.total_mass_kg * g).min(self.cfg.max_thrust_n),
+            euler_rad: [0.0, 0.0, state.euler_rad[2]],
+        };
+    }
+
+    /// One outer-loop tick: correct the ESOs with the measured position, then compute u1,
+    /// φ_d, θ_d (yaw_d = `sp.yaw_rad`).
+    pub fn step(&mut self, state: &VehicleState, sp: &PositionSetpoint) -> AttitudeSetpoint {
+        if !finite_state(state) || !finite_setpoint(sp) {
+            return self.last;
+        }
+        let (g, m) = (self.cfg.gravity_m_s2, self.cfg.total_mass_kg);
+        let mut u0 = [0.0; 3];
+        let mut td = [0.0; 3];
+        for i in 0..3 {
+            let est = self.eso[i].update(state.position_m[i]);
+            let v = match self.cfg.velocity_source {
+                VelocitySource::Measured => state.velocity_m_s[i],
+                VelocitySource::Observer => est[1],
+            };
+            u0[i] = -self.cfg.gains.kp[i] * (state.position_m[i] - sp.position_m[i])
+                - self.cfg.gains.kd[i] * (v - sp.velocity_m_s[i])
+                + sp.acceleration_m_s2[i];
+            td[i] = est[2];
+        }
+        // 3.2.1: u1 = (u_z0 − ẑ3)(m_Q + m_l)
+        let thrust = ((u0[2] - td[2]) * m).clamp(0.0, self.cfg.max_thrust_n);
+        // 3.2.2 and its lateral twin, rotated into the heading frame.
+        let h = [(u0[0] - td[0]) / g, (u0[1] - td[1]) / g];
+        let (roll, pitch) = tilt_from_horizontal(h, state.euler_rad[2]);
+        let (roll, pitch) = limit_tilt(roll, pitch, self.cfg.tilt_limit_rad);
+        let out = AttitudeSetpoint {
+            thrust_n: thrust,
+            euler_rad: [roll, pitch, sp.yaw_rad],
+        };
+        if out.thrust_n.is_finite() && out.euler_rad.iter().all(|v| v.is_finite()) {
+            self.last = out;
+            out
+        } else {
+            // Cannot happen with finite inputs and valid config; recover rather than emit NaN.
+            let held = self.last;
+            self.reset(state);
+            self.last = held;
+            held
+        }
+    }
+
+    /// Finish the tick: ESO prediction with the inputs actually applied (thrust after mixer
+    /// saturation, N; measured roll/pitch from `state`, or the commanded ones with
+    /// [`XInput::DesiredPitch`]).
+    pub fn commit(&mut self, applied_thrust_n: f64, state: &VehicleState) {
+        let (g, m) = (self.cfg.gravity_m_s2, self.cfg.total_mass_kg);
+        let (roll, pitch) = match self.cfg.x_input {
+            XInput::MeasuredPitch => (state.euler_rad[0], state.euler_rad[1]),
+            XInput::DesiredPitch => (self.last.euler_rad[0], self.last.euler_rad[1]),
+        };
+        let h = horizontal_from_tilt(roll, pitch, state.euler_rad[2]);
+        let thrust = if applied_thrust_n.is_finite() {
+            applied_thrust_n
+        } else {
+            self.last.thrust_n
+        };
+        self.eso[0].predict(g * h[0]);
+        self.eso[1].predict(g * h[1]);
+        self.eso[2].predict(thrust / m);
+    }
+
+    /// Total-disturbance estimates [TD_x, TD_y, TD_z], m/s² (TD_z → −g in hover).
+    pub fn total_disturbance(&self) -> [f64; 3] {
+        [
+            self.eso[0].estimate()[2],
+            self.eso[1].estimate()[2],
+            self.eso[2].estimate()[2],
+        ]
+    }
+
+    /// Full ESO estimates per axis [x, y, z] of [ŷ1, ŷ2, ŷ3].
+    pub fn eso_estimates(&self) -> [[f64; 3]; 3] {
+        [
+            self.eso[0].estimate(),
+            self.eso[1].estimate(),
+            self.eso[2].estimate(),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tilt_maps_are_inverse_and_match_rotation_matrix() {
+        for &(roll, pitch, yaw) in &[(0.01, 0.02, 0.0), (-0.02, 0.01, 1.0), (0.015, -0.03, -2.5)] {
+            let h = horizontal_from_tilt(roll, pitch, yaw);
+            let (r2, p2) = tilt_from_horizontal(h, yaw);
+            assert!((r2 - roll).abs() < 1e-15 && (p2 - pitch).abs() < 1e-15);
+            // exact thrust direction R[0,0,1] with R = Rz Ry Rx
+            let (sr, cr) = f64::sin_cos(roll);
+            let sp = pitch.sin();
+            let (sy, cy) = f64::sin_cos(yaw);
+            let exact = [cy * sp * cr + sy * sr, sy * sp * cr - cy * sr];
+            for i in 0..2 {
+                // small-angle error is second order in the tilt
+                assert!((h[i] - exact[i]).abs() < 1e-3, "{h:?} {exact:?}");
+            }
+        }
+    }
+
+    fn hover_state(z: f64) -> VehicleState {
+        VehicleState {
+            position_m: [0.0, 0.0, z],
+            ..VehicleState::default()
+        }
+    }
+
+    #[test]
+    fn hover_at_setpoint_commands_weight_and_level() {
+        // Given a vehicle resting exactly at the setpoint
+        let cfg = AdrcConfig::default();
+        let mut adrc = Adrc::new(&cfg);
+        let s = hover_state(10.0);
+        adrc.reset(&s);
+        let sp = PositionSetpoint {
+            position_m: [0.0, 0.0, 10.0],
+            yaw_rad: 0.3,
+            ..PositionSetpoint::default()
+        };
+        // When it steps
+        let out = adrc.step(&s, &sp);
+        // Then it commands the weight, level attitude and the setpoint yaw
+        assert!((out.thrust_n - 1.7 * 9.81).abs() < 1e-9);
+        assert_eq!(out.euler_rad, [0.0, 0.0, 0.3]);
+        assert_eq!(adrc.total_disturbance(), [0.0, 0.0, -9.81]);
+    }
+
+    #[test]
+    fn position_errors_give_paper_signs_and_limits() {
+        let mut adrc = Adrc::new(&AdrcConfig::default());
+        let s = hover_state(10.0);
+        adrc.reset(&s);
+        // setpoint 1 m ahead (+x) and 1 m to the left (+y)
+        let sp = PositionSetpoint {
+            position_m: [1.0, 1.0, 10.0],
+            ..PositionSetpoint::default()
+        };
+        let out = adrc.step(&s, &sp);
+        // +x needs positive pitch; +y needs negative roll (roll > 0 accelerates to −y)
+        let k = 2.0 / 9.81;
+        assert!((out.euler_rad[1] - k).abs() < 1e-12);
+        assert!((out.euler_rad[0] + k).abs() < 1e-12);
+        // a huge error saturates tilt at the limit, thrust at [0, max]
+        let far = PositionSetpoint {
+            position_m: [100.0, -100.0, 1000.0],
+            ..PositionSetpoint::default()
+        };
+        let out = adrc.step(&s, &far);
+        let tilt = out.euler_rad[0].hypot(out.euler_rad[1]);
+        assert!((tilt - 35f64.to_radians()).abs() < 1e-12);
+        assert_eq!(out.thrust_n, 40.0);
+    }
+
+    #[test]
+    fn heading_rotation_keeps_inertial_direction() {
+        // At ψ = 90° (nose to +y), accelerating to +x needs a roll (φ > 0 → thrust to +x)
+        let mut adrc = Adrc::new(&AdrcConfig::default());
+        let mut s = hover_state(10.0);
+        s.euler_rad[2] = std::f64::consts::FRAC_PI_2;
+        adrc.reset(&s);
+        let sp = PositionSetpoint {
+            position_m: [1.0, 0.0, 10.0],
+            yaw_rad: std::f64::consts::FRAC_PI_2,
+            ..PositionSetpoint::default()
+        };
+        let out = adrc.step(&s, &sp);
+        assert!(
+            out.euler_rad[0] > 0.2 && out.euler_rad[1].abs() < 1e-12,
+            "{out:?}"
+        );
+    }
+
+    #[test]
+    fn non_finite_input_holds_last_finite_command() {
+        let mut adrc = Adrc::new(&AdrcConfig::default());
+        let s = hover_state(10.0);
+        adrc.reset(&s);
+        let sp = PositionSetpoint {
+            position_m: [0.0, 0.0, 10.0],
+            ..PositionSetpoint::default()
+        };
+        let good = adrc.step(&s, &sp);
+        adrc.commit(good.thrust_n, &s);
+        let mut bad = s;
+        bad.position_m[0] = f64::NAN;
+        let out = adrc.step(&bad, &sp);
+        assert_eq!(out, good);
+        adrc.commit(f64::NAN, &bad);
+        let out = adrc.step(&s, &sp);
+        assert!(out.thrust_n.is_finite() && out.euler_rad.iter().all(|v| v.is_finite()));
+        assert!(AdrcConfig {
+            tilt_limit_rad: f64::NAN,
+            ..AdrcConfig::default()
+        }
+        .validate()
+        .is_err());
+    }
+
+    #[test]
+    fn config_serde_round_trip_and_defaults() {
+        let cfg = AdrcConfig {
+            x_input: XInput::DesiredPitch,
+            eso_discretisation: EsoDiscretisation::Tustin,
+            ..AdrcConfig::default()
+        };
+        let json = serde_json::to_string(&cfg).expect("serialise");
+        let back: AdrcConfig = serde_json::from_str(&json).expect("deserialise");
+        assert_eq!(back, cfg);
+        // missing fields take their documented defaults
+        let partial: AdrcConfig =
+            serde_json::from_str(r#"{"gains": {"kp": [3.0, 3.0, 3.0]}}"#).expect("partial");
+        assert_eq!(partial.gains.kp, [3.0; 3]);
+        assert_eq!(partial.gains.kd, [1.0; 3]);
+        assert_eq!(partial.eso_bandwidth_rad_s, 1000.0);
+    }
+}

@@ -1,0 +1,13 @@
+//! # Controllers
+//!
+//! - [`adrc`]: ESO-based active disturbance rejection outer loop (paper 3.2.1, 3.2.2).
+//! - [`pbc`]: passivity-based outer loop (paper eqs. 34–35, corrected per ERRATA).
+//! - [`attitude`]: angle loop (λθ) → body-rate setpoint (paper 3.3).
+//! - [`rate`]: rate loop (λω) → body torques τ = I(−λω e_ω + ω̇_d) (paper 3.3).
+//! - [`mixer`]: inverse of eqs. 16–19 → four rotor thrusts, with saturation.
+
+pub mod adrc;
+pub mod attitude;
+pub mod mixer;
+pub mod pbc;
+pub mod rate;

@@ -1,0 +1,22 @@
+//! # autopilot — the slung-load flight stack
+//!
+//! Pure core (no sockets, clocks, threads or logging; time comes in as an argument):
+//! estimators ([`estimation`]: ESO, CDKF), controllers ([`control`]: ADRC, PBC, attitude,
+//! rate, mixer), the fixed-rate [`scheduler`], [`params`], and the MAVLink/paper
+//! [`frames`] conversions. The thin shell ([`link`], `main.rs`) wraps them with MAVLink,
+//! tokio and tracing.
+//!
+//! Frames inside (paper convention, see `DESIGN.md`): inertial x forward (north), y left
+//! (west), z up; body x forward, y left, z up; R = Rz(ψ)·Ry(θ)·Rx(φ). Units SI.
+
+pub mod commander;
+pub mod control;
+pub mod estimation;
+pub mod frames;
+pub mod link;
+pub mod mission;
+pub mod navigator;
+pub mod params;
+pub mod profile;
+pub mod scheduler;
+pub mod types;

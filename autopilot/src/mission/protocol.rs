@@ -1,0 +1,546 @@
+//! # The MAVLink mission protocol (vehicle side), as a pure state machine
+//!
+//! Inputs: [`MissionMsg`]s decoded by the shell, each with the sim-clock time and the
+//! [`PeerId`] that sent it; [`MissionProtocol::poll`] every tick for timeouts.
+//! Outputs: [`MissionReply`]s to send (MISSION_REQUEST_INT, MISSION_COUNT,
+//! MISSION_ITEM_INT, MISSION_ACK to one peer; MISSION_CURRENT and STATUSTEXT to all), in a
+//! fixed-size [`MissionReplies`] outbox (no allocation).
+//!
+//! Behaviour (mavlink.io "Mission Protocol", PX4 `mavlink_mission.cpp`):
+//! - Upload: MISSION_COUNT → we request item 0 with MISSION_REQUEST_INT → MISSION_ITEM_INT
+//!   → request 1 … → after the last item MISSION_ACK(ACCEPTED). Items go to a staging
+//!   buffer; the stored mission is replaced ONLY when the last item arrives and every item
+//!   validated. A count above the capacity → NO_SPACE; count 0 clears the mission
+//!   (ACCEPTED). A repeated earlier item (our request was lost) → the expected item is
+//!   requested again; an item beyond the expected one → INVALID_SEQUENCE and the upload
+//!   ends; an invalid item → its MAV_MISSION_RESULT and the upload ends. No item for
+//!   `MIS_RETRY_T` → the request is re-sent, up to `MIS_RETRIES` times; then, or after
+//!   `MIS_TIMEOUT` without progress, OPERATION_CANCELLED. A client MISSION_ACK during an
+//!   upload cancels it. A new MISSION_COUNT from the same peer restarts the upload; one
+//!   from another peer while an upload runs → DENIED (busy). If the client re-sends the
+//!   last item because our ACK was lost, the ACK is re-sent.
+//! - Download: MISSION_REQUEST_LIST → MISSION_COUNT; each MISSION_REQUEST_INT (or the
+//!   deprecated MISSION_REQUEST: still answered, with MISSION_ITEM_INT) → that item;
+//!   a request beyond the count → INVALID_SEQUENCE; the client's MISSION_ACK ends it.
+//! - MISSION_CLEAR_ALL (MISSION or ALL) → cleared, ACCEPTED. MISSION_SET_CURRENT → current
+//!   item set, MISSION_CURRENT (out of range → STATUSTEXT and the unchanged current).
+//! - Fence and rally types: every operation → MAV_MISSION_UNSUPPORTED.
+//! Item 0 is an ordinary item (PX4 style). Mission items use lat/lon int 1e7 deg.
+
+use super::item::{mav_mission_result as res, mav_mission_type, MissionItem};
+use super::store::MissionStore;
+use crate::commander::status::{severity, Outbox, StatusText};
+use serde::{Deserialize, Serialize};
+
+/// Who sent a message: MAVLink system/component id and the shell's link index (which
+/// socket or TCP connection), so the reply goes back the same way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct PeerId {
+    /// Sender system id.
+    pub system: u8,
+    /// Sender component id.
+    pub component: u8,
+    /// Shell-defined link / connection index.
+    pub link: u16,
+}
+
+/// Mission-protocol messages from a ground station.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MissionMsg {
+    /// MISSION_COUNT: start an upload of `count` items.
+    Count {
+        /// Number of items.
+        count: u16,
+        /// `MAV_MISSION_TYPE`.
+        mission_type: u8,
+    },
+    /// MISSION_ITEM_INT (or MISSION_ITEM converted by the shell).
+    Item(MissionItem),
+    /// MISSION_REQUEST_INT during a download.
+    RequestInt {
+        /// Requested item.
+        seq: u16,
+        /// `MAV_MISSION_TYPE`.
+        mission_type: u8,
+    },
+    /// MISSION_REQUEST (deprecated) during a download; answered with MISSION_ITEM_INT.
+    Request {
+        /// Requested item.
+        seq: u16,
+        /// `MAV_MISSION_TYPE`.
+        mission_type: u8,
+    },
+    /// MISSION_REQUEST_LIST: start a download.
+    RequestList {
+        /// `MAV_MISSION_TYPE`.
+        mission_type: u8,
+    },
+    /// MISSION_ACK from the client (ends a download, cancels an upload).
+    Ack {
+        /// `MAV_MISSION_RESULT`.
+        result: u8,
+        /// `MAV_MISSION_TYPE`.
+        mission_type: u8,
+    },
+    /// MISSION_CLEAR_ALL.
+    ClearAll {
+        /// `MAV_MISSION_TYPE`.
+        mission_type: u8,
+    },
+    /// MISSION_SET_CURRENT.
+    SetCurrent {
+        /// New current item.
+        seq: u16,
+    },
+}
+
+/// What to send.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MissionReply {
+    /// MISSION_REQUEST_INT to `peer`.
+    RequestInt {
+        /// Destination.
+        peer: PeerId,
+        /// Requested item.
+        seq: u16,
+        /// `MAV_MISSION_TYPE`.
+        mission_type: u8,
+    },
+    /// MISSION_COUNT to `peer`.
+    Count {
+        /// Destination.
+        peer: PeerId,
+        /// Number of items.
+        count: u16,
+        /// `MAV_MISSION_TYPE`.
+        mission_type: u8,
+    },
+    /// MISSION_ITEM_INT to `peer`.
+    Item {
+        /// Destination.
+        peer: PeerId,
+        /// The item (seq set, `current` flagged for the current item).
+        item: MissionItem,
+    },
+    /// MISSION_ACK to `peer`.
+    Ack {
+        /// Destination.
+        peer: PeerId,
+        /// `MAV_MISSION_RESULT`.
+        result: u8,
+        /// `MAV_MISSION_TYPE`.
+        mission_type: u8,
+    },
+    /// MISSION_CURRENT to everyone.
+    Current {
+        /// Current item.
+        seq: u16,
+        /// Number of items.
+        total: u16,
+    },
+    /// STATUSTEXT to everyone.
+    Status(StatusText),
+}
+
+/// The replies to one message or poll.
+pub type MissionReplies = Outbox<MissionReply, 4>;
+
+/// Mission-protocol parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct MissionProtocolParams {
+    /// `MIS_CAPACITY`: most items the store holds. Default 500, range 1..65535 (fixed at
+    /// start: the store reserves its memory then).
+    pub capacity: u16,
+    /// `MIS_RETRY_T`: re-send a request after this long without the item, s. Default 0.25
+    /// (PX4's 250 ms), range 0.05..5.
+    pub retry_timeout_s: f64,
+    /// `MIS_RETRIES`: re-sends before the upload is cancelled. Default 8, range 0..50.
+    pub max_retries: u8,
+    /// `MIS_TIMEOUT`: cancel a transfer after this long without progress, s. Default 5
+    /// (PX4), range 0.5..60.
+    pub transfer_timeout_s: f64,
+}
+
+impl Default for MissionProtocolParams {
+    fn default() -> Self {
+        Self {
+            capacity: 500,
+            retry_timeout_s: 0.25,
+            max_retries: 8,
+            transfer_timeout_s: 5.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Upload {
+    peer: PeerId,
+    count: u16,
+    expected: u16,
+    last_request_s: f64,
+    last_progress_s: f64,
+    retries: u8,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Download {
+    peer: PeerId,
+    last_activity_s: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Completed {
+    peer: PeerId,
+    last_seq: u16,
+    at_s: f64,
+}
+
+/// The vehicle side of the mission protocol; owns the [`MissionStore`].
+#[derive(Debug, Clone)]
+pub struct MissionProtocol {
+    params: MissionProtocolParams,
+    store: MissionStore,
+    staging: Vec<MissionItem>,
+    upload: Option<Upload>,
+    download: Option<Download>,
+    completed: Option<Completed>,
+}
+
+fn ack(peer: PeerId, result: u8, mission_type: u8) -> MissionReply {
+    MissionReply::Ack {
+        peer,
+        result,
+        mission_type,
+    }
+}
+
+impl MissionProtocol {
+    /// An idle protocol with an empty store of `params.capacity` items.
+    pub fn new(params: MissionProtocolParams) -> Self {
+        Self {
+            params,
+            store: MissionStore::new(params.capacity),
+            staging: Vec::with_capacity(usize::from(params.capacity)),
+            upload: None,
+            download: None,
+            completed: None,
+        }
+    }
+
+    /// The stored mission.
+    pub fn store(&self) -> &MissionStore {
+        &self.store
+    }
+
+    /// The stored mission, for the navigator (advances the current item) and loaders.
+    pub fn store_mut(&mut self) -> &mut MissionStore {
+        &mut self.store
+    }
+
+    /// Update the timing parameters (the capacity stays what it was at construction).
+    pub fn set_params(&mut self, params: MissionProtocolParams) {
+        self.params = MissionProtocolParams {
+            capacity: self.params.capacity,
+            ..params
+        };
+    }
+
+    /// True while an upload is in progress.
+    pub fn upload_in_progress(&self) -> bool {
+        self.upload.is_some()
+    }
+
+    /// True while a download is in progress.
+    pub fn download_in_progress(&self) -> bool {
+        self.download.is_some()
+    }
+
+    fn current_reply(&self) -> MissionReply {
+        MissionReply::Current {
+            seq: self.store.current(),
+            total: self.store.count(),
+        }
+    }
+
+    fn request(&mut self, now_s: f64, out: &mut MissionReplies) {
+        if let Some(u) = self.upload.as_mut() {
+            u.last_request_s = now_s;
+            out.push(MissionReply::RequestInt {
+                peer: u.peer,
+                seq: u.expected,
+                mission_type: mav_mission_type::MISSION,
+            });
+        }
+    }
+
+    fn abort_upload(&mut self, result: u8, why: &str, out: &mut MissionReplies) {
+        if let Some(u) = self.upload.take() {
+            self.staging.clear();
+            out.push(ack(u.peer, result, mav_mission_type::MISSION));
+            out.push(MissionReply::Status(StatusText::new(
+                severity::WARNING,
+                why,
+            )));
+        }
+    }
+
+    /// Handle one message from `peer` at sim time `now_s`.
+    pub fn on_message(&mut self, now_s: f64, peer: PeerId, msg: &MissionMsg) -> MissionReplies {
+        let mut out = MissionReplies::new();
+        let now_s = if now_s.is_finite() { now_s } else { 0.0 };
+        match *msg {
+            MissionMsg::Count {
+                count,
+                mission_type,
+            } => self.on_count(now_s, peer, count, mission_type, &mut out),
+            MissionMsg::Item(item) => self.on_item(now_s, peer, &item, &mut out),
+            MissionMsg::RequestInt { seq, mission_type }
+            | MissionMsg::Request { seq, mission_type } => {
+                self.on_request(now_s, peer, seq, mission_type, &mut out)
+            }
+            MissionMsg::RequestList { mission_type } => {
+                if mission_type != mav_mission_type::MISSION {
+                    out.push(ack(peer, res::UNSUPPORTED, mission_type));
+                } else {
+                    if self.upload.is_some_and(|u| u.peer == peer) {
+                        self.upload = None;
+                        self.staging.clear();
+                    }
+                    self.download = Some(Download {
+                        peer,
+                        last_activity_s: now_s,
+                    });
+                    out.push(MissionReply::Count {
+                        peer,
+                        count: self.store.count(),
+                        mission_type,
+                    });
+                }
+            }
+            MissionMsg::Ack { mission_type, .. } => {
+                if mission_type == mav_mission_type::MISSION {
+                    if self.download.is_some_and(|d| d.peer == peer) {
+                        self.download = None;
+                    }
+                    if self.upload.is_some_and(|u| u.peer == peer) {
+                        self.upload = None;
+                        self.staging.clear();
+                        out.push(MissionReply::Status(StatusText::new(
+                            severity::WARNING,
+                            "Mission upload cancelled by GCS",
+                        )));
+                    }
+                }
+            }
+            MissionMsg::ClearAll { mission_type } => {
+                if mission_type == mav_mission_type::MISSION
+                    || mission_type == mav_mission_type::ALL
+                {
+                    if self.upload.is_some_and(|u| u.peer == peer) {
+                        self.upload = None;
+                        self.staging.clear();
+                    }
+                    self.store.clear();
+                    out.push(ack(peer, res::ACCEPTED, mission_type));
+                    out.push(self.current_reply());
+                } else {
+                    out.push(ack(peer, res::UNSUPPORTED, mission_type));
+                }
+            }
+            MissionMsg::SetCurrent { seq } => {
+                if !self.store.set_current(seq) {
+                    out.push(MissionReply::Status(StatusText::fmt(
+                        severity::WARNING,
+                        format_args!("Set current: item {seq} out of range"),
+                    )));
+                }
+                out.push(self.current_reply());
+            }
+        }
+        out
+    }
+
+    fn on_count(
+        &mut self,
+        now_s: f64,
+        peer: PeerId,
+        count: u16,
+        mission_type: u8,
+        out: &mut MissionReplies,
+    ) {
+        if mission_type != mav_mission_type::MISSION {
+            out.push(ack(peer, res::UNSUPPORTED, mission_type));
+            return;
+        }
+        if let Some(u) = self.upload {
+            if u.peer != peer {
+                out.push(ack(peer, res::DENIED, mission_type));
+                out.push(MissionReply::Status(StatusText::new(
+                    severity::WARNING,
+                    "Mission upload refused: busy",
+                )));
+                return;
+            }
+        }
+        self.upload = None;
+        self.staging.clear();
+        if self.download.is_some_and(|d| d.peer == peer) {
+            self.download = None;
+        }
+        if count > self.params.capacity {
+            out.push(ack(peer, res::NO_SPACE, mission_type));
+            out.push(MissionReply::Status(StatusText::fmt(
+                severity::WARNING,
+                format_args!("Mission refused: {count} > {} items", self.params.capacity),
+            )));
+            return;
+        }
+        if count == 0 {
+            self.store.clear();
+            out.push(ack(peer, res::ACCEPTED, mission_type));
+            out.push(self.current_reply());
+            return;
+        }
+        self.upload = Some(Upload {
+            peer,
+            count,
+            expected: 0,
+            last_request_s: now_s,
+            last_progress_s: now_s,
+            retries: 0,
+        });
+        self.request(now_s, out);
+    }
+
+    fn on_item(&mut self, now_s: f64, peer: PeerId, item: &MissionItem, out: &mut MissionReplies) {
+        if item.mission_type != mav_mission_type::MISSION {
+            out.push(ack(peer, res::UNSUPPORTED, item.mission_type));
+            return;
+        }
+        let Some(u) = self.upload.filter(|u| u.peer == peer) else {
+            // Our final ACK may have been lost: the client re-sends the last item.
+            if let Some(c) = self.completed {
+                if c.peer == peer
+                    && item.seq == c.last_seq
+                    && now_s - c.at_s <= self.params.transfer_timeout_s
+                {
+                    out.push(ack(peer, res::ACCEPTED, mav_mission_type::MISSION));
+                }
+            }
+            return;
+        };
+        if item.seq < u.expected {
+            // A duplicate: the client did not get our request; ask again.
+            self.request(now_s, out);
+            return;
+        }
+        if item.seq > u.expected {
+            self.abort_upload(
+                res::INVALID_SEQUENCE,
+                "Mission upload failed: item out of sequence",
+                out,
+            );
+            return;
+        }
+        if let Err(result) = item.validate() {
+            let seq = item.seq;
+            if let Some(u) = self.upload.take() {
+                self.staging.clear();
+                out.push(ack(u.peer, result, mav_mission_type::MISSION));
+                out.push(MissionReply::Status(StatusText::fmt(
+                    severity::WARNING,
+                    format_args!("Mission item {seq} rejected (result {result})"),
+                )));
+            }
+            return;
+        }
+        self.staging.push(*item);
+        if u.expected + 1 >= u.count {
+            self.upload = None;
+            self.store.replace(&mut self.staging);
+            self.completed = Some(Completed {
+                peer,
+                last_seq: item.seq,
+                at_s: now_s,
+            });
+            out.push(ack(peer, res::ACCEPTED, mav_mission_type::MISSION));
+            out.push(self.current_reply());
+        } else if let Some(up) = self.upload.as_mut() {
+            up.expected += 1;
+            up.retries = 0;
+            up.last_progress_s = now_s;
+            self.request(now_s, out);
+        }
+    }
+
+    fn on_request(
+        &mut self,
+        now_s: f64,
+        peer: PeerId,
+        seq: u16,
+        mission_type: u8,
+        out: &mut MissionReplies,
+    ) {
+        if mission_type != mav_mission_type::MISSION {
+            out.push(ack(peer, res::UNSUPPORTED, mission_type));
+            return;
+        }
+        if let Some(d) = self.download.as_mut() {
+            if d.peer == peer {
+                d.last_activity_s = now_s;
+            }
+        }
+        match self.store.item(seq) {
+            Some(it) => {
+                let mut item = *it;
+                item.seq = seq;
+                item.mission_type = mav_mission_type::MISSION;
+                item.current = u8::from(seq == self.store.current());
+                out.push(MissionReply::Item { peer, item });
+            }
+            None => {
+                if self.download.is_some_and(|d| d.peer == peer) {
+                    self.download = None;
+                }
+                out.push(ack(peer, res::INVALID_SEQUENCE, mission_type));
+            }
+        }
+    }
+
+    /// Timeouts: re-send requests, cancel stalled transfers. Call every tick.
+    pub fn poll(&mut self, now_s: f64) -> MissionReplies {
+        let mut out = MissionReplies::new();
+        if !now_s.is_finite() {
+            return out;
+        }
+        if let Some(u) = self.upload {
+            if now_s - u.last_progress_s > self.params.transfer_timeout_s {
+                self.abort_upload(
+                    res::OPERATION_CANCELLED,
+                    "Mission upload timed out",
+                    &mut out,
+                );
+            } else if now_s - u.last_request_s >= self.params.retry_timeout_s {
+                if u.retries >= self.params.max_retries {
+                    self.abort_upload(
+                        res::OPERATION_CANCELLED,
+                        "Mission upload timed out",
+                        &mut out,
+                    );
+                } else {
+                    if let Some(up) = self.upload.as_mut() {
+                        up.retries += 1;
+                    }
+                    self.request(now_s, &mut out);
+                }
+            }
+        }
+        if let Some(d) = self.download {
+            if now_s - d.last_activity_s > self.params.transfer_timeout_s {
+                self.download = None;
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,153 @@
+//! # The stored mission
+//!
+//! Holds the validated items of the last completed upload (or of [`MissionStore::load`]),
+//! the current item, and two counters the navigator watches: `generation` (bumped when the
+//! mission is replaced or cleared) and `current_revision` (bumped when a ground station
+//! sets the current item). The navigator advances the current item itself with
+//! [`MissionStore::advance_to`], which does not bump the revision.
+//! Capacity is fixed at construction (`MIS_CAPACITY`), so uploads never reallocate.
+
+use super::item::MissionItem;
+
+/// Why [`MissionStore::load`] refused a mission.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum MissionLoadError {
+    /// More items than the store holds.
+    #[error("mission has {count} items, the store holds {capacity}")]
+    NoSpace {
+        /// Items offered.
+        count: usize,
+        /// Store capacity.
+        capacity: u16,
+    },
+    /// An item cannot be flown.
+    #[error("mission item {seq} rejected (MAV_MISSION_RESULT {result})")]
+    Item {
+        /// Index of the item.
+        seq: usize,
+        /// `MAV_MISSION_RESULT`.
+        result: u8,
+    },
+}
+
+/// The stored mission.
+#[derive(Debug, Clone)]
+pub struct MissionStore {
+    items: Vec<MissionItem>,
+    capacity: u16,
+    current: u16,
+    generation: u32,
+    current_revision: u32,
+}
+
+impl MissionStore {
+    /// An empty store for up to `capacity` items (memory reserved now).
+    pub fn new(capacity: u16) -> Self {
+        Self {
+            items: Vec::with_capacity(usize::from(capacity)),
+            capacity,
+            current: 0,
+            generation: 0,
+            current_revision: 0,
+        }
+    }
+
+    /// The items (seq = index).
+    pub fn items(&self) -> &[MissionItem] {
+        &self.items
+    }
+
+    /// Item `seq`.
+    pub fn item(&self, seq: u16) -> Option<&MissionItem> {
+        self.items.get(usize::from(seq))
+    }
+
+    /// Number of items.
+    pub fn count(&self) -> u16 {
+        self.items.len() as u16
+    }
+
+    /// Capacity (`MIS_CAPACITY`).
+    pub fn capacity(&self) -> u16 {
+        self.capacity
+    }
+
+    /// Current item.
+    pub fn current(&self) -> u16 {
+        self.current
+    }
+
+    /// Bumped whenever the mission is replaced or cleared.
+    pub fn generation(&self) -> u32 {
+        self.generation
+    }
+
+    /// Bumped whenever a ground station sets the current item.
+    pub fn current_revision(&self) -> u32 {
+        self.current_revision
+    }
+
+    /// Replace the mission by `items` after validating every one (for in-process runs and
+    /// plan files). On error the store is unchanged.
+    pub fn load(&mut self, items: &[MissionItem]) -> Result<(), MissionLoadError> {
+        if items.len() > usize::from(self.capacity) {
+            return Err(MissionLoadError::NoSpace {
+                count: items.len(),
+                capacity: self.capacity,
+            });
+        }
+        for (seq, it) in items.iter().enumerate() {
+            it.validate()
+                .map_err(|result| MissionLoadError::Item { seq, result })?;
+        }
+        let mut staged = Vec::with_capacity(usize::from(self.capacity));
+        staged.extend_from_slice(items);
+        self.replace(&mut staged);
+        Ok(())
+    }
+
+    /// Swap in a fully received, validated mission (the protocol's staging buffer; the old
+    /// items end up in `staged` so its allocation is reused). Renumbers seq, picks the
+    /// current item (the one flagged `current`, else 0).
+    pub(crate) fn replace(&mut self, staged: &mut Vec<MissionItem>) {
+        core::mem::swap(&mut self.items, staged);
+        staged.clear();
+        let mut current = 0;
+        for (i, it) in self.items.iter_mut().enumerate() {
+            it.seq = i as u16;
+            if it.current != 0 {
+                current = i as u16;
+            }
+            it.current = 0;
+        }
+        self.current = current;
+        self.generation = self.generation.wrapping_add(1);
+    }
+
+    /// Remove every item.
+    pub fn clear(&mut self) {
+        self.items.clear();
+        self.current = 0;
+        self.generation = self.generation.wrapping_add(1);
+    }
+
+    /// A ground station sets the current item; false if `seq` is out of range.
+    pub fn set_current(&mut self, seq: u16) -> bool {
+        if seq < self.count() {
+            self.current = seq;
+            self.current_revision = self.current_revision.wrapping_add(1);
+            true
+        } else {
+            false
+        }
+    }
+
+    /// The navigator moves on to `seq` (clamped to the last item).
+    pub fn advance_to(&mut self, seq: u16) {
+        if self.items.is_empty() {
+            self.current = 0;
+        } else {
+            self.current = seq.min(self.count() - 1);
+        }
+    }
+}

@@ -1,0 +1,372 @@
+//! # ControlConfig: the typed view of the parameter registry
+//!
+//! Input: a [`ParamRegistry`] (whose values are always within their ranges).
+//! Output: [`ControlConfig`], plain typed fields in SI units, from which the scheduler builds
+//! the ESO/ADRC, CDKF/PBC, angle and rate loops and the mixer. The registry is the single
+//! source of defaults: `ControlConfig::default()` is the config of a fresh registry.
+//! [`ControlConfig::write_to`] goes the other way (all-or-nothing), so a hand-built or
+//! deserialised config is validated against the same ranges with [`ControlConfig::validate`].
+
+use super::{ParamError, ParamId, ParamRegistry};
+use crate::control::adrc::{AdrcConfig, AdrcGains, VelocitySource, XInput};
+use crate::control::attitude::{AttitudeConfig, FeedForward};
+use crate::control::mixer::MixerConfig;
+use crate::control::pbc::{PbcConfig, PbcGains, PbcLaw};
+use crate::control::rate::RateConfig;
+use crate::estimation::cdkf::{CdkfParams, PendulumModel};
+use crate::estimation::eso::EsoDiscretisation;
+use serde::{Deserialize, Serialize};
+
+/// Which outer loop flies (`CTRL_OUTER`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum OuterController {
+    /// 0: ESO-based ADRC (paper 3.2). Default.
+    #[default]
+    Adrc,
+    /// 1: passivity-based controller with CDKF swing rate (paper 3.1).
+    Pbc,
+}
+
+/// PD gains per inertial axis, [x, y, z].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AxisGains {
+    /// Position gains k_p, 1/s². ADRC default [2, 2, 2] (Table 5), PBC [1, 1, 5] (Table 4).
+    pub kp: [f64; 3],
+    /// Velocity gains k_d, 1/s. ADRC default [1, 1, 1] (Table 5), PBC [0.6, 0.6, 1.7].
+    pub kd: [f64; 3],
+}
+
+/// The nested-loop decay rates used with one outer controller.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LoopLambdas {
+    /// Angle loop λθ, 1/s. Default 10 with ADRC, 12 with PBC.
+    pub attitude: f64,
+    /// Rate loop λω, 1/s. Default 5.
+    pub rate: f64,
+}
+
+/// The model constants the controllers use (Table 1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct VehicleModel {
+    /// m_Q, kg. Default 1.2.
+    pub quad_mass_kg: f64,
+    /// m_l, kg. Default 0.5.
+    pub payload_mass_kg: f64,
+    /// l, m. Default 0.7.
+    pub cable_length_m: f64,
+    /// [I_xx, I_yy, I_zz], kg·m². Default [1.367e-2, 1.367e-2, 2.586e-2].
+    pub inertia_kg_m2: [f64; 3],
+    /// g, m/s². Default 9.81.
+    pub gravity_m_s2: f64,
+}
+
+impl VehicleModel {
+    /// m_Q + m_l, kg.
+    pub fn total_mass_kg(&self) -> f64 {
+        self.quad_mass_kg + self.payload_mass_kg
+    }
+
+    /// Hover thrust (m_Q + m_l)·g, N.
+    pub fn hover_thrust_n(&self) -> f64 {
+        self.total_mass_kg() * self.gravity_m_s2
+    }
+}
+
+/// Everything the control core is configured with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ControlConfig {
+    /// Active outer loop. Default ADRC.
+    pub outer: OuterController,
+    /// ADRC PD gains (Table 5).
+    pub adrc_gains: AxisGains,
+    /// x/y ESO input. Default measured pitch (ERRATA).
+    pub adrc_x_input: XInput,
+    /// ADRC PD velocity source. Default measured.
+    pub adrc_velocity_source: VelocitySource,
+    /// ESO bandwidth Ω, rad/s. Default 1000 (Table 3).
+    pub eso_omega_rad_s: f64,
+    /// ESO discretisation. Default current.
+    pub eso_method: EsoDiscretisation,
+    /// PBC PD gains (Table 4).
+    pub pbc_gains: AxisGains,
+    /// PBC law. Default eqs. 34–35 corrected.
+    pub pbc_law: PbcLaw,
+    /// CDKF measurement variance, rad². Default 0.01 (Table 2).
+    pub cdkf_meas_var_rad2: f64,
+    /// CDKF process-noise spectral density q_c, rad²/s³. Default 0.25 (Table 2, ERRATA).
+    pub cdkf_process_psd: f64,
+    /// CDKF model. Default fixed pivot (paper).
+    pub cdkf_model: PendulumModel,
+    /// CDKF initial rate variance after a reset, rad²/s². Default 1.
+    pub cdkf_initial_rate_var: f64,
+    /// Nested-loop gains with ADRC (Table 5: 10, 5).
+    pub lambdas_adrc: LoopLambdas,
+    /// Nested-loop gains with PBC (Table 4: 12, 5).
+    pub lambdas_pbc: LoopLambdas,
+    /// Angle-loop feed-forward. Default kinematic.
+    pub feed_forward: FeedForward,
+    /// Command-filter natural frequency, rad/s. Default 20.
+    pub filter_natural_freq_rad_s: f64,
+    /// Command-filter damping ratio. Default 1.
+    pub filter_damping: f64,
+    /// Tilt limit, rad. Default 35° (0.6109): the outer loops limit √(φ_d² + θ_d²), the
+    /// angle loop clamps φ_d and θ_d each.
+    pub tilt_max_rad: f64,
+    /// Mixer geometry and limits (0.225 m, 0.016 m, 10 N).
+    pub mixer: MixerConfig,
+    /// Nominal control rate, Hz. Default 250.
+    pub rate_hz: u32,
+    /// Model constants (Table 1).
+    pub vehicle: VehicleModel,
+}
+
+impl Default for ControlConfig {
+    fn default() -> Self {
+        Self::from_registry(&ParamRegistry::new())
+    }
+}
+
+impl ControlConfig {
+    /// The typed view of `reg`.
+    pub fn from_registry(reg: &ParamRegistry) -> Self {
+        use ParamId as P;
+        let g = |id: ParamId| reg.get(id);
+        Self {
+            outer: if g(P::CtrlOuter) == 1.0 {
+                OuterController::Pbc
+            } else {
+                OuterController::Adrc
+            },
+            adrc_gains: AxisGains {
+                kp: [g(P::AdrcKpX), g(P::AdrcKpY), g(P::AdrcKpZ)],
+                kd: [g(P::AdrcKdX), g(P::AdrcKdY), g(P::AdrcKdZ)],
+            },
+            adrc_x_input: if g(P::AdrcXInput) == 1.0 {
+                XInput::DesiredPitch
+            } else {
+                XInput::MeasuredPitch
+            },
+            adrc_velocity_source: if g(P::AdrcVelSrc) == 1.0 {
+                VelocitySource::Observer
+            } else {
+                VelocitySource::Measured
+            },
+            eso_omega_rad_s: g(P::EsoOmega),
+            eso_method: match g(P::EsoMethod) as i64 {
+                1 => EsoDiscretisation::Tustin,
+                2 => EsoDiscretisation::ForwardEuler,
+                _ => EsoDiscretisation::Current,
+            },
+            pbc_gains: AxisGains {
+                kp: [g(P::PbcKpX), g(P::PbcKpY), g(P::PbcKpZ)],
+                kd: [g(P::PbcKdX), g(P::PbcKdY), g(P::PbcKdZ)],
+            },
+            pbc_law: if g(P::PbcLaw) == 1.0 {
+                PbcLaw::ExactThrustVector
+            } else {
+                PbcLaw::Paper
+            },
+            cdkf_meas_var_rad2: g(P::CdkfR),
+            cdkf_process_psd: g(P::CdkfQc),
+            cdkf_model: if g(P::CdkfModel) == 1.0 {
+                PendulumModel::FreeVehicle
+            } else {
+                PendulumModel::FixedPivot
+            },
+            cdkf_initial_rate_var: g(P::CdkfP0Rate),
+            lambdas_adrc: LoopLambdas {
+                attitude: g(P::AttLamAdrc),
+                rate: g(P::RateLamAdrc),
+            },
+            lambdas_pbc: LoopLambdas {
+                attitude: g(P::AttLamPbc),
+                rate: g(P::RateLamPbc),
+            },
+            feed_forward: FeedForward::from_index(g(P::AttFf) as i64).unwrap_or_default(),
+            filter_natural_freq_rad_s: g(P::AttFfWn),
+            filter_damping: g(P::AttFfZeta),
+            tilt_max_rad: g(P::AttTiltMax),
+            mixer: MixerConfig {
+                arm_length_m: g(P::MixArmLen),
+                yaw_moment_coeff_m: g(P::MixKq),
+                max_thrust_n: g(P::MixThrMax),
+            },
+            // In [50, 2000] and integral by the table's checks.
+            rate_hz: g(P::SchedRateHz) as u32,
+            vehicle: VehicleModel {
+                quad_mass_kg: g(P::VehMass),
+                payload_mass_kg: g(P::PayMass),
+                cable_length_m: g(P::PayCableLen),
+                inertia_kg_m2: [g(P::VehIxx), g(P::VehIyy), g(P::VehIzz)],
+                gravity_m_s2: g(P::VehGravity),
+            },
+        }
+    }
+
+    /// Every (id, value) pair this config stands for.
+    fn pairs(&self) -> [(ParamId, f64); 41] {
+        use ParamId as P;
+        let enum_val = |b: bool| if b { 1.0 } else { 0.0 };
+        [
+            (P::CtrlOuter, enum_val(self.outer == OuterController::Pbc)),
+            (P::AdrcKpX, self.adrc_gains.kp[0]),
+            (P::AdrcKdX, self.adrc_gains.kd[0]),
+            (P::AdrcKpY, self.adrc_gains.kp[1]),
+            (P::AdrcKdY, self.adrc_gains.kd[1]),
+            (P::AdrcKpZ, self.adrc_gains.kp[2]),
+            (P::AdrcKdZ, self.adrc_gains.kd[2]),
+            (
+                P::AdrcXInput,
+                enum_val(self.adrc_x_input == XInput::DesiredPitch),
+            ),
+            (
+                P::AdrcVelSrc,
+                enum_val(self.adrc_velocity_source == VelocitySource::Observer),
+            ),
+            (P::EsoOmega, self.eso_omega_rad_s),
+            (
+                P::EsoMethod,
+                match self.eso_method {
+                    EsoDiscretisation::Current => 0.0,
+                    EsoDiscretisation::Tustin => 1.0,
+                    EsoDiscretisation::ForwardEuler => 2.0,
+                },
+            ),
+            (P::PbcKpX, self.pbc_gains.kp[0]),
+            (P::PbcKdX, self.pbc_gains.kd[0]),
+            (P::PbcKpY, self.pbc_gains.kp[1]),
+            (P::PbcKdY, self.pbc_gains.kd[1]),
+            (P::PbcKpZ, self.pbc_gains.kp[2]),
+            (P::PbcKdZ, self.pbc_gains.kd[2]),
+            (
+                P::PbcLaw,
+                enum_val(self.pbc_law == PbcLaw::ExactThrustVector),
+            ),
+            (P::CdkfR, self.cdkf_meas_var_rad2),
+            (P::CdkfQc, self.cdkf_process_psd),
+            (
+                P::CdkfModel,
+                enum_val(self.cdkf_model == PendulumModel::FreeVehicle),
+            ),
+            (P::CdkfP0Rate, self.cdkf_initial_rate_var),
+            (P::AttLamAdrc, self.lambdas_adrc.attitude),
+            (P::AttLamPbc, self.lambdas_pbc.attitude),
+            (P::AttFf, self.feed_forward.index() as f64),
+            (P::AttFfWn, self.filter_natural_freq_rad_s),
+            (P::AttFfZeta, self.filter_damping),
+            (P::AttTiltMax, self.tilt_max_rad),
+            (P::RateLamAdrc, self.lambdas_adrc.rate),
+            (P::RateLamPbc, self.lambdas_pbc.rate),
+            (P::MixArmLen, self.mixer.arm_length_m),
+            (P::MixKq, self.mixer.yaw_moment_coeff_m),
+            (P::MixThrMax, self.mixer.max_thrust_n),
+            (P::SchedRateHz, f64::from(self.rate_hz)),
+            (P::VehMass, self.vehicle.quad_mass_kg),
+            (P::VehIxx, self.vehicle.inertia_kg_m2[0]),
+            (P::VehIyy, self.vehicle.inertia_kg_m2[1]),
+            (P::VehIzz, self.vehicle.inertia_kg_m2[2]),
+            (P::VehGravity, self.vehicle.gravity_m_s2),
+            (P::PayMass, self.vehicle.payload_mass_kg),
+            (P::PayCableLen, self.vehicle.cable_length_m),
+        ]
+    }
+
+    /// Store this config in `reg`, all-or-nothing (a refused value changes nothing).
+    pub fn write_to(&self, reg: &mut ParamRegistry) -> Result<(), ParamError> {
+        let pairs = self.pairs();
+        reg.set_all(pairs.iter().map(|(id, v)| (id.def().name, *v)))?;
+        Ok(())
+    }
+
+    /// Check every field against the parameter ranges.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.write_to(&mut ParamRegistry::new())
+    }
+
+    /// The λ pair of the given outer controller.
+    pub fn lambdas(&self, outer: OuterController) -> LoopLambdas {
+        match outer {
+            OuterController::Adrc => self.lambdas_adrc,
+            OuterController::Pbc => self.lambdas_pbc,
+        }
+    }
+
+    /// Angle-loop settings for the given outer controller.
+    pub fn attitude_config(&self, outer: OuterController) -> AttitudeConfig {
+        AttitudeConfig {
+            lambda_theta: self.lambdas(outer).attitude,
+            feed_forward: self.feed_forward,
+            filter_natural_freq_rad_s: self.filter_natural_freq_rad_s,
+            filter_damping: self.filter_damping,
+            tilt_max_rad: self.tilt_max_rad,
+        }
+    }
+
+    /// Rate-loop settings for the given outer controller.
+    pub fn rate_config(&self, outer: OuterController) -> RateConfig {
+        RateConfig {
+            lambda_omega: self.lambdas(outer).rate,
+            inertia_kg_m2: self.vehicle.inertia_kg_m2,
+        }
+    }
+
+    /// Nominal control period 1 / rate, s.
+    pub fn control_period_s(&self) -> f64 {
+        1.0 / f64::from(self.rate_hz.max(1))
+    }
+
+    /// Largest collective thrust the mixer can give, 4·f_max, N.
+    pub fn max_collective_n(&self) -> f64 {
+        4.0 * self.mixer.max_thrust_n
+    }
+
+    /// The ADRC outer loop's configuration, with ESO sample time `sample_time_s`.
+    pub fn adrc_config(&self, sample_time_s: f64) -> AdrcConfig {
+        AdrcConfig {
+            gains: AdrcGains {
+                kp: self.adrc_gains.kp,
+                kd: self.adrc_gains.kd,
+            },
+            eso_bandwidth_rad_s: self.eso_omega_rad_s,
+            eso_discretisation: self.eso_method,
+            total_mass_kg: self.vehicle.total_mass_kg(),
+            gravity_m_s2: self.vehicle.gravity_m_s2,
+            sample_time_s,
+            tilt_limit_rad: self.tilt_max_rad,
+            max_thrust_n: self.max_collective_n(),
+            x_input: self.adrc_x_input,
+            velocity_source: self.adrc_velocity_source,
+        }
+    }
+
+    /// The PBC outer loop's configuration.
+    pub fn pbc_config(&self) -> PbcConfig {
+        PbcConfig {
+            gains: PbcGains {
+                kp: self.pbc_gains.kp,
+                kd: self.pbc_gains.kd,
+            },
+            vehicle_mass_kg: self.vehicle.quad_mass_kg,
+            payload_mass_kg: self.vehicle.payload_mass_kg,
+            cable_length_m: self.vehicle.cable_length_m,
+            gravity_m_s2: self.vehicle.gravity_m_s2,
+            tilt_limit_rad: self.tilt_max_rad,
+            max_thrust_n: self.max_collective_n(),
+            law: self.pbc_law,
+        }
+    }
+
+    /// The swing CDKF's parameters (one filter per swing angle).
+    pub fn cdkf_params(&self) -> CdkfParams {
+        CdkfParams {
+            measurement_variance_rad2: self.cdkf_meas_var_rad2,
+            process_noise_density: self.cdkf_process_psd,
+            gravity_m_s2: self.vehicle.gravity_m_s2,
+            cable_length_m: self.vehicle.cable_length_m,
+            vehicle_mass_kg: self.vehicle.quad_mass_kg,
+            payload_mass_kg: self.vehicle.payload_mass_kg,
+            model: self.cdkf_model,
+            initial_rate_variance_rad2_s2: self.cdkf_initial_rate_var,
+        }
+    }
+}

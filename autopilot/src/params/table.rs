@@ -1,0 +1,128 @@
+//! # The parameter table: every gain, rate and choice of the control core
+//!
+//! One row per MAVLink parameter: name (≤ 16 chars, upper case, prefix by group), type,
+//! default, min, max, unit, description. The row order is the PARAM_REQUEST_LIST index and
+//! must only ever be appended to (indices are stable across versions).
+//!
+//! Defaults: paper Tables 1 (VEH_/PAY_), 3 (ESO_), 2 (CDKF_), 4 (PBC_), 5 (ADRC_), the ERRATA
+//! choices (ESO_METHOD current, ADRC_X_INPUT measured pitch, ATT_FF kinematic) and the rotor
+//! constants shared with the plant (arm 0.225 m, f_max 10 N, k_Q 0.016 m). The lateral (y)
+//! gains default to the x-axis gains (the paper designs only x–z; y is the same construction).
+
+use super::{ParamDef, ParamKind};
+
+macro_rules! param_table {
+    ($( $id:ident => $name:literal, $kind:ident, $default:expr, $min:expr, $max:expr,
+        $unit:literal, $desc:literal; )*) => {
+        /// Typed handle of a parameter; `id as usize` is its stable index in [`PARAMS`].
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        #[repr(usize)]
+        pub enum ParamId {
+            $(
+                #[doc = $desc]
+                $id,
+            )*
+        }
+
+        impl ParamId {
+            /// Every id, in index order.
+            pub const ALL: &'static [ParamId] = &[$(ParamId::$id),*];
+
+            /// The stable index (PARAM_VALUE `param_index`).
+            pub const fn index(self) -> usize {
+                self as usize
+            }
+
+            /// The table row.
+            pub fn def(self) -> &'static ParamDef {
+                &PARAMS[self as usize]
+            }
+        }
+
+        /// The table, in index order.
+        pub static PARAMS: &[ParamDef] = &[$(
+            ParamDef {
+                name: $name,
+                kind: ParamKind::$kind,
+                default: $default,
+                min: $min,
+                max: $max,
+                unit: $unit,
+                description: $desc,
+            },
+        )*];
+    };
+}
+
+param_table! {
+    // --- outer-loop choice ---
+    CtrlOuter => "CTRL_OUTER", Int, 0.0, 0.0, 1.0, "",
+        "Outer-loop controller: 0 ADRC (paper 3.2), 1 PBC (paper 3.1)";
+    // --- ADRC (Table 5) ---
+    AdrcKpX => "ADRC_KP_X", Float, 2.0, 0.01, 100.0, "1/s^2", "ADRC x position gain k_px (Table 5)";
+    AdrcKdX => "ADRC_KD_X", Float, 1.0, 0.01, 100.0, "1/s", "ADRC x velocity gain k_dx (Table 5)";
+    AdrcKpY => "ADRC_KP_Y", Float, 2.0, 0.01, 100.0, "1/s^2", "ADRC y position gain (as x)";
+    AdrcKdY => "ADRC_KD_Y", Float, 1.0, 0.01, 100.0, "1/s", "ADRC y velocity gain (as x)";
+    AdrcKpZ => "ADRC_KP_Z", Float, 2.0, 0.01, 100.0, "1/s^2", "ADRC z position gain k_pz (Table 5)";
+    AdrcKdZ => "ADRC_KD_Z", Float, 1.0, 0.01, 100.0, "1/s", "ADRC z velocity gain k_dz (Table 5)";
+    AdrcXInput => "ADRC_X_INPUT", Int, 0.0, 0.0, 1.0, "",
+        "x/y ESO input: 0 measured g*pitch (ERRATA), 1 printed g*theta_d (diverges)";
+    AdrcVelSrc => "ADRC_VEL_SRC", Int, 0.0, 0.0, 1.0, "",
+        "ADRC PD velocity: 0 measured, 1 ESO estimate";
+    // --- ESO (Table 3) ---
+    EsoOmega => "ESO_OMEGA", Float, 1000.0, 1.0, 10000.0, "rad/s",
+        "ESO bandwidth Omega; beta = 3 Omega, 3 Omega^2, Omega^3 (Table 3)";
+    EsoMethod => "ESO_METHOD", Int, 0.0, 0.0, 2.0, "",
+        "ESO discretisation: 0 current (default), 1 Tustin, 2 forward Euler (needs >= 954 Hz)";
+    // --- PBC (Table 4) ---
+    PbcKpX => "PBC_KP_X", Float, 1.0, 0.01, 100.0, "1/s^2", "PBC x position gain k_px (Table 4)";
+    PbcKdX => "PBC_KD_X", Float, 0.6, 0.01, 100.0, "1/s", "PBC x velocity gain k_dx (Table 4)";
+    PbcKpY => "PBC_KP_Y", Float, 1.0, 0.01, 100.0, "1/s^2", "PBC y position gain (as x)";
+    PbcKdY => "PBC_KD_Y", Float, 0.6, 0.01, 100.0, "1/s", "PBC y velocity gain (as x)";
+    PbcKpZ => "PBC_KP_Z", Float, 5.0, 0.01, 100.0, "1/s^2", "PBC z position gain k_pz (Table 4)";
+    PbcKdZ => "PBC_KD_Z", Float, 1.7, 0.01, 100.0, "1/s", "PBC z velocity gain k_dz (Table 4)";
+    PbcLaw => "PBC_LAW", Int, 0.0, 0.0, 1.0, "",
+        "PBC law: 0 eqs 34-35 (ERRATA), 1 exact thrust-vector inversion";
+    // --- CDKF (Table 2) ---
+    CdkfR => "CDKF_R", Float, 0.01, 1e-8, 10.0, "rad^2",
+        "CDKF swing-angle measurement variance (Table 2)";
+    CdkfQc => "CDKF_QC", Float, 0.25, 1e-8, 1000.0, "rad^2/s^3",
+        "CDKF process-noise spectral density q_c (Table 2, ERRATA)";
+    CdkfModel => "CDKF_MODEL", Int, 0.0, 0.0, 1.0, "",
+        "CDKF model: 0 fixed pivot w0^2 = g/l (paper), 1 free vehicle w0^2 = g M/(l m_Q)";
+    CdkfP0Rate => "CDKF_P0_RATE", Float, 1.0, 1e-6, 1e6, "rad^2/s^2",
+        "CDKF initial swing-rate variance after a reset";
+    // --- angle loop (Tables 4, 5; ERRATA) ---
+    AttLamAdrc => "ATT_LAM_ADRC", Float, 10.0, 0.1, 100.0, "1/s",
+        "Angle-loop decay lambda_theta with ADRC (Table 5)";
+    AttLamPbc => "ATT_LAM_PBC", Float, 12.0, 0.1, 100.0, "1/s",
+        "Angle-loop decay lambda_theta with PBC (Table 4)";
+    AttFf => "ATT_FF", Int, 0.0, 0.0, 2.0, "",
+        "Angle-loop feed-forward: 0 kinematic (ERRATA), 1 none, 2 command filter";
+    AttFfWn => "ATT_FF_WN", Float, 20.0, 0.5, 500.0, "rad/s",
+        "Command-filter natural frequency (ATT_FF = 2)";
+    AttFfZeta => "ATT_FF_ZETA", Float, 1.0, 0.2, 5.0, "",
+        "Command-filter damping ratio (ATT_FF = 2)";
+    AttTiltMax => "ATT_TILT_MAX", Float, 0.6109, 0.05, 1.4, "rad",
+        "Tilt limit (35 deg): outer loops limit sqrt(phi_d^2 + theta_d^2), angle loop each";
+    // --- rate loop (Tables 4, 5) ---
+    RateLamAdrc => "RATE_LAM_ADRC", Float, 5.0, 0.1, 200.0, "1/s",
+        "Rate-loop decay lambda_omega with ADRC (Table 5)";
+    RateLamPbc => "RATE_LAM_PBC", Float, 5.0, 0.1, 200.0, "1/s",
+        "Rate-loop decay lambda_omega with PBC (Table 4)";
+    // --- mixer (rotor constants shared with the plant) ---
+    MixArmLen => "MIX_ARM_LEN", Float, 0.225, 0.01, 5.0, "m", "Arm length L (Table 1)";
+    MixKq => "MIX_KQ", Float, 0.016, 1e-4, 1.0, "m", "Rotor yaw-moment coefficient k_Q = Q/f";
+    MixThrMax => "MIX_THR_MAX", Float, 10.0, 0.1, 1000.0, "N", "Maximum thrust per rotor";
+    // --- scheduler ---
+    SchedRateHz => "SCHED_RATE_HZ", Int, 250.0, 50.0, 2000.0, "Hz",
+        "Nominal control rate (ESO sample time = control period)";
+    // --- model constants the controllers use (Table 1) ---
+    VehMass => "VEH_MASS", Float, 1.2, 0.01, 100.0, "kg", "Quadcopter mass m_Q (Table 1)";
+    VehIxx => "VEH_IXX", Float, 1.367e-2, 1e-5, 100.0, "kg m^2", "Inertia I_xx (Table 1)";
+    VehIyy => "VEH_IYY", Float, 1.367e-2, 1e-5, 100.0, "kg m^2", "Inertia I_yy (Table 1)";
+    VehIzz => "VEH_IZZ", Float, 2.586e-2, 1e-5, 100.0, "kg m^2", "Inertia I_zz (Table 1)";
+    VehGravity => "VEH_GRAVITY", Float, 9.81, 1.0, 30.0, "m/s^2", "Gravitational acceleration g";
+    PayMass => "PAY_MASS", Float, 0.5, 0.0, 100.0, "kg", "Payload mass m_l (Table 1)";
+    PayCableLen => "PAY_CABLE_LEN", Float, 0.7, 0.01, 50.0, "m", "Cable length l (Table 1)";
+}

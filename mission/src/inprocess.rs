@@ -1,0 +1,381 @@
+//! # In-process runner: plant, sensors and flight control stepped together, no sockets
+//!
+//! Input: a [`Scenario`] and [`RunOptions`] (controller, model, control rate, noise, which
+//! override the scenario's `[scenario]` choices). Output: one [`TraceRow`] per control tick
+//! and, over the whole run, [`RunOutput`] (trace + metrics).
+//!
+//! One control tick at time t_k = k / rate (simulation clock, owned by the plant):
+//! 1. sample the sensors from the plant's truth at t_k (the state sensor every tick — its
+//!    rate is set to the control rate; the swing sensor when its 100 Hz schedule is due);
+//! 2. tick the flight control with the measured state, the new swing measurement (if any)
+//!    and the profile's setpoint at t_k → normalised rotor commands;
+//! 3. step the plant `substeps = physics_rate / control_rate` times with those commands held
+//!    (zero-order hold, as a real ESC does between two actuator messages).
+//!
+//! The trace row of tick k holds the truth at t_k and what the controller computed at t_k.
+//! The ratio physics/control must be an integer (else [`RunError::RateRatio`]).
+//! Deterministic: same scenario and options → bit-identical trace. No allocation in the
+//! loop except the trace `Vec`, reserved for the whole run up front.
+//! The vehicle starts as the scenario's `[initial]` says; for airborne starts the flight
+//! control is simply ticked from t = 0 (armed and flying, as in the paper's cases).
+
+use autopilot::params::ParamRegistry;
+use autopilot::profile::SetpointProfile;
+use autopilot::scheduler::{ControlInput, FlightControl};
+use autopilot::types::{PositionSetpoint, SwingMeasurement, VehicleState};
+use sim_bridge::params::PlantConfig;
+use sim_bridge::plant::Plant;
+use sim_bridge::sensors::SensorSuite;
+
+use crate::metrics::{self, MetricOptions, Metrics, RunLabel};
+use crate::scenario::{Controller, Model, Scenario};
+use crate::trace::TraceRow;
+
+/// What the command line (or a test) overrides.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RunOptions {
+    /// Controller; `None` = the scenario's.
+    pub controller: Option<Controller>,
+    /// Plant model; `None` = the scenario's.
+    pub model: Option<Model>,
+    /// Control rate, Hz; `None` = [`DEFAULT_RATE_HZ`].
+    pub rate_hz: Option<f64>,
+    /// Sensor noise; `None` = the scenario's `noise`.
+    pub noise: Option<bool>,
+    /// Simulated duration, s; `None` = the scenario's `duration_s`.
+    pub duration_s: Option<f64>,
+}
+
+/// Default control rate, Hz (PX4's HIL_SENSOR rate, `DESIGN.md`).
+pub const DEFAULT_RATE_HZ: f64 = 250.0;
+
+/// A run that cannot be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The physics rate is not an integer multiple of the control rate.
+    #[error("{origin}: physics rate {physics_hz} Hz is not an integer multiple of the control rate {control_hz} Hz (substeps per tick must be a whole number)")]
+    RateRatio {
+        origin: String,
+        physics_hz: f64,
+        control_hz: f64,
+    },
+    /// A parameter (from `[params]`, the controller or the rate) was refused.
+    #[error("{origin}: parameter {name}: {reason}")]
+    Param {
+        origin: String,
+        name: String,
+        reason: String,
+    },
+    /// A parameter the runner sets itself appears in `[params]`.
+    #[error("{origin}: `params.{name}` is set by the runner; use {instead}")]
+    ReservedParam {
+        origin: String,
+        name: String,
+        instead: &'static str,
+    },
+    /// The duration override is not a positive finite number.
+    #[error("duration must be finite and > 0, got {0}")]
+    Duration(f64),
+    /// The plant refused the initial conditions or configuration.
+    #[error("{origin}: plant: {reason}")]
+    Plant { origin: String, reason: String },
+}
+
+/// The resolved choices of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    /// Scenario name.
+    pub scenario: String,
+    /// Controller flown.
+    pub controller: Controller,
+    /// Plant model.
+    pub model: Model,
+    /// Control rate, Hz.
+    pub rate_hz: f64,
+    /// Physics steps per control tick.
+    pub substeps: u32,
+    /// Number of control ticks (rows).
+    pub ticks: u64,
+    /// Sensor noise on.
+    pub noise: bool,
+}
+
+/// Trace, metrics and what happened.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    /// The resolved choices.
+    pub spec: RunSpec,
+    /// One row per control tick.
+    pub trace: Vec<TraceRow>,
+    /// The scenario's windows evaluated on the trace.
+    pub metrics: Metrics,
+    /// Simulation time at which the plant could not continue (non-finite state or a
+    /// singular configuration), if it happened; the trace stops there.
+    pub stopped_at_s: Option<f64>,
+}
+
+/// The stepped closed loop.
+#[derive(Debug)]
+pub struct Runner {
+    spec: RunSpec,
+    plant: Plant,
+    sensors: SensorSuite,
+    control: FlightControl,
+    profile: SetpointProfile,
+    gravity_m_s2: f64,
+    tick: u64,
+    last_state: VehicleState,
+    stopped_at_s: Option<f64>,
+}
+
+/// The autopilot parameter registry for a run: defaults, then `[params]`, then the
+/// controller and the control rate.
+fn registry_for(
+    scn: &Scenario,
+    controller: Controller,
+    rate_hz: f64,
+) -> Result<ParamRegistry, RunError> {
+    let origin = &scn.origin;
+    let mut reg = ParamRegistry::new();
+    for (name, value) in &scn.params {
+        let instead = match name.as_str() {
+            "CTRL_OUTER" => Some("[scenario] controller or --controller"),
+            "SCHED_RATE_HZ" => Some("--rate"),
+            _ => None,
+        };
+        if let Some(instead) = instead {
+            return Err(RunError::ReservedParam {
+                origin: origin.clone(),
+                name: name.clone(),
+                instead,
+            });
+        }
+        reg.set(name, *value).map_err(|e| RunError::Param {
+            origin: origin.clone(),
+            name: name.clone(),
+            reason: e.to_string(),
+        })?;
+    }
+    let mut set = |name: &str, v: f64| {
+        reg.set(name, v).map(|_| ()).map_err(|e| RunError::Param {
+            origin: origin.clone(),
+            name: name.to_string(),
+            reason: e.to_string(),
+        })
+    };
+    set("CTRL_OUTER", controller.ctrl_outer())?;
+    set("SCHED_RATE_HZ", rate_hz)?;
+    Ok(reg)
+}
+
+/// Physics steps per control tick, if `physics_hz / control_hz` is a whole number.
+pub fn substeps(physics_hz: f64, control_hz: f64) -> Option<u32> {
+    if !(physics_hz.is_finite() && control_hz.is_finite() && control_hz > 0.0) {
+        return None;
+    }
+    let r = physics_hz / control_hz;
+    let n = r.round();
+    ((r - n).abs() <= 1e-9 * r.max(1.0) && n >= 1.0 && n <= u32::MAX as f64).then_some(n as u32)
+}
+
+impl Runner {
+    /// Sets up the loop of `scn` with the overrides in `opt`.
+    pub fn new(scn: &Scenario, opt: &RunOptions) -> Result<Self, RunError> {
+        let controller = opt.controller.unwrap_or(scn.meta.controller);
+        let model = opt.model.unwrap_or(scn.meta.model);
+        let rate_hz = opt.rate_hz.unwrap_or(DEFAULT_RATE_HZ);
+        let duration_s = opt.duration_s.unwrap_or(scn.meta.duration_s);
+        if !(duration_s.is_finite() && duration_s > 0.0) {
+            return Err(RunError::Duration(duration_s));
+        }
+
+        let mut cfg: PlantConfig = scn.plant.config.clone();
+        let noise = opt.noise.unwrap_or(scn.meta.noise);
+        cfg.sensors.noise_enabled = noise;
+        let physics_hz = cfg.physics_rate_hz;
+        let n_sub = substeps(physics_hz, rate_hz).ok_or_else(|| RunError::RateRatio {
+            origin: scn.origin.clone(),
+            physics_hz,
+            control_hz: rate_hz,
+        })?;
+        // The controller needs the state every tick (the paper's measured state).
+        cfg.sensors.state.rate_hz = rate_hz;
+        cfg.sensors.imu.rate_hz = rate_hz;
+        cfg.validate_as(&scn.origin).map_err(|e| RunError::Plant {
+            origin: scn.origin.clone(),
+            reason: e.to_string(),
+        })?;
+
+        let reg = registry_for(scn, controller, rate_hz)?;
+        let control =
+            FlightControl::new(&reg.control_config()).map_err(|e| RunError::Param {
+                origin: scn.origin.clone(),
+                name: "(control configuration)".into(),
+                reason: e.to_string(),
+            })?;
+
+        let plant =
+            Plant::new(&cfg, model.kind(), &scn.plant.initial).map_err(|e| RunError::Plant {
+                origin: scn.origin.clone(),
+                reason: e.to_string(),
+            })?;
+        let sensors = cfg.sensor_suite();
+
+        // Ticks at t_k = k / rate for t_k < duration.
+        let ticks = (duration_s * rate_hz - 1e-9).ceil().max(0.0) as u64;
+        Ok(Runner {
+            spec: RunSpec {
+                scenario: scn.meta.name.clone(),
+                controller,
+                model,
+                rate_hz,
+                substeps: n_sub,
+                ticks,
+                noise,
+            },
+            plant,
+            sensors,
+            control,
+            profile: scn.setpoint,
+            gravity_m_s2: cfg.physical.gravity_m_s2,
+            tick: 0,
+            last_state: VehicleState::default(),
+            stopped_at_s: None,
+        })
+    }
+
+    /// The resolved choices.
+    pub fn spec(&self) -> &RunSpec {
+        &self.spec
+    }
+
+    /// True once every tick has run, or the plant stopped.
+    pub fn finished(&self) -> bool {
+        self.tick >= self.spec.ticks || self.stopped_at_s.is_some()
+    }
+
+    /// Simulation time at which the plant could not continue, if it happened.
+    pub fn stopped_at_s(&self) -> Option<f64> {
+        self.stopped_at_s
+    }
+
+    /// One control tick (sense → control → `substeps` physics steps). Returns the tick's
+    /// row, or `None` when the run is finished.
+    pub fn step(&mut self) -> Option<TraceRow> {
+        if self.finished() {
+            return None;
+        }
+        let truth = *self.plant.truth();
+        let t = truth.time_s;
+        let readings = self.sensors.sample(&truth);
+        if let Some(s) = readings.state {
+            self.last_state = VehicleState {
+                position_m: s.position_m,
+                velocity_m_s: s.velocity_m_s,
+                euler_rad: s.euler_rad,
+                body_rate_rad_s: s.body_rate_rad_s,
+            };
+        }
+        let swing = readings.swing.map(|s| SwingMeasurement {
+            theta_l_rad: s.swing_rad[0],
+            phi_l_rad: s.swing_rad[1],
+        });
+        let setpoint: PositionSetpoint = self.profile.sample(t);
+        let out = self.control.tick(&ControlInput {
+            time_s: t,
+            state: self.last_state,
+            swing,
+            setpoint,
+        });
+
+        let tel = &out.telemetry;
+        let row = TraceRow {
+            time_s: t,
+            position_m: truth.vehicle.position_m,
+            setpoint_m: setpoint.position_m,
+            swing_rad: truth.payload.swing_rad,
+            swing_est_rad: [tel.swing.theta_l_rad, tel.swing.phi_l_rad],
+            swing_rate_rad_s: truth.payload.swing_rate_rad_s,
+            swing_rate_est_rad_s: [tel.swing.theta_l_rate_rad_s, tel.swing.phi_l_rate_rad_s],
+            euler_rad: truth.vehicle.euler_rad,
+            body_rate_rad_s: truth.vehicle.body_rate_rad_s,
+            attitude_sp_rad: out.attitude_setpoint.euler_rad,
+            total_disturbance_m_s2: tel.total_disturbance,
+            thrust_n: out.thrust_n,
+            torque_nm: out.torque_nm,
+            rotor_thrust_n: out.rotor_thrust_n,
+            tension_n: truth.cable.tension_n,
+            taut: truth.cable.taut,
+            saturated: out.saturated,
+        };
+
+        for _ in 0..self.spec.substeps {
+            self.plant.step(&out.rotor_command);
+        }
+        // A singular state freezes the plant (`Plant::fault`); stop the run there. The
+        // finiteness check is a second guard: a run never continues on NaN.
+        let after = self.plant.truth();
+        if after.fault || self.plant.fault().is_some() || !truth_is_finite(after) {
+            self.stopped_at_s = Some(after.time_s);
+        }
+        self.tick += 1;
+        Some(row)
+    }
+
+    /// Runs to the end, appending every row to `trace` (reserve it with [`Runner::spec`]'s
+    /// `ticks` to keep the loop allocation-free).
+    pub fn run_into(&mut self, trace: &mut Vec<TraceRow>) {
+        while let Some(row) = self.step() {
+            trace.push(row);
+        }
+    }
+
+    /// g used by the metrics, m/s² (the plant's).
+    pub fn gravity_m_s2(&self) -> f64 {
+        self.gravity_m_s2
+    }
+}
+
+fn truth_is_finite(t: &sim_bridge::truth::Truth) -> bool {
+    let v = &t.vehicle;
+    let p = &t.payload;
+    v.position_m
+        .iter()
+        .chain(&v.velocity_m_s)
+        .chain(&v.euler_rad)
+        .chain(&v.body_rate_rad_s)
+        .chain(&p.swing_rad)
+        .chain(&p.swing_rate_rad_s)
+        .all(|x| x.is_finite())
+}
+
+/// Runs `scn` with `opt` to the end and evaluates its windows.
+pub fn run(scn: &Scenario, opt: &RunOptions) -> Result<RunOutput, RunError> {
+    let mut runner = Runner::new(scn, opt)?;
+    let mut trace = Vec::with_capacity(runner.spec().ticks as usize);
+    runner.run_into(&mut trace);
+    let spec = runner.spec().clone();
+    let label = RunLabel {
+        scenario: spec.scenario.clone(),
+        controller: spec.controller.name().to_string(),
+        model: spec.model.name().to_string(),
+        rate_hz: spec.rate_hz,
+    };
+    let mopt = MetricOptions {
+        include_td: spec.controller == Controller::Adrc,
+        gravity_m_s2: runner.gravity_m_s2(),
+    };
+    let mut metrics = metrics::compute(&trace, &scn.windows, &label, &mopt);
+    if let Some(t_stop) = runner.stopped_at_s() {
+        // A window the trace does not cover to its end has no settle times or final value.
+        for w in metrics.windows.iter_mut().filter(|w| w.end_s > t_stop) {
+            w.mark_incomplete();
+        }
+    }
+    Ok(RunOutput {
+        spec,
+        trace,
+        metrics,
+        stopped_at_s: runner.stopped_at_s(),
+    })
+}

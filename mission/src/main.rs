@@ -1,0 +1,172 @@
+//! # `mission` command line
+//!
+//! `mission run <scenario> [--controller adrc|pbc] [--model full|longitudinal] [--rate HZ]
+//! [--out DIR] [--noise]` flies a scenario in-process (plant + sensors + flight control, no
+//! sockets) and writes `DIR/trace.csv` and `DIR/metrics.json` (default DIR
+//! `out/<scenario>-<controller>-<model>`, relative to the current directory), then prints a
+//! summary table.
+//!
+//! `<scenario>` is a path to a scenario file, or a bare name looked up as `<name>.toml` in
+//! `$MISSION_SCENARIOS_DIR`, then in `mission/scenarios/` of the workspace the executable
+//! was built in, then in the source tree it was compiled from (see
+//! `mission::scenario::scenario_dirs`).
+//!
+//! Exit codes: 0 success; 2 bad command line, unknown scenario or bad scenario file (the
+//! message names the file and the field); 1 anything else (e.g. cannot write the outputs).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use mission::inprocess::{self, RunOptions, RunOutput};
+use mission::scenario::{Controller, Model, Scenario};
+
+#[derive(Debug, Parser)]
+#[command(name = "mission", version, about = "Fly slung-load scenarios and compute metrics")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Fly a scenario in-process and write trace.csv and metrics.json.
+    Run {
+        /// Scenario file path, or a name in mission/scenarios (e.g. case1, case2).
+        scenario: String,
+        /// Outer-loop controller (default: the scenario's).
+        #[arg(long, value_enum)]
+        controller: Option<Controller>,
+        /// Plant model (default: the scenario's).
+        #[arg(long, value_enum)]
+        model: Option<Model>,
+        /// Control rate, Hz; must divide the physics rate (1000 Hz by default).
+        #[arg(long, default_value_t = inprocess::DEFAULT_RATE_HZ)]
+        rate: f64,
+        /// Output directory (default out/<scenario>-<controller>-<model>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Switch the sensor noise models on.
+        #[arg(long)]
+        noise: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run {
+            scenario,
+            controller,
+            model,
+            rate,
+            out,
+            noise,
+        } => {
+            let scn = match Scenario::find_and_load(&scenario) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let opt = RunOptions {
+                controller,
+                model,
+                rate_hz: Some(rate),
+                noise: noise.then_some(true),
+                duration_s: None,
+            };
+            let output = match inprocess::run(&scn, &opt) {
+                Ok(o) => o,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let dir = out.unwrap_or_else(|| {
+                PathBuf::from("out").join(format!(
+                    "{}-{}-{}",
+                    output.spec.scenario,
+                    output.spec.controller.name(),
+                    output.spec.model.name()
+                ))
+            });
+            match write_outputs(&dir, &output) {
+                Ok(()) => {
+                    print_summary(&dir, &output);
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {}: {e}", dir.display());
+                    ExitCode::from(1)
+                }
+            }
+        }
+    }
+}
+
+fn write_outputs(dir: &std::path::Path, o: &RunOutput) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    mission::trace::write_csv_file(&dir.join("trace.csv"), &o.trace)?;
+    let json = serde_json::to_string_pretty(&o.metrics).map_err(std::io::Error::other)?;
+    std::fs::write(dir.join("metrics.json"), json + "\n")
+}
+
+fn fmt(v: Option<f64>, digits: usize) -> String {
+    match v {
+        Some(x) if x.abs() >= 1e6 => format!("{x:.2e}"),
+        Some(x) => format!("{x:.digits$}"),
+        None => "—".to_string(),
+    }
+}
+
+fn print_summary(dir: &std::path::Path, o: &RunOutput) {
+    let s = &o.spec;
+    println!(
+        "{}: {} on the {} model, {} Hz control, {} physics substeps, noise {}",
+        s.scenario,
+        s.controller.name(),
+        s.model.name(),
+        s.rate_hz,
+        s.substeps,
+        if s.noise { "on" } else { "off" }
+    );
+    if let Some(t) = o.stopped_at_s {
+        println!("plant stopped at t = {t:.3} s (non-finite or singular state)");
+    }
+    println!(
+        "{:<8} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "window",
+        "swing<2°",
+        "swing<.5°",
+        "swing pk°",
+        "x pk m",
+        "x 2% s",
+        "z pk m",
+        "z 2% s",
+        "pitch pk°",
+        "TD_z"
+    );
+    for w in &o.metrics.windows {
+        println!(
+            "{:<8} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+            w.name,
+            fmt(w.swing_settle_2deg_s, 2),
+            fmt(w.swing_settle_0p5deg_s, 2),
+            fmt(w.swing_peak_deg, 2),
+            fmt(w.x_peak_err_m, 3),
+            fmt(w.x_settle_2pct_s, 2),
+            fmt(w.z_peak_err_m, 3),
+            fmt(w.z_settle_2pct_s, 2),
+            fmt(w.pitch_peak_deg, 2),
+            fmt(w.td_z_final, 3),
+        );
+    }
+    println!(
+        "wrote {} and {}",
+        dir.join("trace.csv").display(),
+        dir.join("metrics.json").display()
+    );
+}

@@ -1,0 +1,412 @@
+//! # `sim_bridge`: the plant simulator serving an autopilot over MAVLink HIL (UDP, lockstep)
+//!
+//! Loads the plant configuration (`--config plant.toml`, else the built-in defaults = paper
+//! Table 1) and a scenario's model, initial conditions and disturbances (`--scenario FILE`,
+//! read by [`sim_bridge::scenario`]; its `[plant]` table is used unless `--config` is given),
+//! owns the simulation clock and serves the autopilot on `--bind` (127.0.0.1:4560).
+//!
+//! Per exchange (wire protocol: [`sim_bridge::link`], pacing: [`sim_bridge::lockstep`]):
+//! step the plant `--substeps` times (default 4 × 1 ms) with the last command received,
+//! sample the sensors at the new time (state and IMU every exchange, as the in-process
+//! runner does; swing at its own 100 Hz schedule), send ODOMETRY / DEBUG_VECT "SWING" /
+//! HIL_SENSOR, and — in lockstep (`--speed 0`, default) — wait for the autopilot's
+//! HIL_ACTUATOR_CONTROLS for that frame; with `--speed N > 0` the exchange is paced at N ×
+//! real time and the last command is held. The autopilot speaks first (HEARTBEAT).
+//!
+//! Never exits on a lost autopilot: it logs "autopilot not responding, waiting" and keeps
+//! resending. Exits on Ctrl-C or after `--duration` simulated seconds, logging the counters.
+//! `RUST_LOG` selects the log level (default `info`; counters every few seconds at `debug`).
+
+use clap::{Parser, ValueEnum};
+use sim_bridge::link::hil::{
+    AutopilotMessage, ImuData, SensorEncoder, SensorFrame, StateData,
+};
+use sim_bridge::link::socket::SimSocket;
+use sim_bridge::lockstep::{Action, LinkState, Lockstep, LockstepConfig, Pacing, ReplyOutcome};
+use sim_bridge::params::PlantConfig;
+use sim_bridge::plant::{InitialConditions, ModelKind, Plant};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tracing::{debug, error, info, warn};
+
+/// Which equations of motion to integrate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ModelArg {
+    /// The 8-DOF model.
+    Full,
+    /// The x–z plane model.
+    Longitudinal,
+}
+
+/// Plant simulator for a quadcopter with a slung payload, serving MAVLink HIL over UDP.
+#[derive(Debug, Parser)]
+#[command(name = "sim_bridge", version, about)]
+struct Cli {
+    /// Plant configuration (TOML, schema of `PlantConfig`). Default: built-in defaults, or
+    /// the scenario's `[plant]` table when `--scenario` is given.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Scenario file (TOML): `[scenario]` model, `[initial]` conditions, `[plant]` overrides.
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// Model override.
+    #[arg(long, value_enum)]
+    model: Option<ModelArg>,
+    /// Speed: 0 = lockstep as fast as possible; N > 0 = paced at N × real time.
+    #[arg(long, default_value_t = 0.0)]
+    speed: f64,
+    /// UDP address to serve the autopilot on.
+    #[arg(long, default_value = "127.0.0.1:4560")]
+    bind: SocketAddr,
+    /// Physics steps per exchange (exchange rate = physics rate / substeps).
+    #[arg(long, default_value_t = 4)]
+    substeps: u32,
+    /// Stop after this many simulated seconds (default: run until Ctrl-C).
+    #[arg(long, value_name = "S")]
+    duration: Option<f64>,
+    /// Seed of every noise stream (overrides the configuration's `seed`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Initial altitude z, m (overrides the scenario's `[initial] position_m[2]`).
+    #[arg(long, value_name = "M")]
+    altitude: Option<f64>,
+    /// Initial swing angles θ_l φ_l, degrees (overrides the scenario's `swing_deg`).
+    #[arg(long, num_args = 2, value_names = ["THETA_L", "PHI_L"], allow_negative_numbers = true)]
+    initial_swing_deg: Option<Vec<f64>>,
+    /// Start landed, the payload resting on the ground.
+    #[arg(long)]
+    on_ground: bool,
+    /// Busy-poll for a reply this long before sleeping, µs (lockstep only; 0 = never spin).
+    #[arg(long, default_value_t = 200)]
+    spin_us: u64,
+    /// Lockstep: resend a frame after this long without its reply, ms.
+    #[arg(long, default_value_t = 20)]
+    reply_timeout_ms: u64,
+}
+
+/// Everything the run needs, resolved from the command line.
+struct Setup {
+    config: PlantConfig,
+    model: ModelKind,
+    initial: InitialConditions,
+    period_us: u64,
+}
+
+fn resolve(cli: &Cli) -> Result<Setup, String> {
+    let (mut config, mut model, mut initial) = match &cli.scenario {
+        Some(path) => {
+            let s = sim_bridge::scenario::load_plant_setup(path).map_err(|e| e.to_string())?;
+            (s.config, s.model, s.initial)
+        }
+        None => (
+            PlantConfig::default(),
+            ModelKind::Full,
+            InitialConditions::default(),
+        ),
+    };
+    if let Some(path) = &cli.config {
+        config = PlantConfig::load(path).map_err(|e| e.to_string())?;
+    }
+    if let Some(m) = cli.model {
+        model = match m {
+            ModelArg::Full => ModelKind::Full,
+            ModelArg::Longitudinal => ModelKind::Longitudinal,
+        };
+    }
+    if let Some(seed) = cli.seed {
+        config.seed = seed;
+    }
+    if let Some(z) = cli.altitude {
+        initial.position_m[2] = z;
+    }
+    if let Some(sw) = &cli.initial_swing_deg {
+        initial.swing_rad = [sw[0].to_radians(), sw[1].to_radians()];
+    }
+    if cli.on_ground {
+        initial.on_ground = true;
+        initial.position_m[2] = 0.0;
+    }
+    if cli.substeps == 0 {
+        return Err("--substeps must be at least 1".into());
+    }
+    if !(cli.speed.is_finite() && cli.speed >= 0.0) {
+        return Err(format!("--speed must be ≥ 0, got {}", cli.speed));
+    }
+    if let Some(d) = cli.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(format!("--duration must be > 0, got {d}"));
+        }
+    }
+    let exchange_period_s = f64::from(cli.substeps) * config.physics_dt_s();
+    let period_us = (exchange_period_s * 1e6).round() as u64;
+    if period_us == 0 || ((period_us as f64) * 1e-6 - exchange_period_s).abs() > 1e-9 {
+        return Err(format!(
+            "exchange period {exchange_period_s} s is not a whole number of µs"
+        ));
+    }
+    // As the in-process runner: the state and the IMU are measured every exchange.
+    let exchange_hz = 1.0 / exchange_period_s;
+    config.sensors.state.rate_hz = exchange_hz;
+    config.sensors.imu.rate_hz = exchange_hz;
+    config.validate().map_err(|e| e.to_string())?;
+    Ok(Setup {
+        config,
+        model,
+        initial,
+        period_us,
+    })
+}
+
+/// Paper-frame sensor readings → the link's typed frame.
+fn sensor_frame(
+    time_usec: u64,
+    reset: bool,
+    readings: &sim_bridge::sensors::SensorReadings,
+) -> SensorFrame {
+    SensorFrame {
+        time_usec,
+        reset,
+        imu: readings.imu.map(|s| ImuData {
+            specific_force_m_s2: s.specific_force_m_s2,
+            gyro_rad_s: s.angular_rate_rad_s,
+        }),
+        state: readings.state.map(|s| StateData {
+            position_m: s.position_m,
+            velocity_m_s: s.velocity_m_s,
+            euler_rad: s.euler_rad,
+            body_rate_rad_s: s.body_rate_rad_s,
+        }),
+        swing_rad: readings.swing.map(|s| s.swing_rad),
+    }
+}
+
+fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .init();
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    init_tracing();
+    let setup = match resolve(&cli) {
+        Ok(s) => s,
+        Err(e) => {
+            error!("{e}");
+            return ExitCode::from(2);
+        }
+    };
+    let runtime = match tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(r) => r,
+        Err(e) => {
+            error!("cannot start the runtime: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match runtime.block_on(run(cli, setup)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            error!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
+    let Setup {
+        config,
+        model,
+        initial,
+        period_us,
+    } = setup;
+    let mut plant = Plant::new(&config, model, &initial).map_err(|e| e.to_string())?;
+    let mut sensors = config.sensor_suite();
+    let mut socket = SimSocket::bind(cli.bind)
+        .await
+        .map_err(|e| format!("cannot bind {}: {e}", cli.bind))?;
+    let pacing = if cli.speed > 0.0 {
+        Pacing::RealTime { speed: cli.speed }
+    } else {
+        Pacing::Lockstep
+    };
+    let mut lockstep = Lockstep::new(LockstepConfig {
+        exchange_period_us: period_us,
+        pacing,
+        reply_timeout_us: cli.reply_timeout_ms.max(1) * 1000,
+        ..LockstepConfig::default()
+    });
+    let spin = match pacing {
+        Pacing::Lockstep => Duration::from_micros(cli.spin_us),
+        Pacing::RealTime { .. } => Duration::ZERO,
+    };
+    let local = socket.local_addr().map_err(|e| e.to_string())?;
+    info!(
+        "sim_bridge serving on udp://{local}: {model:?} model, {} Hz physics, {} substeps, exchange {} µs, {}",
+        config.physics_rate_hz,
+        cli.substeps,
+        period_us,
+        match pacing {
+            Pacing::Lockstep => "lockstep (--speed 0)".to_string(),
+            Pacing::RealTime { speed } => format!("real time × {speed}"),
+        }
+    );
+    info!("waiting for the autopilot's HEARTBEAT");
+
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        tokio::spawn(async move {
+            if tokio::signal::ctrl_c().await.is_ok() {
+                stop.store(true, Ordering::Relaxed);
+            }
+        });
+    }
+
+    let end_frame = cli
+        .duration
+        .map(|d| (d * 1e6 / period_us as f64).round() as u64);
+    let mut encoder = SensorEncoder::default();
+    let mut datagram: Vec<u8> = Vec::with_capacity(512);
+    let mut command = [0.0f64; 4];
+    let mut autopilot_armed = false;
+    let mut reported_state = LinkState::WaitingForAutopilot;
+    let mut plant_fault_reported = false;
+    let origin = Instant::now();
+    let now_us = |origin: Instant| origin.elapsed().as_micros() as u64;
+    let mut first_frame_wall: Option<Instant> = None;
+    let mut next_stats = Instant::now() + Duration::from_secs(5);
+    let mut next_yield = Instant::now() + Duration::from_millis(50);
+
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            info!("Ctrl-C: stopping");
+            break;
+        }
+        let now = now_us(origin);
+        match lockstep.poll(now) {
+            Action::SendFrame {
+                frame,
+                time_usec,
+                advance,
+            } => {
+                if end_frame.is_some_and(|end| frame > end) {
+                    info!("duration reached: t = {:.3} s", plant.time_s());
+                    break;
+                }
+                if advance {
+                    let cmd = if autopilot_armed { command } else { [0.0; 4] };
+                    for _ in 0..cli.substeps {
+                        plant.step(&cmd);
+                    }
+                }
+                if let Some(fault) = plant.fault() {
+                    if !plant_fault_reported {
+                        error!("plant stopped: {fault} (frames continue, state frozen)");
+                        plant_fault_reported = true;
+                    }
+                }
+                let readings = sensors.sample(plant.truth());
+                let frame_data = sensor_frame(time_usec, frame == 0, &readings);
+                datagram.clear();
+                datagram.extend_from_slice(encoder.encode(&frame_data));
+                socket.send(&datagram).await;
+                if frame == 0 {
+                    first_frame_wall = Some(Instant::now());
+                }
+            }
+            Action::Resend { .. } => {
+                socket.send(&datagram).await;
+            }
+            Action::Wait { until_us } => {
+                let deadline = origin + Duration::from_micros(until_us);
+                let deadline = deadline.min(Instant::now() + Duration::from_millis(100));
+                let mut heard = false;
+                socket
+                    .recv_until(deadline, spin, &mut |msg, _src| match msg {
+                        AutopilotMessage::Actuator(a) => {
+                            heard = true;
+                            match lockstep.on_reply(a.time_usec, now_us(origin)) {
+                                ReplyOutcome::Accepted | ReplyOutcome::AcceptedLate => {
+                                    command = a.rotor_command;
+                                    autopilot_armed = a.armed;
+                                }
+                                ReplyOutcome::Duplicate | ReplyOutcome::Unexpected => {}
+                            }
+                        }
+                        AutopilotMessage::Heartbeat { .. } => heard = true,
+                    })
+                    .await;
+                if heard {
+                    lockstep.on_autopilot_heard(now_us(origin));
+                }
+            }
+        }
+        let state = lockstep.state();
+        if state != reported_state {
+            match state {
+                LinkState::Running => {
+                    if let Some(peer) = socket.peer() {
+                        info!("autopilot at udp://{peer}: running");
+                    }
+                }
+                LinkState::AutopilotLost => warn!(
+                    "autopilot not responding, waiting (resending frame {} every 0.5 s)",
+                    lockstep.current_frame().unwrap_or(0)
+                ),
+                LinkState::WaitingForAutopilot => {}
+            }
+            reported_state = state;
+        }
+        let wall = Instant::now();
+        if wall >= next_stats {
+            next_stats = wall + Duration::from_secs(5);
+            debug!("{}", stats_line(&lockstep, &socket, &plant, first_frame_wall));
+        }
+        if wall >= next_yield {
+            // Let the runtime poll its drivers (Ctrl-C) even when replies never make us wait.
+            next_yield = wall + Duration::from_millis(50);
+            tokio::task::yield_now().await;
+        }
+    }
+    info!("{}", stats_line(&lockstep, &socket, &plant, first_frame_wall));
+    Ok(())
+}
+
+fn stats_line(
+    lockstep: &Lockstep,
+    socket: &SimSocket,
+    plant: &Plant,
+    first_frame_wall: Option<Instant>,
+) -> String {
+    let c = lockstep.counters();
+    let s = socket.counters();
+    let sim_s = plant.time_s();
+    let wall_s = first_frame_wall.map_or(0.0, |t| t.elapsed().as_secs_f64());
+    let rtf = if wall_s > 0.0 { sim_s / wall_s } else { 0.0 };
+    format!(
+        "counters: frames_sent={} resent={} accepted={} late_applied={} duplicates={} unexpected={} missed={} lost_events={} overruns={} datagrams_sent={} datagrams_received={} malformed={} send_errors={} sim_time_s={sim_s:.3} wall_s={wall_s:.3} real_time_factor={rtf:.1}",
+        c.frames_sent,
+        c.resent,
+        c.accepted,
+        c.late_applied,
+        c.duplicates,
+        c.unexpected,
+        c.missed,
+        c.lost_events,
+        c.overruns,
+        s.sent,
+        s.received,
+        s.malformed,
+        s.send_errors,
+    )
+}

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Runs every test of slung-sitl: formatting, lints, the Rust unit/integration tests
+# (reference vectors, physics, controllers, codecs, in-process closed loops) and the
+# end-to-end tests that start the real binaries and talk MAVLink over UDP, including the
+# pymavlink client tests. Installs what it needs itself (a Python venv in .venv).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+echo "== toolchain"
+cargo --version
+
+echo "== python venv for the pymavlink clients (tools/requirements.txt)"
+if [ ! -x .venv/bin/python ]; then
+  python3 -m venv .venv
+fi
+.venv/bin/pip install --quiet --disable-pip-version-check -r tools/requirements.txt
+export SLUNG_PYTHON="$PWD/.venv/bin/python"
+
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
+
+echo "== cargo clippy -D warnings"
+cargo clippy --workspace --all-targets -- -D warnings
+
+echo "== release binaries for the end-to-end tests"
+cargo build --release --workspace --bins
+export SLUNG_BIN_DIR="$PWD/target/release"
+
+echo "== cargo test (workspace)"
+cargo test --workspace --release -- --test-threads=2
