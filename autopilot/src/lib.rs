@@ -13,6 +13,7 @@ pub mod commander;
 pub mod control;
 pub mod estimation;
 pub mod frames;
+pub mod gcs;
 pub mod link;
 pub mod mission;
 pub mod navigator;

@@ -645,3 +645,130 @@ fn any_command_values_give_a_valid_result_without_panicking() {
         }
     }
 }
+
+#[test]
+fn full_flight_upload_arm_mission_return_land_and_auto_disarm() {
+    use autopilot::mission::{
+        mav_mission_type, MissionItem, MissionMsg, MissionProtocol, MissionProtocolParams,
+        MissionReply, PeerId,
+    };
+    use autopilot::navigator::{NavInputs, Navigator, NavigatorParams};
+    use autopilot::types::VehicleState;
+
+    // Given the commander, navigator and mission protocol wired as the shell wires them,
+    // a vehicle that tracks its reference perfectly, and a ground station heard every tick.
+    let origin = GeoOrigin::default();
+    let mut com = Commander::new(CommanderParams::default(), origin);
+    let mut nav = Navigator::new(NavigatorParams::default(), origin);
+    let mut proto = MissionProtocol::new(MissionProtocolParams::default());
+    let gcs = PeerId {
+        system: 245,
+        component: 190,
+        link: 0,
+    };
+    let (lat, lon) = origin.to_global_e7(15.0, -5.0);
+    let mk = |seq: u16, command: u16, x: i32, y: i32, z: f32| MissionItem {
+        seq,
+        frame: mav_frame::GLOBAL_RELATIVE_ALT_INT,
+        command,
+        current: u8::from(seq == 0),
+        autocontinue: 1,
+        param4: f32::NAN,
+        x,
+        y,
+        z,
+        mission_type: mav_mission_type::MISSION,
+        ..MissionItem::default()
+    };
+    let items = [
+        mk(0, mav_cmd::NAV_TAKEOFF, 0, 0, 4.0),
+        mk(1, mav_cmd::NAV_WAYPOINT, lat, lon, 4.0),
+        mk(2, mav_cmd::NAV_RETURN_TO_LAUNCH, 0, 0, 0.0),
+    ];
+    // When the mission is uploaded through the protocol.
+    let mut r = proto.on_message(
+        0.0,
+        gcs,
+        &MissionMsg::Count {
+            count: 3,
+            mission_type: mav_mission_type::MISSION,
+        },
+    );
+    while let Some(MissionReply::RequestInt { seq, .. }) = r.get(0).copied() {
+        r = proto.on_message(0.0, gcs, &MissionMsg::Item(items[usize::from(seq)]));
+    }
+    assert_eq!(proto.store().count(), 3);
+
+    let mut state = VehicleState::default();
+    let mut nav_status = NavStatus::default();
+    let mut reached = Vec::new();
+    let mut texts = Vec::new();
+    let mut armed_seen = false;
+    let mut t = 0.0;
+    let mut max_x: f64 = 0.0;
+    while t < 200.0 {
+        t += DT;
+        let ci = CommanderInputs {
+            state,
+            state_valid: true,
+            sim_link_alive: true,
+            gcs_last_seen_s: Some(t),
+            mission_count: proto.store().count(),
+            nav: nav_status,
+        };
+        let co = com.step(t, &ci);
+        texts.extend(co.status.iter().map(|s| s.as_str().to_string()));
+        let ni = NavInputs {
+            armed: co.armed,
+            landed: co.landed,
+            state,
+            home_m: co.home_m.unwrap_or(state.position_m),
+            offboard: com.offboard_setpoint().copied(),
+            request: co.nav_request,
+            speed: co.speed_request,
+        };
+        let no = nav.step(t, &ni, proto.store_mut());
+        nav_status = no.status;
+        if let Some(s) = no.item_reached {
+            reached.push(s);
+        }
+        let mut p = no.setpoint.position_m;
+        let mut v = no.setpoint.velocity_m_s;
+        if p[2] <= 0.0 {
+            p[2] = 0.0;
+            v[2] = v[2].max(0.0);
+        }
+        state.position_m = p;
+        state.velocity_m_s = v;
+        max_x = max_x.max(p[0]);
+        // At 1 s: arm, then start the mission the MAVSDK way (DO_SET_MODE AUTO.MISSION).
+        if (t - 1.0).abs() < DT / 2.0 {
+            let arm = Command::long(
+                mav_cmd::COMPONENT_ARM_DISARM,
+                [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            );
+            assert!(accepted(&com.handle_command(t, &arm)));
+            let (b, m, s) = FlightMode::Mission.pymavlink_set_mode_params();
+            let set = Command::long(
+                mav_cmd::DO_SET_MODE,
+                [f32::from(b), f32::from(m), f32::from(s), 0.0, 0.0, 0.0, 0.0],
+            );
+            assert!(accepted(&com.handle_command(t, &set)));
+        }
+        armed_seen |= co.armed;
+        if armed_seen && !co.armed {
+            break;
+        }
+    }
+    // Then every item was reached in order, the vehicle flew out and came home, landed
+    // and disarmed itself.
+    assert_eq!(reached, vec![0, 1, 2]);
+    assert!(max_x > 14.0, "{max_x}");
+    assert!(!com.armed(), "still armed at {t}");
+    assert!(state.position_m[0].hypot(state.position_m[1]) < 1.0);
+    assert!(
+        texts.iter().any(|s| s.contains("Landed: disarmed")),
+        "{texts:?}"
+    );
+    assert_eq!(com.mode(), FlightMode::Mission);
+}

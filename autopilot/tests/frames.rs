@@ -91,7 +91,11 @@ fn positive_paper_pitch_is_nose_down_and_tilts_thrust_north() {
     assert!((ned_euler_from_paper(e)[1] + 0.3).abs() < TOL);
     // ... and the thrust (FRD −z) rotated to NED points north and up (D < 0).
     let thrust_ned = mat_vec(quaternion_rotation(q), [0.0, 0.0, -1.0]);
-    assert!(close3(thrust_ned, [0.3f64.sin(), 0.0, -(0.3f64.cos())], TOL));
+    assert!(close3(
+        thrust_ned,
+        [0.3f64.sin(), 0.0, -(0.3f64.cos())],
+        TOL
+    ));
     // And in the paper frame thrust points to +x: consistent.
     let thrust_paper = mat_vec(paper_rotation(e), [0.0, 0.0, 1.0]);
     assert!(close3(paper_from_ned(thrust_ned), thrust_paper, TOL));

@@ -195,12 +195,20 @@ fn body_frd_velocity_is_rotated_to_the_inertial_frame() {
     let q = ned_quaternion_from_paper_euler([0.0, 0.0, std::f64::consts::FRAC_PI_2]);
     let qf = q.map(|c| c as f32);
     let mut dec = SensorDecoder::new();
-    dec.decode(&odometry(0, MavFrame::MAV_FRAME_BODY_FRD, [2.0, 0.0, 0.0], qf))
-        .unwrap();
+    dec.decode(&odometry(
+        0,
+        MavFrame::MAV_FRAME_BODY_FRD,
+        [2.0, 0.0, 0.0],
+        qf,
+    ))
+    .unwrap();
     let f = dec.decode(&hil_sensor(0, 0x3F)).unwrap().unwrap();
     let v = f.state.expect("state").velocity_m_s;
     // Then the paper velocity is +y (west) 2 m/s.
-    assert!((v[0]).abs() < 1e-6 && (v[1] - 2.0).abs() < 1e-6 && v[2].abs() < 1e-6, "{v:?}");
+    assert!(
+        (v[0]).abs() < 1e-6 && (v[1] - 2.0).abs() < 1e-6 && v[2].abs() < 1e-6,
+        "{v:?}"
+    );
 }
 
 // ---- golden encode ----
@@ -220,7 +228,10 @@ fn actuator_frame_encodes_to_the_pymavlink_golden() {
 #[test]
 fn heartbeat_encodes_to_the_pymavlink_golden() {
     let mut enc = ActuatorEncoder::new(8);
-    assert_eq!(enc.encode_heartbeat(false), hex(GOLDEN_HEARTBEAT).as_slice());
+    assert_eq!(
+        enc.encode_heartbeat(false),
+        hex(GOLDEN_HEARTBEAT).as_slice()
+    );
 }
 
 #[test]
@@ -235,11 +246,9 @@ fn non_finite_or_out_of_range_commands_never_reach_the_wire() {
         })
         .to_vec();
     let payload = &bytes[10..10 + bytes[1] as usize];
-    let Ok(MavMessage::HIL_ACTUATOR_CONTROLS(m)) = <MavMessage as mavlink::Message>::parse(
-        mavlink::MavlinkVersion::V2,
-        93,
-        payload,
-    ) else {
+    let Ok(MavMessage::HIL_ACTUATOR_CONTROLS(m)) =
+        <MavMessage as mavlink::Message>::parse(mavlink::MavlinkVersion::V2, 93, payload)
+    else {
         panic!("does not decode");
     };
     assert_eq!(&m.controls[..4], &[0.0, 1.0, 0.0, 0.0]);
@@ -250,7 +259,12 @@ fn non_finite_or_out_of_range_commands_never_reach_the_wire() {
 #[test]
 fn values_that_are_not_finite_are_rejected() {
     let mut dec = SensorDecoder::new();
-    let nan_q = odometry(0, MavFrame::MAV_FRAME_LOCAL_NED, [0.0; 3], [f32::NAN, 0.0, 0.0, 0.0]);
+    let nan_q = odometry(
+        0,
+        MavFrame::MAV_FRAME_LOCAL_NED,
+        [0.0; 3],
+        [f32::NAN, 0.0, 0.0, 0.0],
+    );
     assert_eq!(
         dec.decode(&nan_q),
         Err(HilDecodeError::NonFinite { msg_id: 331 })
@@ -317,7 +331,10 @@ fn unsupported_frames_names_and_ids_are_rejected() {
         dec.decode(&other_name),
         Err(HilDecodeError::UnexpectedMessage(250))
     );
-    let status = encode(sim_header(0), &MavMessage::SYS_STATUS(SYS_STATUS_DATA::default()));
+    let status = encode(
+        sim_header(0),
+        &MavMessage::SYS_STATUS(SYS_STATUS_DATA::default()),
+    );
     assert_eq!(
         dec.decode(&status),
         Err(HilDecodeError::UnexpectedMessage(1))

@@ -62,5 +62,8 @@ fn forward_jumps_step_once_and_count_the_lost_frames() {
     assert_eq!(s.on_frame(5 * P, false), FrameAction::Step { skipped: 0 });
     assert_eq!(s.counters().skipped, 3);
     // A frame not on the period grid still steps (time is what it is).
-    assert_eq!(s.on_frame(5 * P + 10, false), FrameAction::Step { skipped: 0 });
+    assert_eq!(
+        s.on_frame(5 * P + 10, false),
+        FrameAction::Step { skipped: 0 }
+    );
 }

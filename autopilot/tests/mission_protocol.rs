@@ -117,6 +117,9 @@ fn upload_then_download_round_trip_with_both_request_flavours() {
     assert_eq!(seen, vec![0, 1, 2, 3, 4, 5]);
     assert_eq!(acks(&r), vec![res::ACCEPTED]);
     assert!(replies(&r).contains(&MissionReply::Current { seq: 0, total: 6 }));
+    // The plan id the shell puts in MISSION_ACK / MISSION_COUNT / MISSION_CURRENT.
+    let id = p.store().opaque_id();
+    assert_ne!(id, 0);
     assert_eq!(p.store().count(), 6);
     assert_eq!(p.store().generation(), 1);
 
@@ -209,10 +212,39 @@ fn assert_store_untouched(broken: impl FnOnce(&mut MissionProtocol, &mut f64)) {
 }
 
 #[test]
-fn out_of_sequence_item_is_refused_and_store_kept() {
+fn one_out_of_sequence_item_is_re_requested_and_the_upload_recovers() {
+    // Given an upload of 4 items with item 0 received.
+    let mut p = MissionProtocol::new(MissionProtocolParams::default());
+    let new = mission(4);
+    p.on_message(
+        0.0,
+        GCS,
+        &MissionMsg::Count {
+            count: 4,
+            mission_type: mtype::MISSION,
+        },
+    );
+    p.on_message(0.0, GCS, &MissionMsg::Item(new[0]));
+    // When item 3 arrives while item 1 is expected: Then it is dropped, 1 re-requested.
+    let r = p.on_message(0.01, GCS, &MissionMsg::Item(new[3]));
+    assert_eq!(requested(&r), Some(1));
+    assert!(acks(&r).is_empty());
+    assert_eq!(p.store().count(), 0);
+    // And the upload completes normally afterwards.
+    for it in &new[1..] {
+        let r = p.on_message(0.02, GCS, &MissionMsg::Item(*it));
+        if it.seq == 3 {
+            assert_eq!(acks(&r), vec![res::ACCEPTED]);
+        }
+    }
+    assert_eq!(p.store().count(), 4);
+}
+
+#[test]
+fn persistent_out_of_sequence_items_are_refused_and_store_kept() {
     assert_store_untouched(|p, t| {
         let new = mission(5);
-        let r = p.on_message(
+        p.on_message(
             *t,
             GCS,
             &MissionMsg::Count {
@@ -220,11 +252,23 @@ fn out_of_sequence_item_is_refused_and_store_kept() {
                 mission_type: mtype::MISSION,
             },
         );
-        assert_eq!(requested(&r), Some(0));
         p.on_message(*t, GCS, &MissionMsg::Item(new[0]));
-        // When item 3 arrives while item 1 is expected: Then INVALID_SEQUENCE.
-        let r = p.on_message(*t, GCS, &MissionMsg::Item(new[3]));
-        assert_eq!(acks(&r), vec![res::INVALID_SEQUENCE]);
+        // When the client keeps sending item 3 instead of 1: Then after MIS_RETRIES (5)
+        // re-requests the upload is refused with INVALID_SEQUENCE.
+        let mut rerequests = 0;
+        let mut refused = false;
+        for _ in 0..10 {
+            let r = p.on_message(*t, GCS, &MissionMsg::Item(new[3]));
+            if requested(&r) == Some(1) {
+                rerequests += 1;
+            }
+            if acks(&r) == vec![res::INVALID_SEQUENCE] {
+                refused = true;
+                break;
+            }
+        }
+        assert_eq!(rerequests, 5);
+        assert!(refused);
     });
 }
 
@@ -241,7 +285,7 @@ fn timeout_resends_requests_then_cancels_and_store_kept() {
             },
         );
         p.on_message(*t, GCS, &MissionMsg::Item(new[0]));
-        // When the client goes silent: Then item 1 is re-requested every 250 ms, 8 times,
+        // When the client goes silent: Then item 1 is re-requested every 250 ms, 5 times,
         // then the upload is cancelled with OPERATION_CANCELLED.
         let mut resent = 0;
         let mut cancelled = false;
@@ -257,7 +301,7 @@ fn timeout_resends_requests_then_cancels_and_store_kept() {
                 break;
             }
         }
-        assert_eq!(resent, 8);
+        assert_eq!(resent, 5);
         assert!(cancelled);
     });
 }
@@ -311,9 +355,11 @@ fn fence_and_rally_are_unsupported_and_store_kept() {
     });
 }
 
+type Spoil = fn(&mut MissionItem);
+
 #[test]
 fn unflyable_items_get_their_result_and_store_kept() {
-    let cases: [(fn(&mut MissionItem), u8); 6] = [
+    let cases: [(Spoil, u8); 6] = [
         (|i| i.frame = mav_frame::LOCAL_NED, res::UNSUPPORTED_FRAME),
         (|i| i.command = mav_cmd::DO_JUMP, res::UNSUPPORTED),
         (|i| i.x = 950_000_000, res::INVALID_PARAM5_X),

@@ -310,9 +310,88 @@ fn residual_swing_after_a_leg_is_small_for_the_slung_load() {
     // Then the pendulum's swing stayed below 7° and the residual swing is under 1°.
     let residual = sim.swing_amplitude().to_degrees();
     let peak = sim.max_swing.to_degrees();
-    println!("slung pendulum: peak swing {peak:.2}°, residual {residual:.3}°");
+    // A trapezoidal profile with the same limits (acceleration steps of 1 m/s² for 3 s,
+    // cruise, −1 m/s² for 3 s) leaves the pendulum swinging much more.
+    let l = G / OMEGA / OMEGA;
+    let (mut phi, mut rate) = (0.0f64, 0.0f64);
+    let mut t = 0.0;
+    while t < 16.0 {
+        let a = if t < 3.0 {
+            1.0
+        } else if (10.0..13.0).contains(&t) {
+            -1.0
+        } else {
+            0.0
+        };
+        rate += (-OMEGA * OMEGA * phi - a / l) * DT;
+        phi += rate * DT;
+        t += DT;
+    }
+    let trapezoid = (phi * phi + (rate / OMEGA).powi(2)).sqrt().to_degrees();
+    println!(
+        "slung pendulum: peak swing {peak:.2}°, residual {residual:.3}° \
+         (trapezoid at the same limits: residual {trapezoid:.2}°)"
+    );
     assert!(peak < 7.0, "peak {peak}");
     assert!(residual < 1.0, "residual {residual}");
+    assert!(residual < trapezoid / 5.0, "{residual} vs {trapezoid}");
+}
+
+#[test]
+fn set_current_and_a_new_upload_redirect_a_running_mission() {
+    // Given a mission of three far-apart waypoints, flying toward item 0.
+    let items = [
+        item(0, mav_cmd::NAV_WAYPOINT, 10.0, 0.0, 5.0),
+        item(1, mav_cmd::NAV_WAYPOINT, 10.0, 10.0, 5.0),
+        item(2, mav_cmd::NAV_WAYPOINT, 0.0, 10.0, 5.0),
+    ];
+    let mut sim = Sim::new(&items);
+    sim.inp.state.position_m = [0.0, 0.0, 5.0];
+    sim.inp.landed = false;
+    sim.step(Some(NavRequest::Mission { start_seq: None }));
+    sim.run_until(3.0, |_| false);
+    // When a ground station sets item 2 as current (MISSION_SET_CURRENT).
+    assert!(sim.store.set_current(2));
+    // Then the navigator brakes smoothly and flies to item 2 without reaching 0 or 1.
+    assert!(sim.run_until(60.0, |o| o.item_reached.is_some()));
+    assert_eq!(sim.reached.iter().map(|r| r.0).collect::<Vec<_>>(), vec![2]);
+    let p = sim.inp.state.position_m;
+    assert!(
+        (p[0] - 0.0).abs() < 1.0 && (p[1] - 10.0).abs() < 1.0,
+        "{p:?}"
+    );
+    sim.assert_smooth(3.0);
+    // When a new one-item mission is stored while flying: Then it restarts at its item 0.
+    let mut last = item(0, mav_cmd::NAV_LOITER_UNLIM, 5.0, 5.0, 6.0);
+    last.autocontinue = 0;
+    sim.store.load(&[last]).unwrap();
+    assert!(sim.run_until(60.0, |o| o.item_reached.is_some()));
+    assert_eq!(sim.reached.last().map(|r| r.0), Some(0));
+    // An unlimited loiter never completes.
+    assert!(!sim.run_until(30.0, |o| o.status.mission_complete));
+    assert_eq!(
+        sim.prev.unwrap().status.mission_state,
+        mission_state::ACTIVE
+    );
+}
+
+#[test]
+fn autocontinue_zero_pauses_after_the_item() {
+    let mut first = item(0, mav_cmd::NAV_WAYPOINT, 5.0, 0.0, 5.0);
+    first.autocontinue = 0;
+    let items = [first, item(1, mav_cmd::NAV_WAYPOINT, 10.0, 0.0, 5.0)];
+    let mut sim = Sim::new(&items);
+    sim.inp.state.position_m = [0.0, 0.0, 5.0];
+    sim.inp.landed = false;
+    sim.step(Some(NavRequest::Mission { start_seq: None }));
+    assert!(sim.run_until(30.0, |o| o.item_reached == Some(0)));
+    // Then the mission waits at item 0 (PAUSED) and item 1 is never started.
+    assert!(!sim.run_until(20.0, |o| o.current_changed.is_some()));
+    assert_eq!(
+        sim.prev.unwrap().status.mission_state,
+        mission_state::PAUSED
+    );
+    assert!((sim.inp.state.position_m[0] - 5.0).abs() < 0.02); // 1e-7° ≈ 1 cm
 }
 
 #[test]
@@ -350,14 +429,14 @@ fn takeoff_hold_reposition_and_return_tasks() {
     sim.step(Some(NavRequest::Return));
     let mut z_max: f64 = 0.0;
     let mut landing_seen = false;
-    assert!(
-        sim.run_until(120.0, |o| {
-            z_max = z_max.max(o.setpoint.position_m[2]);
-            landing_seen |= o.status.landing;
-            false
-        }) || true
-    );
-    assert!(landing_seen);
+    // Touchdown: the landing reference sits NAV_LAND_LEAD (0.5 m) under the grounded vehicle.
+    let touched_down = sim.run_until(120.0, |o| {
+        z_max = z_max.max(o.setpoint.position_m[2]);
+        landing_seen |= o.status.landing;
+        o.status.landing && o.setpoint.position_m[2] <= -0.499
+    });
+    assert!(touched_down && landing_seen);
+    sim.run_until(1.0, |_| false);
     assert!((z_max - 10.0).abs() < 0.01, "{z_max}");
     assert!(sim.inp.landed);
     let p = sim.inp.state.position_m;

@@ -34,6 +34,71 @@ fn fly(scn: &Scenario, rate_hz: f64) -> usize {
     trace.len()
 }
 
+/// Wall time per call of `f`, best of 5 rounds of `n` calls, s.
+fn per_call(n: usize, mut f: impl FnMut(usize)) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let t0 = Instant::now();
+        for i in 0..n {
+            f(i);
+        }
+        best = best.min(t0.elapsed().as_secs_f64() / n as f64);
+    }
+    best
+}
+
+/// Where a 1 kHz tick's time goes: the plant step, the sensor sample and the control tick
+/// measured alone on a hovering vehicle (printed in ns per call).
+fn components(scn: &Scenario) {
+    use autopilot::params::ParamRegistry;
+    use autopilot::scheduler::{ControlInput, FlightControl};
+    use autopilot::types::{PositionSetpoint, VehicleState};
+    use sim_bridge::plant::Plant;
+
+    let n = 20_000;
+    let cfg = &scn.plant.config;
+    let mut plant = Plant::new(cfg, Model::Full.kind(), &scn.plant.initial).expect("plant");
+    let hover = [(1.7 * 9.81 / 4.0) / cfg.rotor.thrust_max_n; 4];
+    let t_plant = per_call(n, |_| plant.step(std::hint::black_box(&hover)));
+
+    let mut sensors = cfg.sensor_suite();
+    let mut truth = *plant.truth();
+    let t_sensors = per_call(n, |i| {
+        truth.time_s = i as f64 * 1e-3;
+        std::hint::black_box(sensors.sample(&truth));
+    });
+
+    let mut reg = ParamRegistry::new();
+    reg.set("SCHED_RATE_HZ", 1000.0).expect("rate");
+    let mut fc = FlightControl::new(&reg.control_config()).expect("control");
+    let state = VehicleState {
+        position_m: [0.0, 0.0, 10.0],
+        ..Default::default()
+    };
+    let sp = PositionSetpoint {
+        position_m: [0.0, 0.0, 10.0],
+        ..Default::default()
+    };
+    let mut k = 0u64;
+    let t_control = per_call(n, |_| {
+        k += 1;
+        let input = ControlInput {
+            time_s: k as f64 * 1e-3,
+            state,
+            swing: None,
+            setpoint: sp,
+        };
+        std::hint::black_box(fc.tick(&input));
+    });
+    println!(
+        "per call (best of 5 × {n}): plant step (full model, RK4) {:.0} ns, sensor sample {:.0} ns, \
+         control tick {:.0} ns",
+        t_plant * 1e9,
+        t_sensors * 1e9,
+        t_control * 1e9
+    );
+}
+
 fn main() {
     let scn = Scenario::find_and_load("case1").expect("case1 scenario");
     let mut c = Criterion::default()
@@ -41,7 +106,10 @@ fn main() {
         .sample_size(10)
         .measurement_time(Duration::from_secs(10));
     let mut g = c.benchmark_group("closed_loop_full");
-    for (label, rate) in [("250Hz_ctrl_4_substeps", 250.0), ("1kHz_ctrl_1kHz_phys", 1000.0)] {
+    for (label, rate) in [
+        ("250Hz_ctrl_4_substeps", 250.0),
+        ("1kHz_ctrl_1kHz_phys", 1000.0),
+    ] {
         g.throughput(Throughput::Elements((SIM_SECONDS * rate) as u64));
         g.bench_function(label, |b| {
             b.iter_batched(
@@ -57,6 +125,8 @@ fn main() {
     }
     g.finish();
     c.final_summary();
+
+    components(&scn);
 
     // The headline figure, measured directly over a few repetitions (best of 5).
     for rate in [250.0, 1000.0] {

@@ -18,6 +18,13 @@
 //! loop except the trace `Vec`, reserved for the whole run up front.
 //! The vehicle starts as the scenario's `[initial]` says; for airborne starts the flight
 //! control is simply ticked from t = 0 (armed and flying, as in the paper's cases).
+//!
+//! Autopilot parameters: registry defaults, then the scenario's `[params]`, then
+//! `CTRL_OUTER` from the controller choice and `SCHED_RATE_HZ` from the control rate (these
+//! two are refused in `[params]`, so a run has one source for each). Sensor noise: the
+//! global switch `sensors.noise_enabled` follows `--noise` / `[scenario] noise`.
+//! If the plant faults (singular state) or its state goes non-finite, the run stops there
+//! ([`RunOutput::stopped_at_s`]) and windows it does not cover get `null` settle times.
 
 use autopilot::params::ParamRegistry;
 use autopilot::profile::SetpointProfile;
@@ -112,6 +119,8 @@ pub struct RunOutput {
     /// Simulation time at which the plant could not continue (non-finite state or a
     /// singular configuration), if it happened; the trace stops there.
     pub stopped_at_s: Option<f64>,
+    /// Every autopilot parameter of the run (MAVLink name, value), in index order.
+    pub params: Vec<(String, f64)>,
 }
 
 /// The stepped closed loop.
@@ -126,6 +135,7 @@ pub struct Runner {
     tick: u64,
     last_state: VehicleState,
     stopped_at_s: Option<f64>,
+    params: Vec<(String, f64)>,
 }
 
 /// The autopilot parameter registry for a run: defaults, then `[params]`, then the
@@ -189,6 +199,8 @@ impl Runner {
             return Err(RunError::Duration(duration_s));
         }
 
+        // The registry first: it refuses a rate outside SCHED_RATE_HZ's range or not whole.
+        let reg = registry_for(scn, controller, rate_hz)?;
         let mut cfg: PlantConfig = scn.plant.config.clone();
         let noise = opt.noise.unwrap_or(scn.meta.noise);
         cfg.sensors.noise_enabled = noise;
@@ -206,13 +218,11 @@ impl Runner {
             reason: e.to_string(),
         })?;
 
-        let reg = registry_for(scn, controller, rate_hz)?;
-        let control =
-            FlightControl::new(&reg.control_config()).map_err(|e| RunError::Param {
-                origin: scn.origin.clone(),
-                name: "(control configuration)".into(),
-                reason: e.to_string(),
-            })?;
+        let control = FlightControl::new(&reg.control_config()).map_err(|e| RunError::Param {
+            origin: scn.origin.clone(),
+            name: "(control configuration)".into(),
+            reason: e.to_string(),
+        })?;
 
         let plant =
             Plant::new(&cfg, model.kind(), &scn.plant.initial).map_err(|e| RunError::Plant {
@@ -241,6 +251,10 @@ impl Runner {
             tick: 0,
             last_state: VehicleState::default(),
             stopped_at_s: None,
+            params: reg
+                .iter()
+                .map(|(_, def, v)| (def.name.to_string(), v))
+                .collect(),
         })
     }
 
@@ -265,9 +279,9 @@ impl Runner {
         if self.finished() {
             return None;
         }
-        let truth = *self.plant.truth();
+        let truth = self.plant.truth();
         let t = truth.time_s;
-        let readings = self.sensors.sample(&truth);
+        let readings = self.sensors.sample(truth);
         if let Some(s) = readings.state {
             self.last_state = VehicleState {
                 position_m: s.position_m,
@@ -330,6 +344,11 @@ impl Runner {
         }
     }
 
+    /// Every autopilot parameter of the run (MAVLink name, value), in index order.
+    pub fn params(&self) -> &[(String, f64)] {
+        &self.params
+    }
+
     /// g used by the metrics, m/s² (the plant's).
     pub fn gravity_m_s2(&self) -> f64 {
         self.gravity_m_s2
@@ -377,5 +396,6 @@ pub fn run(scn: &Scenario, opt: &RunOptions) -> Result<RunOutput, RunError> {
         trace,
         metrics,
         stopped_at_s: runner.stopped_at_s(),
+        params: runner.params().to_vec(),
     })
 }

@@ -2,7 +2,8 @@
 //!
 //! `mission run <scenario> [--controller adrc|pbc] [--model full|longitudinal] [--rate HZ]
 //! [--out DIR] [--noise]` flies a scenario in-process (plant + sensors + flight control, no
-//! sockets) and writes `DIR/trace.csv` and `DIR/metrics.json` (default DIR
+//! sockets) and writes `DIR/trace.csv`, `DIR/metrics.json` and `DIR/params.json` (every
+//! autopilot parameter flown, `{NAME: value}`) (default DIR
 //! `out/<scenario>-<controller>-<model>`, relative to the current directory), then prints a
 //! summary table.
 //!
@@ -23,7 +24,11 @@ use mission::inprocess::{self, RunOptions, RunOutput};
 use mission::scenario::{Controller, Model, Scenario};
 
 #[derive(Debug, Parser)]
-#[command(name = "mission", version, about = "Fly slung-load scenarios and compute metrics")]
+#[command(
+    name = "mission",
+    version,
+    about = "Fly slung-load scenarios and compute metrics"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -111,7 +116,15 @@ fn write_outputs(dir: &std::path::Path, o: &RunOutput) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
     mission::trace::write_csv_file(&dir.join("trace.csv"), &o.trace)?;
     let json = serde_json::to_string_pretty(&o.metrics).map_err(std::io::Error::other)?;
-    std::fs::write(dir.join("metrics.json"), json + "\n")
+    std::fs::write(dir.join("metrics.json"), json + "\n")?;
+    // The autopilot parameters flown, {NAME: value}, for the report.
+    let params: serde_json::Map<String, serde_json::Value> = o
+        .params
+        .iter()
+        .map(|(k, v)| (k.clone(), serde_json::json!(v)))
+        .collect();
+    let json = serde_json::to_string_pretty(&params).map_err(std::io::Error::other)?;
+    std::fs::write(dir.join("params.json"), json + "\n")
 }
 
 fn fmt(v: Option<f64>, digits: usize) -> String {
@@ -165,8 +178,9 @@ fn print_summary(dir: &std::path::Path, o: &RunOutput) {
         );
     }
     println!(
-        "wrote {} and {}",
+        "wrote {}, {} and {}",
         dir.join("trace.csv").display(),
-        dir.join("metrics.json").display()
+        dir.join("metrics.json").display(),
+        dir.join("params.json").display()
     );
 }

@@ -339,7 +339,10 @@ mod tests {
         assert!((rms(&v).unwrap() - a / 2f64.sqrt()).abs() < 1e-4);
         assert!(mean(&v).unwrap().abs() < 1e-4);
         let iae = integral_abs(&t, &v).unwrap();
-        assert!((iae - 10.0 * 2.0 * a / std::f64::consts::PI).abs() < 1e-4, "{iae}");
+        assert!(
+            (iae - 10.0 * 2.0 * a / std::f64::consts::PI).abs() < 1e-4,
+            "{iae}"
+        );
         assert_eq!(peak_abs(&[]), None);
         assert_eq!(rms(&[1.0, f64::INFINITY]), None);
     }

@@ -135,7 +135,9 @@ struct MissionView {
 }
 
 /// The top-level tables a scenario may have.
-pub const TABLES: [&str; 6] = ["scenario", "initial", "plant", "setpoint", "params", "metrics"];
+pub const TABLES: [&str; 6] = [
+    "scenario", "initial", "plant", "setpoint", "params", "metrics",
+];
 
 /// A scenario file that cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -214,7 +216,10 @@ impl Scenario {
         if let Some(k) = top.keys().find(|k| !TABLES.contains(&k.as_str())) {
             return Err(invalid(
                 k.clone(),
-                format!("unknown top-level key; expected one of {}", TABLES.join(", ")),
+                format!(
+                    "unknown top-level key; expected one of {}",
+                    TABLES.join(", ")
+                ),
             ));
         }
         let view: MissionView = toml::from_str(text).map_err(parse)?;
@@ -356,7 +361,10 @@ pub fn scenario_dirs() -> Vec<PathBuf> {
 /// `N.toml` in [`scenario_dirs`].
 pub fn resolve(arg: &str) -> Result<PathBuf, ScenarioError> {
     let p = Path::new(arg);
-    if p.is_file() || arg.contains(std::path::MAIN_SEPARATOR) || arg.contains('/') || arg.ends_with(".toml")
+    if p.is_file()
+        || arg.contains(std::path::MAIN_SEPARATOR)
+        || arg.contains('/')
+        || arg.ends_with(".toml")
     {
         return Ok(p.to_path_buf());
     }

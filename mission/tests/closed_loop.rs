@@ -44,7 +44,10 @@ fn assert_settles(case: &str, controller: Controller) {
     let scn = scenario(case);
     for model in [Model::Full, Model::Longitudinal] {
         let o = fly(&scn, controller, model, 250.0);
-        assert_eq!(o.stopped_at_s, None, "{case} {controller:?} {model:?} stopped");
+        assert_eq!(
+            o.stopped_at_s, None,
+            "{case} {controller:?} {model:?} stopped"
+        );
         assert_eq!(o.trace.len() as u64, o.spec.ticks);
         for w in &scn.windows {
             let (swing, err) = worst_in(&o.trace, w.end_s - 10.0, w.end_s);
@@ -284,7 +287,19 @@ fn control_rate_must_divide_the_physics_rate() {
         ..Default::default()
     };
     let e = inprocess::run(&scn, &opt).unwrap_err().to_string();
-    assert!(e.contains("not an integer multiple") && e.contains("300"), "{e}");
+    assert!(
+        e.contains("not an integer multiple") && e.contains("300"),
+        "{e}"
+    );
+    // A rate outside SCHED_RATE_HZ's range is refused by the parameter registry.
+    for bad in [0.0, -250.0, f64::NAN, 250.5] {
+        let opt = RunOptions {
+            rate_hz: Some(bad),
+            ..Default::default()
+        };
+        let e = inprocess::run(&scn, &opt).unwrap_err().to_string();
+        assert!(e.contains("SCHED_RATE_HZ"), "{bad}: {e}");
+    }
     // 500 Hz divides 1 kHz: 2 substeps.
     let opt = RunOptions {
         rate_hz: Some(500.0),

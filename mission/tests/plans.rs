@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use mission::plan::{
-    qgc_plan, wpl, GeoPoint, Plan, PlanError, PlanFormat, PlanItem, MAV_CMD_NAV_LAND,
-    MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    qgc_plan, wpl, GeoPoint, Plan, PlanError, PlanFormat, PlanItem, MAV_CMD_DO_JUMP,
+    MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL_RELATIVE_ALT,
 };
 
 fn data(name: &str) -> PathBuf {
@@ -33,7 +33,7 @@ fn qgc_written_plan_parses() {
     // Given a plan as QGroundControl 4.x saves it (extra keys, null yaw, fence, rally)
     let p = Plan::read_file(&data("qgc_written.plan")).unwrap();
     // Then items, params, home, fence and rally points are read
-    assert_eq!(p.items.len(), 4);
+    assert_eq!(p.items.len(), 5);
     assert_eq!(p.items[0].command, MAV_CMD_NAV_TAKEOFF);
     assert_eq!(p.items[0].frame, MAV_FRAME_GLOBAL_RELATIVE_ALT);
     assert!(p.items[0].param4.is_nan(), "null param → NaN");
@@ -43,7 +43,10 @@ fn qgc_written_plan_parses() {
     assert_eq!(p.items[1].z_m, 15.0);
     assert_eq!(p.items[2].command, 178);
     assert_eq!(p.items[2].param2, 3.5);
-    assert_eq!(p.items[3].command, MAV_CMD_NAV_LAND);
+    // DO_JUMP to doJumpId 2 = the item at index 1
+    assert_eq!(p.items[3].command, MAV_CMD_DO_JUMP);
+    assert_eq!((p.items[3].param1, p.items[3].param2), (1.0, 1.0));
+    assert_eq!(p.items[4].command, MAV_CMD_NAV_LAND);
     assert!(p.items.iter().all(|i| i.autocontinue && !i.current));
     assert_eq!(
         p.home,
@@ -86,6 +89,10 @@ fn plan_round_trip_is_stable_and_byte_identical_for_our_files() {
     assert!(v["mission"]["items"][0]["params"][3].is_null());
     assert_eq!(v["mission"]["items"][1]["params"][0], 2.5);
     assert_eq!(v["mission"]["items"][3]["doJumpId"], 4);
+    assert_eq!(
+        v["mission"]["items"][3]["params"][0], 2,
+        "DO_JUMP names its target's doJumpId"
+    );
     assert_eq!(v["mission"]["plannedHomePosition"][2], 487.989);
 }
 
@@ -98,6 +105,11 @@ fn f32_params_are_written_by_their_shortest_decimal() {
             z_m: 12.3,
             ..PlanItem::global_rel(MAV_CMD_NAV_WAYPOINT, 47.5, 8.5, 12.3)
         }],
+        home: Some(GeoPoint {
+            lat_deg: 47.5,
+            lon_deg: 8.5,
+            alt_m: 400.0,
+        }),
         ..Plan::default()
     };
     let s = qgc_plan::to_string(&p).unwrap();
@@ -151,6 +163,11 @@ fn broken_plan_files_name_the_field() {
         ),
         ("non_finite.plan", "line 74", "number out of range"),
         ("truncated.plan", "syntax error", "line"),
+        (
+            "bad_jump.plan",
+            "`mission.items[3].params[0]`",
+            "doJumpId 9",
+        ),
     ];
     for (file, field, detail) in cases {
         let e = err_of(file);
@@ -210,6 +227,28 @@ fn writers_refuse_invalid_plans() {
         .unwrap_err()
         .to_string()
         .contains("param3"));
+    p.items[0].param3 = 0.0;
+    // QGroundControl cannot load a .plan without plannedHomePosition
+    let e = qgc_plan::to_string(&p).unwrap_err();
+    assert!(
+        matches!(e, PlanError::Invalid { ref what, .. } if what == "home"),
+        "{e}"
+    );
+    assert!(
+        wpl::to_string(&p).is_ok(),
+        "WPL writes an all-zero home row"
+    );
+    // A DO_JUMP must target an item
+    p.items.push(PlanItem {
+        command: MAV_CMD_DO_JUMP,
+        frame: 2,
+        param1: 5.0,
+        ..PlanItem::default()
+    });
+    assert!(wpl::to_string(&p)
+        .unwrap_err()
+        .to_string()
+        .contains("DO_JUMP target 5"));
 }
 
 // ---------------------------------------------------------------- WPL
@@ -227,7 +266,7 @@ fn mavwp_written_file_parses_with_row0_as_home() {
             alt_m: 488.0
         })
     );
-    assert_eq!(p.items.len(), 4);
+    assert_eq!(p.items.len(), 5);
     assert_eq!(p.items[0].command, MAV_CMD_NAV_TAKEOFF);
     assert!(
         p.items[0].param4.is_nan(),
@@ -236,7 +275,10 @@ fn mavwp_written_file_parses_with_row0_as_home() {
     assert_eq!(p.items[1].param1, 3.0);
     assert_eq!(p.items[2].param1, 0.15);
     assert_eq!(p.items[2].y_lon_deg, 8.545859);
-    assert_eq!(p.items[3].command, MAV_CMD_NAV_LAND);
+    // DO_JUMP to row 2 = item index 1
+    assert_eq!(p.items[3].command, MAV_CMD_DO_JUMP);
+    assert_eq!(p.items[3].param1, 1.0);
+    assert_eq!(p.items[4].command, MAV_CMD_NAV_LAND);
     assert!(p.items.iter().all(|i| !i.current));
 }
 
@@ -260,6 +302,8 @@ fn wpl_round_trip_is_stable_and_byte_identical_for_our_files() {
         assert_eq!(f.len(), 12);
         assert_eq!(f[0], (i + 1).to_string());
     }
+    // The DO_JUMP row names the target's row again
+    assert!(lines[5].starts_with("4\t0\t2\t177\t2\t1\t"), "{}", lines[5]);
 }
 
 #[test]
@@ -267,6 +311,13 @@ fn plan_without_home_round_trips_through_wpl() {
     let p = Plan {
         items: vec![
             PlanItem::global_rel(MAV_CMD_NAV_TAKEOFF, 47.3, 8.5, 12.0),
+            PlanItem {
+                command: MAV_CMD_DO_JUMP,
+                frame: 2,
+                param1: 0.0,
+                param2: 2.0,
+                ..PlanItem::default()
+            },
             PlanItem::global_rel(MAV_CMD_NAV_LAND, 47.3, 8.5, 0.0),
         ],
         ..Plan::default()
@@ -306,6 +357,7 @@ fn broken_wpl_files_name_the_line() {
         ("non_finite.waypoints", "line 3", "z/altitude is not finite"),
         ("bad_flag.waypoints", "line 3", "CURRENT_WP"),
         ("bad_command.waypoints", "line 3", "COMMAND"),
+        ("bad_jump.waypoints", "line 8", "DO_JUMP target row 0"),
     ];
     for (file, line, detail) in cases {
         let e = err_of(file);
@@ -412,6 +464,23 @@ fn shipped_plans_are_sane_slung_load_missions() {
             n.hypot(e) < 0.5,
             "{name} lands {n:.2} m N, {e:.2} m E of home"
         );
+    }
+}
+
+#[test]
+fn shipped_waypoints_files_match_their_plans() {
+    // The .waypoints copies (for MAVProxy `wp load`) carry the same mission as the .plan files
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("plans");
+    for name in ["square_survey", "delivery_lower"] {
+        let plan = Plan::read_file(&dir.join(format!("{name}.plan"))).unwrap();
+        let txt = std::fs::read_to_string(dir.join(format!("{name}.waypoints"))).unwrap();
+        assert_eq!(
+            wpl::to_string(&plan).unwrap(),
+            txt,
+            "{name}.waypoints is stale"
+        );
+        let w = wpl::from_str(&txt).unwrap();
+        assert_eq!((w.items, w.home), (plan.items, plan.home));
     }
 }
 

@@ -189,6 +189,10 @@ fn comparison_report_has_every_plot_table_and_label() {
             "metrics row {row}"
         );
     }
+    // Rows keep metrics.json's field order (settle times before the peak), not alphabetical
+    let pos = |row: &str| html.find(&format!("<td>{row}</td>")).unwrap();
+    assert!(pos("all · swing_settle_2deg_s") < pos("all · swing_peak_deg"));
+    assert!(pos("controller") < pos("all · swing_settle_2deg_s"));
     let td_row = html
         .lines()
         .find(|l| l.starts_with("<tr><td>step · td_z_final</td>"))
@@ -323,6 +327,22 @@ fn different_setpoints_are_drawn_per_run() {
     let b = RunData::from_texts("b", "time_s,x_m,x_sp_m\n0,0,2\n1,2,2\n", "{}", None).unwrap();
     let html = report::render_html(&[a, b]).unwrap();
     assert!(html.contains("\na: x setpoint\n") && html.contains("\nb: x setpoint\n"));
+}
+
+#[test]
+fn plots_can_be_written_as_standalone_svg_files() {
+    let root = tmp("svgs");
+    write_run(&root.join("adrc"), "adrc", 0.8);
+    let run = RunData::load(&root.join("adrc")).unwrap();
+    let paths = report::write_svg_files(&[run], &root).unwrap();
+    assert_eq!(paths.len(), plots::expected_ids(1).len());
+    let svg = std::fs::read_to_string(root.join("x_position.svg")).unwrap();
+    assert!(
+        svg.starts_with("<svg id=\"plot-x_position\"")
+            && svg.contains("xmlns=\"http://www.w3.org/2000/svg\"")
+    );
+    assert!(svg.trim_end().ends_with("</svg>"));
+    std::fs::remove_dir_all(&root).ok();
 }
 
 #[test]

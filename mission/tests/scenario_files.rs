@@ -25,7 +25,11 @@ fn shipped_case1_is_the_paper_case() {
     assert_eq!(s.setpoint.sample(42.0).position_m, [0.0, 0.0, 10.0]);
     assert_eq!(s.windows.len(), 1);
     assert_eq!(
-        (s.windows[0].name.as_str(), s.windows[0].start_s, s.windows[0].end_s),
+        (
+            s.windows[0].name.as_str(),
+            s.windows[0].start_s,
+            s.windows[0].end_s
+        ),
         ("all", 0.0, 60.0)
     );
 }
@@ -70,7 +74,10 @@ fn a_minimal_file_parses() {
     let s = Scenario::from_toml_str(GOOD, "good.toml").unwrap();
     assert_eq!(
         s.params,
-        vec![("ADRC_KP_X".to_string(), 2.5), ("ESO_METHOD".to_string(), 1.0)]
+        vec![
+            ("ADRC_KP_X".to_string(), 2.5),
+            ("ESO_METHOD".to_string(), 1.0)
+        ]
     );
     // Without [[metrics.window]] there is one window over the whole run.
     let no_windows = GOOD.split("[[metrics.window]]").next().unwrap();
@@ -90,7 +97,11 @@ const BROKEN: &[(&str, &str, &str)] = &[
     // wrong type
     ("duration_s = 10.0", "duration_s = \"ten\"", "duration_s"),
     // out of range
-    ("duration_s = 10.0", "duration_s = -1.0", "scenario.duration_s"),
+    (
+        "duration_s = 10.0",
+        "duration_s = -1.0",
+        "scenario.duration_s",
+    ),
     // unknown controller
     ("name = \"t\"", "name = \"t\"\ncontroller = \"lqr\"", "lqr"),
     // unknown key in [initial] (the simulator's table)
@@ -100,7 +111,11 @@ const BROKEN: &[(&str, &str, &str)] = &[
         "postion_m",
     ),
     // bad [plant] value
-    ("[setpoint]", "[plant.physical]\nquad_mass_kg = -1.0\n[setpoint]", "plant.physical.quad_mass_kg"),
+    (
+        "[setpoint]",
+        "[plant.physical]\nquad_mass_kg = -1.0\n[setpoint]",
+        "plant.physical.quad_mass_kg",
+    ),
     // unknown setpoint kind
     ("kind = \"hold\"", "kind = \"circle\"", "circle"),
     // unknown parameter
@@ -108,7 +123,11 @@ const BROKEN: &[(&str, &str, &str)] = &[
     // parameter out of range
     ("ESO_METHOD = 1", "ESO_METHOD = 7", "params.ESO_METHOD"),
     // parameter not a number
-    ("ESO_METHOD = 1", "ESO_METHOD = \"tustin\"", "params.ESO_METHOD"),
+    (
+        "ESO_METHOD = 1",
+        "ESO_METHOD = \"tustin\"",
+        "params.ESO_METHOD",
+    ),
     // window beyond the duration
     ("end_s = 10.0", "end_s = 20.0", "metrics.window[0]"),
     // unknown key in a window
@@ -133,7 +152,9 @@ fn broken_files_name_file_and_field() {
 
 #[test]
 fn missing_scenario_name_lists_where_it_looked() {
-    let e = Scenario::find_and_load("no_such_case").unwrap_err().to_string();
+    let e = Scenario::find_and_load("no_such_case")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("no_such_case") && e.contains("scenarios"), "{e}");
 }
 
@@ -150,7 +171,10 @@ fn cli_exits_with_2_and_names_the_field_for_a_broken_file() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
-    assert!(stderr.contains("broken.toml") && stderr.contains("ESO_METHOD"), "{stderr}");
+    assert!(
+        stderr.contains("broken.toml") && stderr.contains("ESO_METHOD"),
+        "{stderr}"
+    );
     assert!(!stderr.contains("panicked"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -162,15 +186,19 @@ fn cli_runs_a_scenario_and_writes_trace_and_metrics() {
     let dir = std::env::temp_dir().join(format!("mission-cli-run-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("short.toml");
-    let text = GOOD.replacen("duration_s = 10.0", "duration_s = 2.0", 1).replacen(
-        "end_s = 10.0",
-        "end_s = 2.0",
-        1,
-    );
+    let text = GOOD
+        .replacen("duration_s = 10.0", "duration_s = 2.0", 1)
+        .replacen("end_s = 10.0", "end_s = 2.0", 1);
     std::fs::write(&path, text).unwrap();
     let out_dir = dir.join("out");
     let out = Command::new(env!("CARGO_BIN_EXE_mission"))
-        .args(["run", path.to_str().unwrap(), "--controller", "pbc", "--out"])
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--controller",
+            "pbc",
+            "--out",
+        ])
         .arg(&out_dir)
         .output()
         .unwrap();
@@ -192,5 +220,11 @@ fn cli_runs_a_scenario_and_writes_trace_and_metrics() {
     assert_eq!(json["rate_hz"], 250.0);
     assert!(json["windows"][0]["td_z_final"].is_null());
     assert!(json["windows"][0]["swing_peak_deg"].is_number());
+    let params: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("params.json")).unwrap())
+            .unwrap();
+    assert_eq!(params["CTRL_OUTER"], 1.0);
+    assert_eq!(params["ESO_METHOD"], 1.0);
+    assert_eq!(params["ADRC_KP_X"], 2.5);
     let _ = std::fs::remove_dir_all(&dir);
 }

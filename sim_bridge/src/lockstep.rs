@@ -205,6 +205,11 @@ impl Lockstep {
         self.frame
     }
 
+    /// True once the reply for the current frame has arrived.
+    pub fn current_frame_answered(&self) -> bool {
+        self.frame.is_some() && self.replied
+    }
+
     /// `time_usec` of frame `k`.
     pub fn time_usec_of(&self, frame: u64) -> u64 {
         frame.saturating_mul(self.config.exchange_period_us)

@@ -18,13 +18,12 @@
 //! `RUST_LOG` selects the log level (default `info`; counters every few seconds at `debug`).
 
 use clap::{Parser, ValueEnum};
-use sim_bridge::link::hil::{
-    AutopilotMessage, ImuData, SensorEncoder, SensorFrame, StateData,
-};
+use sim_bridge::link::hil::{AutopilotMessage, ImuData, SensorEncoder, SensorFrame, StateData};
 use sim_bridge::link::socket::SimSocket;
 use sim_bridge::lockstep::{Action, LinkState, Lockstep, LockstepConfig, Pacing, ReplyOutcome};
 use sim_bridge::params::PlantConfig;
 use sim_bridge::plant::{InitialConditions, ModelKind, Plant};
+use std::io::Write;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -81,11 +80,51 @@ struct Cli {
     #[arg(long)]
     on_ground: bool,
     /// Busy-poll for a reply this long before sleeping, µs (lockstep only; 0 = never spin).
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = 0)]
     spin_us: u64,
     /// Lockstep: resend a frame after this long without its reply, ms.
     #[arg(long, default_value_t = 20)]
     reply_timeout_ms: u64,
+    /// Write the true state at every exchange to this CSV file (see `TRACE_HEADER`).
+    #[arg(long, value_name = "FILE")]
+    trace: Option<PathBuf>,
+}
+
+/// Columns of `--trace`: the plant's truth when frame k is sampled (paper frames, SI,
+/// radians), and the command the autopilot sent for the interval that ended there.
+const TRACE_HEADER: &str = "time_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,roll_rad,pitch_rad,yaw_rad,theta_l_rad,phi_l_rad,taut,tension_n,cmd1,cmd2,cmd3,cmd4,armed";
+
+fn write_trace_row(
+    w: &mut impl Write,
+    truth: &sim_bridge::truth::Truth,
+    cmd: &[f64; 4],
+    armed: bool,
+) -> std::io::Result<()> {
+    let v = &truth.vehicle;
+    let p = &truth.payload;
+    writeln!(
+        w,
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        truth.time_s,
+        v.position_m[0],
+        v.position_m[1],
+        v.position_m[2],
+        v.velocity_m_s[0],
+        v.velocity_m_s[1],
+        v.velocity_m_s[2],
+        v.euler_rad[0],
+        v.euler_rad[1],
+        v.euler_rad[2],
+        p.swing_rad[0],
+        p.swing_rad[1],
+        u8::from(truth.cable.taut),
+        truth.cable.tension_n,
+        cmd[0],
+        cmd[1],
+        cmd[2],
+        cmd[3],
+        u8::from(armed),
+    )
 }
 
 /// Everything the run needs, resolved from the command line.
@@ -275,6 +314,16 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
     let end_frame = cli
         .duration
         .map(|d| (d * 1e6 / period_us as f64).round() as u64);
+    let mut trace = match &cli.trace {
+        Some(path) => {
+            let f = std::fs::File::create(path)
+                .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+            let mut w = std::io::BufWriter::new(f);
+            writeln!(w, "{TRACE_HEADER}").map_err(|e| e.to_string())?;
+            Some(w)
+        }
+        None => None,
+    };
     let mut encoder = SensorEncoder::default();
     let mut datagram: Vec<u8> = Vec::with_capacity(512);
     let mut command = [0.0f64; 4];
@@ -291,6 +340,12 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
         if stop.load(Ordering::Relaxed) {
             info!("Ctrl-C: stopping");
             break;
+        }
+        if let (Some(end), Some(cur)) = (end_frame, lockstep.current_frame()) {
+            if cur >= end && lockstep.current_frame_answered() {
+                info!("duration reached: t = {:.3} s", plant.time_s());
+                break;
+            }
         }
         let now = now_us(origin);
         match lockstep.poll(now) {
@@ -313,6 +368,13 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                     if !plant_fault_reported {
                         error!("plant stopped: {fault} (frames continue, state frozen)");
                         plant_fault_reported = true;
+                    }
+                }
+                if let Some(w) = trace.as_mut() {
+                    let cmd = if autopilot_armed { command } else { [0.0; 4] };
+                    if let Err(e) = write_trace_row(w, plant.truth(), &cmd, autopilot_armed) {
+                        error!("trace: {e}; tracing stops");
+                        trace = None;
                     }
                 }
                 let readings = sensors.sample(plant.truth());
@@ -370,7 +432,10 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
         let wall = Instant::now();
         if wall >= next_stats {
             next_stats = wall + Duration::from_secs(5);
-            debug!("{}", stats_line(&lockstep, &socket, &plant, first_frame_wall));
+            debug!(
+                "{}",
+                stats_line(&lockstep, &socket, &plant, first_frame_wall)
+            );
         }
         if wall >= next_yield {
             // Let the runtime poll its drivers (Ctrl-C) even when replies never make us wait.
@@ -378,7 +443,13 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
             tokio::task::yield_now().await;
         }
     }
-    info!("{}", stats_line(&lockstep, &socket, &plant, first_frame_wall));
+    info!(
+        "{}",
+        stats_line(&lockstep, &socket, &plant, first_frame_wall)
+    );
+    if let Some(mut w) = trace {
+        w.flush().map_err(|e| format!("trace: {e}"))?;
+    }
     Ok(())
 }
 
@@ -394,7 +465,7 @@ fn stats_line(
     let wall_s = first_frame_wall.map_or(0.0, |t| t.elapsed().as_secs_f64());
     let rtf = if wall_s > 0.0 { sim_s / wall_s } else { 0.0 };
     format!(
-        "counters: frames_sent={} resent={} accepted={} late_applied={} duplicates={} unexpected={} missed={} lost_events={} overruns={} datagrams_sent={} datagrams_received={} malformed={} send_errors={} sim_time_s={sim_s:.3} wall_s={wall_s:.3} real_time_factor={rtf:.1}",
+        "counters: frames_sent={} resent={} accepted={} late_applied={} duplicates={} unexpected={} missed={} lost_events={} overruns={} datagrams_sent={} datagrams_received={} malformed={} foreign={} send_errors={} sim_time_s={sim_s:.3} wall_s={wall_s:.3} real_time_factor={rtf:.1}",
         c.frames_sent,
         c.resent,
         c.accepted,
@@ -407,6 +478,7 @@ fn stats_line(
         s.sent,
         s.received,
         s.malformed,
+        s.foreign,
         s.send_errors,
     )
 }

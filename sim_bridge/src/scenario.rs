@@ -27,8 +27,8 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::params::{ConfigError, PlantConfig};
 use crate::model::ModelKind;
+use crate::params::{ConfigError, PlantConfig};
 use crate::plant::InitialConditions;
 
 /// A scenario's plant: configuration, model and initial state.
@@ -149,10 +149,7 @@ impl InitialSpec {
             let name = format!("initial.swing_deg[{i}]");
             finite(name.clone(), v)?;
             if v.abs() > SWING_LIMIT_DEG {
-                return Err((
-                    name,
-                    format!("must be within ±{SWING_LIMIT_DEG}°, got {v}"),
-                ));
+                return Err((name, format!("must be within ±{SWING_LIMIT_DEG}°, got {v}")));
             }
         }
         for (i, &v) in self.swing_rate_deg_s.iter().enumerate() {
@@ -288,10 +285,15 @@ name = "all"
                 "plant.physical.cable_length_m",
             ),
             // swing beyond the parametrisation's range
-            ("[initial]\nswing_deg = [0.0, 95.0]\n", "initial.swing_deg[1]"),
+            (
+                "[initial]\nswing_deg = [0.0, 95.0]\n",
+                "initial.swing_deg[1]",
+            ),
         ];
         for (text, needle) in cases {
-            let e = plant_setup_from_str(text, "bad.toml").unwrap_err().to_string();
+            let e = plant_setup_from_str(text, "bad.toml")
+                .unwrap_err()
+                .to_string();
             assert!(e.contains("bad.toml"), "{e}");
             assert!(e.contains(needle), "{needle} not in: {e}");
         }

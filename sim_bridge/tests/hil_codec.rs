@@ -115,7 +115,10 @@ fn frame_zero_imu_only_sets_reset_bit_and_matches_golden() {
     };
     // Then only HIL_SENSOR is sent, zacc = −9.8125 (FRD), fields 0x3F | bit 31.
     let mut enc = SensorEncoder::new(0);
-    assert_eq!(enc.encode(&frame), hex(GOLDEN_HIL_SENSOR_FRAME0_RESET).as_slice());
+    assert_eq!(
+        enc.encode(&frame),
+        hex(GOLDEN_HIL_SENSOR_FRAME0_RESET).as_slice()
+    );
 }
 
 #[test]
@@ -172,7 +175,10 @@ fn rust_mavlink_encodes_the_same_actuator_bytes_as_pymavlink() {
         controls,
         mode: MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED | MavModeFlag::MAV_MODE_FLAG_HIL_ENABLED,
     });
-    assert_eq!(encode_msg(ap_header(7), &msg), hex(GOLDEN_HIL_ACTUATOR_CONTROLS));
+    assert_eq!(
+        encode_msg(ap_header(7), &msg),
+        hex(GOLDEN_HIL_ACTUATOR_CONTROLS)
+    );
     let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
         custom_mode: 0,
         mavtype: MavType::MAV_TYPE_QUADROTOR,
@@ -238,7 +244,10 @@ fn messages_from_other_senders_or_of_other_ids_are_rejected() {
         },
         &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()),
     );
-    let status = encode_msg(ap_header(1), &MavMessage::SYS_STATUS(SYS_STATUS_DATA::default()));
+    let status = encode_msg(
+        ap_header(1),
+        &MavMessage::SYS_STATUS(SYS_STATUS_DATA::default()),
+    );
     // Then they are typed errors.
     assert_eq!(
         decode_all(&hb),
@@ -253,7 +262,10 @@ fn messages_from_other_senders_or_of_other_ids_are_rejected() {
     );
     // And an actuator frame whose sender byte is changed fails its CRC (the header is covered).
     gcs[5] = 2;
-    assert_eq!(decode_all(&gcs), vec![Err(HilDecodeError::BadCrc { msg_id: 93 })]);
+    assert_eq!(
+        decode_all(&gcs),
+        vec![Err(HilDecodeError::BadCrc { msg_id: 93 })]
+    );
 }
 
 // ---- malformed input: errors, never panics ----
@@ -325,7 +337,10 @@ fn mavlink1_and_unsupported_flags_are_rejected() {
     assert_eq!(decode_all(&b), vec![Err(HilDecodeError::NotMavlink2(0xFE))]);
     let mut b = hex(GOLDEN_HEARTBEAT);
     b[2] = 0x02;
-    assert_eq!(decode_all(&b), vec![Err(HilDecodeError::UnsupportedFlags(0x02))]);
+    assert_eq!(
+        decode_all(&b),
+        vec![Err(HilDecodeError::UnsupportedFlags(0x02))]
+    );
 }
 
 // ---- frames mirror: the same known values as autopilot/tests/frames.rs ----
@@ -360,7 +375,11 @@ fn mirror_positive_roll_tilts_thrust_east_and_yaw_heads_west() {
     let q = ned_quaternion_from_paper_euler([0.2, 0.0, 0.0]);
     assert!(mat_vec_q(q, [0.0, 0.0, -1.0])[1] > 0.19);
     let q = ned_quaternion_from_paper_euler([0.0, 0.0, FRAC_PI_2]);
-    assert!(close3(mat_vec_q(q, [1.0, 0.0, 0.0]), [0.0, -1.0, 0.0], 1e-12));
+    assert!(close3(
+        mat_vec_q(q, [1.0, 0.0, 0.0]),
+        [0.0, -1.0, 0.0],
+        1e-12
+    ));
 }
 
 #[test]

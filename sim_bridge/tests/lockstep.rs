@@ -233,7 +233,10 @@ fn real_time_keeps_stepping_when_replies_are_missing_and_counts_them() {
     // Given the autopilot answers only even frames
     for k in 0..100u64 {
         if k % 2 == 0 {
-            assert_eq!(l.on_reply(k * PERIOD, k * PERIOD + 100), ReplyOutcome::Accepted);
+            assert_eq!(
+                l.on_reply(k * PERIOD, k * PERIOD + 100),
+                ReplyOutcome::Accepted
+            );
         }
         // Then the sim still sends frame k+1 on time
         assert_eq!(l.poll((k + 1) * PERIOD), send(k + 1, true));
@@ -251,8 +254,11 @@ fn real_time_applies_a_late_reply_if_it_is_newer_than_the_command_in_use() {
     assert_eq!(l.on_reply(0, 100), ReplyOutcome::Accepted);
     assert_eq!(l.poll(PERIOD), send(1, true));
     assert_eq!(l.poll(2 * PERIOD), send(2, true)); // frame 1 missed
-    // Given the reply to frame 1 arrives while frame 2 is outstanding
-    assert_eq!(l.on_reply(PERIOD, 2 * PERIOD + 10), ReplyOutcome::AcceptedLate);
+                                                   // Given the reply to frame 1 arrives while frame 2 is outstanding
+    assert_eq!(
+        l.on_reply(PERIOD, 2 * PERIOD + 10),
+        ReplyOutcome::AcceptedLate
+    );
     // Then it is used (newest command) but a second copy is a duplicate
     assert_eq!(l.on_reply(PERIOD, 2 * PERIOD + 20), ReplyOutcome::Duplicate);
     // And an even older one too.
@@ -269,9 +275,12 @@ fn real_time_speed_scales_the_period() {
     l.poll(0);
     for k in 0..100u64 {
         l.on_reply(k * PERIOD, k * MS + 10);
-        assert_eq!(l.poll((k + 1) * MS - 1), Action::Wait {
-            until_us: (k + 1) * MS
-        });
+        assert_eq!(
+            l.poll((k + 1) * MS - 1),
+            Action::Wait {
+                until_us: (k + 1) * MS
+            }
+        );
         assert_eq!(l.poll((k + 1) * MS), send(k + 1, true));
     }
 }
@@ -320,7 +329,12 @@ fn real_time_pauses_when_the_autopilot_is_lost_and_resumes_on_its_reply() {
     // When the reply for the current frame comes, the run resumes one period later.
     assert_eq!(l.on_reply(last_frame * PERIOD, t), ReplyOutcome::Accepted);
     assert_eq!(l.state(), LinkState::Running);
-    assert_eq!(l.poll(t + 10), Action::Wait { until_us: t + PERIOD });
+    assert_eq!(
+        l.poll(t + 10),
+        Action::Wait {
+            until_us: t + PERIOD
+        }
+    );
     assert_eq!(l.poll(t + PERIOD), send(last_frame + 1, true));
 }
 
@@ -382,8 +396,10 @@ fn random_event_streams_keep_the_invariants() {
                         }
                     }
                     6 => {
-                        assert_eq!(l.on_reply((k + 1 + rng.next() % 9) * PERIOD, t),
-                            ReplyOutcome::Unexpected);
+                        assert_eq!(
+                            l.on_reply((k + 1 + rng.next() % 9) * PERIOD, t),
+                            ReplyOutcome::Unexpected
+                        );
                     }
                     7 => t += rng.next() % (1500 * MS), // silence
                     _ => {}
@@ -394,7 +410,11 @@ fn random_event_streams_keep_the_invariants() {
             }
             let lost_before = l.state() == LinkState::AutopilotLost;
             match l.poll(t) {
-                Action::SendFrame { frame, time_usec, advance } => {
+                Action::SendFrame {
+                    frame,
+                    time_usec,
+                    advance,
+                } => {
                     assert!(!lost_before, "new frame while lost");
                     assert_eq!(frame, expected_next);
                     assert_eq!(time_usec, frame * PERIOD);
@@ -410,7 +430,10 @@ fn random_event_streams_keep_the_invariants() {
                 Action::Wait { until_us } => assert!(until_us > t),
             }
         }
-        assert!(expected_next > 10, "seed {seed}: only {expected_next} frames");
+        assert!(
+            expected_next > 10,
+            "seed {seed}: only {expected_next} frames"
+        );
     }
 }
 

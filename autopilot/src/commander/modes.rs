@@ -131,7 +131,7 @@ impl Px4Mode {
     /// NaN or out-of-range values.
     pub fn from_params(param2: f32, param3: f32) -> Option<Self> {
         let byte = |p: f32| -> Option<u8> {
-            if p.is_finite() && p >= 0.0 && p <= 255.0 && p.fract() == 0.0 {
+            if (0.0..=255.0).contains(&p) && p.fract() == 0.0 {
                 Some(p as u8)
             } else {
                 None

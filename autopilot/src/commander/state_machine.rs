@@ -30,8 +30,8 @@
 //!   refused until the link is back.
 //! - A lost state estimate in flight: Land (the best a blind vehicle can do).
 //!
-//! Frames: local paper frame (x north, y west, z up), SI; MAVLink yaw (NED heading) enters
-//! as ψ = −yaw (DESIGN.md Conventions).
+//! Frames: local paper frame (x north, y west, z up), SI; MAVLink yaw (NED heading) is
+//! converted with [`crate::frames::paper_euler_from_ned`].
 
 use super::command::{mav_cmd, mav_frame, mav_result, Command, CommandOutcome, FORCE_ARM_MAGIC};
 use super::failsafe::{GcsLossEvent, GcsLossMonitor};
@@ -468,15 +468,15 @@ impl Commander {
                     self.set_mode(FlightMode::Hold, Some(NavRequest::Hold { target: None }));
                 }
             }
-            Some(GcsLossEvent::Act(action)) => {
-                if !matches!(self.mode, FlightMode::Return | FlightMode::Land) {
-                    if action == GcsLossAction::Land {
-                        self.say(severity::WARNING, "GCS link lost: landing");
-                        self.set_mode(FlightMode::Land, Some(NavRequest::Land));
-                    } else {
-                        self.say(severity::WARNING, "GCS link lost: returning");
-                        self.set_mode(FlightMode::Return, Some(NavRequest::Return));
-                    }
+            Some(GcsLossEvent::Act(action))
+                if !matches!(self.mode, FlightMode::Return | FlightMode::Land) =>
+            {
+                if action == GcsLossAction::Land {
+                    self.say(severity::WARNING, "GCS link lost: landing");
+                    self.set_mode(FlightMode::Land, Some(NavRequest::Land));
+                } else {
+                    self.say(severity::WARNING, "GCS link lost: returning");
+                    self.set_mode(FlightMode::Return, Some(NavRequest::Return));
                 }
             }
             Some(GcsLossEvent::Regained) => {
@@ -485,7 +485,7 @@ impl Commander {
                 }
                 self.say(severity::NOTICE, "GCS link regained");
             }
-            None => {}
+            Some(GcsLossEvent::Act(_)) | None => {}
         }
     }
 
@@ -502,7 +502,7 @@ impl Commander {
             mav_cmd::DO_SET_MODE => self.cmd_set_mode(cmd),
             mav_cmd::DO_SET_STANDARD_MODE => {
                 let p = cmd.param(1);
-                let mode = if p.is_finite() && p >= 0.0 && p <= 255.0 && p.fract() == 0.0 {
+                let mode = if (0.0..=255.0).contains(&p) && p.fract() == 0.0 {
                     FlightMode::from_standard_mode(p as u8)
                 } else {
                     None
@@ -609,9 +609,7 @@ impl Commander {
 
     fn cmd_set_mode(&mut self, cmd: &Command) -> CommandOutcome {
         let base = cmd.param(1);
-        let custom_enabled = base.is_finite()
-            && base >= 0.0
-            && base <= 255.0
+        let custom_enabled = (0.0..=255.0).contains(&base)
             && (base as u8) & super::modes::base_mode::CUSTOM_MODE_ENABLED != 0;
         if !custom_enabled {
             return refuse(
@@ -704,6 +702,7 @@ impl Commander {
             );
         }
         // (0, 0) and NaN mean "the whole mission from the first item" (PX4, ArduPilot).
+        // param2 (last item) is not used: the mission always runs to its end.
         let p1 = cmd.param(1);
         let first = if p1.is_nan() { 0.0 } else { p1 };
         if !(first >= 0.0 && first < f32::from(count) && first.fract() == 0.0) {
@@ -725,7 +724,7 @@ impl Commander {
     }
 
     fn cmd_reposition(&mut self, cmd: &Command) -> CommandOutcome {
-        if !(self.armed && !self.landed) {
+        if !self.armed || self.landed {
             return refuse(
                 mav_result::TEMPORARILY_REJECTED,
                 "Reposition denied: not flying",
@@ -756,8 +755,10 @@ impl Commander {
         let speed = f64::from(cmd.param(1));
         let target = HoldTarget {
             position_m: [xy[0], xy[1], z],
-            // NED heading → paper yaw ψ = −yaw (DESIGN.md Conventions).
-            yaw_rad: yaw.is_finite().then_some(-yaw),
+            // NED heading → paper yaw ψ (the frames module owns the conversion).
+            yaw_rad: yaw
+                .is_finite()
+                .then(|| crate::frames::paper_euler_from_ned([0.0, 0.0, yaw])[2]),
             speed_m_s: (speed.is_finite() && speed > 0.0).then_some(speed),
         };
         self.set_mode(
@@ -783,8 +784,8 @@ impl Commander {
         };
         let req = match kind {
             k if k == 0.0 || k == 1.0 || k.is_nan() => SpeedRequest::Horizontal(value),
-            k if k == 2.0 => SpeedRequest::Climb(value),
-            k if k == 3.0 => SpeedRequest::Descent(value),
+            2.0 => SpeedRequest::Climb(value),
+            3.0 => SpeedRequest::Descent(value),
             _ => return refuse(mav_result::DENIED, "Change speed: invalid speed type"),
         };
         self.pending_speed = Some(req);

@@ -103,7 +103,13 @@ impl Battery {
         let k = (2.0 * self.p.air_density_kg_m3 * area).sqrt() * self.p.efficiency;
         let rotor_w: f64 = thrust_n
             .iter()
-            .map(|&f| if f.is_finite() && f > 0.0 { f.powf(1.5) } else { 0.0 })
+            .map(|&f| {
+                if f.is_finite() && f > 0.0 {
+                    f.powf(1.5)
+                } else {
+                    0.0
+                }
+            })
             .sum::<f64>()
             / k.max(1e-9);
         let v_prev = self.voltage_v.max(0.5 * self.open_circuit_v()).max(1e-3);

@@ -492,3 +492,14 @@ pub enum Destination {
     /// Only the link (socket peer or TCP connection) `peer.link`.
     Peer(PeerId),
 }
+
+/// One decoded message with its sender and addressee.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InboundFrame {
+    /// Sender (system, component, and the link it came in on).
+    pub from: PeerId,
+    /// (target_system, target_component) for addressed messages; 0 = broadcast.
+    pub target: Option<(u8, u8)>,
+    /// The message.
+    pub msg: GcsInbound,
+}

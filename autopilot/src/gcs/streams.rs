@@ -190,10 +190,10 @@ impl Streams {
 
     /// Current interval for MESSAGE_INTERVAL: µs, −1 when disabled.
     pub fn interval_us(&self, msg_id: u32) -> Option<i32> {
-        self.entries
-            .iter()
-            .find(|e| e.msg_id == msg_id)
-            .map(|e| e.interval_us.map_or(-1, |v| v.min(i64::from(i32::MAX)) as i32))
+        self.entries.iter().find(|e| e.msg_id == msg_id).map(|e| {
+            e.interval_us
+                .map_or(-1, |v| v.min(i64::from(i32::MAX)) as i32)
+        })
     }
 
     /// MAV_CMD_REQUEST_MESSAGE: send `msg_id` once at the next poll.

@@ -274,7 +274,11 @@ impl TelemetryBuilder {
         GcsOutbound::ServoOutputRaw {
             time_usec: (boot_us(s.time_s) & u64::from(u32::MAX)) as u32,
             servo_us: s.rotor_command.map(|u| {
-                let u = if u.is_finite() { u.clamp(0.0, 1.0) } else { 0.0 };
+                let u = if u.is_finite() {
+                    u.clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
                 1000 + (u * 1000.0).round() as u16
             }),
         }

@@ -16,9 +16,8 @@ use crate::frames::{
 };
 use crate::types::{SwingMeasurement, VehicleState};
 use mavlink::dialects::common::{
-    HilActuatorControlsFlags, MavAutopilot, MavFrame, MavMessage, MavModeFlag, MavState,
-    MavType, DEBUG_VECT_DATA, HEARTBEAT_DATA, HIL_ACTUATOR_CONTROLS_DATA, HIL_SENSOR_DATA,
-    ODOMETRY_DATA,
+    HilActuatorControlsFlags, MavAutopilot, MavFrame, MavMessage, MavModeFlag, MavState, MavType,
+    DEBUG_VECT_DATA, HEARTBEAT_DATA, HIL_ACTUATOR_CONTROLS_DATA, HIL_SENSOR_DATA, ODOMETRY_DATA,
 };
 use mavlink::{MavHeader, MavlinkVersion, MessageData};
 

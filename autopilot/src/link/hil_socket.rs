@@ -126,8 +126,7 @@ impl HilSocket {
         }
         let tokio_deadline = tokio::time::Instant::from_std(deadline);
         loop {
-            match tokio::time::timeout_at(tokio_deadline, self.socket.recv_from(&mut self.rx))
-                .await
+            match tokio::time::timeout_at(tokio_deadline, self.socket.recv_from(&mut self.rx)).await
             {
                 Ok(Ok((n, src))) => {
                     if let Some(frame) = self.handle(n, src) {

@@ -12,7 +12,8 @@
 //! ## HIL wire protocol (summary; the specification is `sim_bridge::link`)
 //! UDP, MAVLink 2, common dialect. Simulator = system 1 / component 51 on 127.0.0.1:4560;
 //! autopilot = system 1 / component 1 on an ephemeral port, speaking first with HEARTBEAT
-//! (1 Hz, wall clock). Exchange k carries `time_usec = k × 4000` µs (250 Hz default).
+//! (wall clock: 10 Hz until frames arrive, then 1 Hz). Exchange k carries
+//! `time_usec = k × 4000` µs (250 Hz default).
 //! - sim → autopilot, one datagram per exchange: ODOMETRY (when the state is due:
 //!   LOCAL_NED position, FRD→NED quaternion, NED velocity with `child_frame_id =
 //!   LOCAL_NED` — BODY_FRD velocities are also accepted and rotated — FRD body rates, all
@@ -23,6 +24,8 @@
 //!   frame, `controls[0..4]` rotor commands 0..1 (1 front, 2 right, 3 back, 4 left), `mode`
 //!   HIL_ENABLED | SAFETY_ARMED when armed, `flags` = LOCKSTEP.
 
+pub mod gcs_codec;
+pub mod gcs_socket;
 pub mod hil;
 pub mod hil_session;
 pub mod hil_socket;

@@ -185,10 +185,8 @@ impl MissionItem {
                     return Err(r::INVALID_PARAM2);
                 }
             }
-            mav_cmd::NAV_LOITER_TIME => {
-                if !(self.param1.is_finite() && self.param1 >= 0.0) {
-                    return Err(r::INVALID_PARAM1);
-                }
+            mav_cmd::NAV_LOITER_TIME if !(self.param1.is_finite() && self.param1 >= 0.0) => {
+                return Err(r::INVALID_PARAM1);
             }
             mav_cmd::DO_CHANGE_SPEED => {
                 let t = self.param1;

@@ -11,10 +11,11 @@
 //!   → request 1 … → after the last item MISSION_ACK(ACCEPTED). Items go to a staging
 //!   buffer; the stored mission is replaced ONLY when the last item arrives and every item
 //!   validated. A count above the capacity → NO_SPACE; count 0 clears the mission
-//!   (ACCEPTED). A repeated earlier item (our request was lost) → the expected item is
-//!   requested again; an item beyond the expected one → INVALID_SEQUENCE and the upload
-//!   ends; an invalid item → its MAV_MISSION_RESULT and the upload ends. No item for
-//!   `MIS_RETRY_T` → the request is re-sent, up to `MIS_RETRIES` times; then, or after
+//!   (ACCEPTED). An item out of sequence is dropped and the expected one requested again
+//!   (recoverable, as the guide says); beyond `MIS_RETRIES` such items in a row →
+//!   INVALID_SEQUENCE and the upload ends. An invalid item → its MAV_MISSION_RESULT and
+//!   the upload ends. No item for `MIS_RETRY_T` (250 ms, the guide's item timeout) → the
+//!   request is re-sent, up to `MIS_RETRIES` (5) times; then, or after
 //!   `MIS_TIMEOUT` without progress, OPERATION_CANCELLED. A client MISSION_ACK during an
 //!   upload cancels it. A new MISSION_COUNT from the same peer restarts the upload; one
 //!   from another peer while an upload runs → DENIED (busy). If the client re-sends the
@@ -25,6 +26,10 @@
 //! - MISSION_CLEAR_ALL (MISSION or ALL) → cleared, ACCEPTED. MISSION_SET_CURRENT → current
 //!   item set, MISSION_CURRENT (out of range → STATUSTEXT and the unchanged current).
 //! - Fence and rally types: every operation → MAV_MISSION_UNSUPPORTED.
+//! - Plan ids: [`MissionStore::opaque_id`] is what MISSION_ACK (accepted upload) and
+//!   MISSION_COUNT carry as `opaque_id` and MISSION_CURRENT as `mission_id` (0 = empty);
+//!   the shell fills those fields from it.
+//!
 //! Item 0 is an ordinary item (PX4 style). Mission items use lat/lon int 1e7 deg.
 
 use super::item::{mav_mission_result as res, mav_mission_type, MissionItem};
@@ -131,7 +136,8 @@ pub enum MissionReply {
         /// `MAV_MISSION_TYPE`.
         mission_type: u8,
     },
-    /// MISSION_CURRENT to everyone.
+    /// MISSION_CURRENT to everyone (the shell adds `mission_state` from the navigator and
+    /// `mission_id` from [`MissionStore::opaque_id`]).
     Current {
         /// Current item.
         seq: u16,
@@ -155,7 +161,8 @@ pub struct MissionProtocolParams {
     /// `MIS_RETRY_T`: re-send a request after this long without the item, s. Default 0.25
     /// (PX4's 250 ms), range 0.05..5.
     pub retry_timeout_s: f64,
-    /// `MIS_RETRIES`: re-sends before the upload is cancelled. Default 8, range 0..50.
+    /// `MIS_RETRIES`: re-sends before the upload is cancelled (the guide's maximum of 5).
+    /// Default 5, range 0..50.
     pub max_retries: u8,
     /// `MIS_TIMEOUT`: cancel a transfer after this long without progress, s. Default 5
     /// (PX4), range 0.5..60.
@@ -167,7 +174,7 @@ impl Default for MissionProtocolParams {
         Self {
             capacity: 500,
             retry_timeout_s: 0.25,
-            max_retries: 8,
+            max_retries: 5,
             transfer_timeout_s: 5.0,
         }
     }
@@ -261,6 +268,10 @@ impl MissionProtocol {
             seq: self.store.current(),
             total: self.store.count(),
         }
+    }
+
+    fn accepted_upload_ack(&self, peer: PeerId) -> MissionReply {
+        ack(peer, res::ACCEPTED, mav_mission_type::MISSION)
     }
 
     fn request(&mut self, now_s: f64, out: &mut MissionReplies) {
@@ -425,7 +436,7 @@ impl MissionProtocol {
                     && item.seq == c.last_seq
                     && now_s - c.at_s <= self.params.transfer_timeout_s
                 {
-                    out.push(ack(peer, res::ACCEPTED, mav_mission_type::MISSION));
+                    out.push(self.accepted_upload_ack(peer));
                 }
             }
             return;
@@ -436,11 +447,20 @@ impl MissionProtocol {
             return;
         }
         if item.seq > u.expected {
-            self.abort_upload(
-                res::INVALID_SEQUENCE,
-                "Mission upload failed: item out of sequence",
-                out,
-            );
+            // Out of sequence: recoverable per the guide — drop it and re-request the
+            // expected item; a client that keeps doing it exhausts MIS_RETRIES.
+            if u.retries >= self.params.max_retries {
+                self.abort_upload(
+                    res::INVALID_SEQUENCE,
+                    "Mission upload failed: items out of sequence",
+                    out,
+                );
+            } else {
+                if let Some(up) = self.upload.as_mut() {
+                    up.retries += 1;
+                }
+                self.request(now_s, out);
+            }
             return;
         }
         if let Err(result) = item.validate() {
@@ -464,7 +484,7 @@ impl MissionProtocol {
                 last_seq: item.seq,
                 at_s: now_s,
             });
-            out.push(ack(peer, res::ACCEPTED, mav_mission_type::MISSION));
+            out.push(self.accepted_upload_ack(peer));
             out.push(self.current_reply());
         } else if let Some(up) = self.upload.as_mut() {
             up.expected += 1;

@@ -38,6 +38,35 @@ pub struct MissionStore {
     current: u16,
     generation: u32,
     current_revision: u32,
+    opaque_id: u32,
+}
+
+/// FNV-1a over the items' fields: the plan id MISSION_ACK / MISSION_COUNT / MISSION_CURRENT
+/// carry (`opaque_id`, `mission_id`) so a client can tell whether it has the same plan.
+/// Never 0 for a non-empty mission (0 means "no plan").
+fn plan_id(items: &[MissionItem]) -> u32 {
+    let mut h: u32 = 0x811c_9dc5;
+    let mut eat = |bytes: &[u8]| {
+        for b in bytes {
+            h ^= u32::from(*b);
+            h = h.wrapping_mul(0x0100_0193);
+        }
+    };
+    for it in items {
+        eat(&it.seq.to_le_bytes());
+        eat(&[it.frame, it.autocontinue]);
+        eat(&it.command.to_le_bytes());
+        for p in [it.param1, it.param2, it.param3, it.param4, it.z] {
+            eat(&p.to_bits().to_le_bytes());
+        }
+        eat(&it.x.to_le_bytes());
+        eat(&it.y.to_le_bytes());
+    }
+    if items.is_empty() {
+        0
+    } else {
+        h.max(1)
+    }
 }
 
 impl MissionStore {
@@ -49,7 +78,13 @@ impl MissionStore {
             current: 0,
             generation: 0,
             current_revision: 0,
+            opaque_id: 0,
         }
+    }
+
+    /// The plan id (`opaque_id` / `mission_id`), 0 when empty.
+    pub fn opaque_id(&self) -> u32 {
+        self.opaque_id
     }
 
     /// The items (seq = index).
@@ -121,6 +156,7 @@ impl MissionStore {
             it.current = 0;
         }
         self.current = current;
+        self.opaque_id = plan_id(&self.items);
         self.generation = self.generation.wrapping_add(1);
     }
 
@@ -128,6 +164,7 @@ impl MissionStore {
     pub fn clear(&mut self) {
         self.items.clear();
         self.current = 0;
+        self.opaque_id = 0;
         self.generation = self.generation.wrapping_add(1);
     }
 

@@ -7,7 +7,8 @@
 //!
 //! Projection (equirectangular about the origin, earth radius R = 6 371 000 m, PX4's
 //! `CONSTANTS_RADIUS_OF_EARTH`):
-//!   north = R·(φ − φ0),  east = R·cos φ0·(λ − λ0),  x = north, y = −east, z = h − h0.
+//!   north = R·(φ − φ0),  east = R·cos φ0·(λ − λ0), then NED → paper through
+//!   [`crate::frames`] (x = north, y = −east); z = h − h0.
 //! Error vs. the true ellipsoid is < 0.5 % of the distance for flights of a few km, far
 //! below what matters here; the inverse is exact for this projection, so a round trip
 //! (mission upload → local → telemetry) is lossless to float precision. Longitude
@@ -60,7 +61,8 @@ impl GeoOrigin {
         let east = EARTH_RADIUS_M
             * self.lat_deg.to_radians().cos()
             * wrap_deg(lon_deg - self.lon_deg).to_radians();
-        Some([north, -east])
+        let p = crate::frames::paper_from_ned([north, east, 0.0]);
+        Some([p[0], p[1]])
     }
 
     /// Same as [`Self::to_local_xy`] for MAVLink int 1e7 degrees.
@@ -75,9 +77,10 @@ impl GeoOrigin {
 
     /// (lat, lon) degrees of a local horizontal position.
     pub fn to_global(&self, x_m: f64, y_m: f64) -> (f64, f64) {
-        let lat = self.lat_deg + (x_m / EARTH_RADIUS_M).to_degrees();
+        let [north, east, _] = crate::frames::ned_from_paper([x_m, y_m, 0.0]);
+        let lat = self.lat_deg + (north / EARTH_RADIUS_M).to_degrees();
         let c = self.lat_deg.to_radians().cos().max(1e-9);
-        let lon = wrap_deg(self.lon_deg + (-y_m / (EARTH_RADIUS_M * c)).to_degrees());
+        let lon = wrap_deg(self.lon_deg + (east / (EARTH_RADIUS_M * c)).to_degrees());
         (lat, lon)
     }
 

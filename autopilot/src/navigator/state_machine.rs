@@ -24,6 +24,7 @@
 //!   `NAV_LAND_SPD` until landed; the mission ends there;
 //! - NAV_RETURN_TO_LAUNCH: climb to `NAV_RTL_ALT`, fly home, land; the mission ends there;
 //! - DO_CHANGE_SPEED: new speed from the next leg on.
+//!
 //! MISSION_ITEM_REACHED is emitted once per item, in order, when its position is reached
 //! (before any hold), for DO items when applied, for landing items on touchdown. An item
 //! with autocontinue = 0 pauses the mission after it.
@@ -308,7 +309,7 @@ impl Navigator {
                     generation: gen,
                     revision: store.current_revision(),
                     phase: Phase::Start,
-                    finished: store.count() == 0,
+                    finished: false,
                 })
             }
         };
@@ -434,8 +435,9 @@ impl Navigator {
                     _ => 0.0,
                 };
                 if item.command == mav_cmd::NAV_WAYPOINT && yaw_deg.is_finite() {
-                    // NED heading (deg) → paper yaw ψ = −yaw (DESIGN.md Conventions).
-                    self.yaw_target = -yaw_deg.to_radians();
+                    // NED heading (deg) → paper yaw ψ, through the frames module.
+                    self.yaw_target =
+                        crate::frames::paper_euler_from_ned([0.0, 0.0, yaw_deg.to_radians()])[2];
                 }
                 let low = r[2] - home[2] < p.mission_climb_first_m;
                 let far = (tgt[0] - r[0]).hypot(tgt[1] - r[1]) > radius;
@@ -481,8 +483,8 @@ impl Navigator {
                 };
                 if let Some(value) = value {
                     let req = match item.param1 {
-                        t if t == 2.0 => SpeedRequest::Climb(value),
-                        t if t == 3.0 => SpeedRequest::Descent(value),
+                        2.0 => SpeedRequest::Climb(value),
+                        3.0 => SpeedRequest::Descent(value),
                         _ => SpeedRequest::Horizontal(value),
                     };
                     self.apply_speed(req);

@@ -386,7 +386,7 @@ impl Trajectory {
         Segment::Leg {
             p0,
             dir,
-            prof: RampCruise::plan(dist, v, lim),
+            prof: RampCruise::plan(dist, v.min(1e3), lim),
         }
     }
 

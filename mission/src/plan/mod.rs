@@ -38,6 +38,9 @@ pub const MAV_CMD_NAV_RETURN_TO_LAUNCH: u16 = 20;
 pub const MAV_CMD_NAV_LAND: u16 = 21;
 /// `MAV_CMD_NAV_TAKEOFF`.
 pub const MAV_CMD_NAV_TAKEOFF: u16 = 22;
+/// `MAV_CMD_DO_JUMP` (param1 = target item, param2 = repeat count). In a [`Plan`] param1 is
+/// the target's index in [`Plan::items`]; each file format converts to its own numbering.
+pub const MAV_CMD_DO_JUMP: u16 = 177;
 /// `MAV_FRAME_GLOBAL` (altitude AMSL).
 pub const MAV_FRAME_GLOBAL: u8 = 0;
 /// `MAV_FRAME_MISSION` (params are not a position).
@@ -356,6 +359,15 @@ impl Plan {
         for (i, item) in self.items.iter().enumerate() {
             item.check()
                 .map_err(|m| invalid(format!("items[{i}]"), m))?;
+            let t = item.param1;
+            if item.command == MAV_CMD_DO_JUMP
+                && !(t >= 0.0 && t.fract() == 0.0 && (t as usize) < self.items.len())
+            {
+                return Err(invalid(
+                    format!("items[{i}]"),
+                    format!("DO_JUMP target {t} is not an item index"),
+                ));
+            }
         }
         if let Some(h) = &self.home {
             h.check().map_err(|m| invalid("home".into(), m))?;

@@ -23,8 +23,13 @@
 //! - Only `SimpleItem`s are supported; a `ComplexItem` (survey, corridor scan, structure scan)
 //!   is an error that says so: those are QGC-side generators with no MAVLink meaning until QGC
 //!   expands them.
-//! - `doJumpId` is written as sequence + 1 (what QGC writes; QGC's own home is its seq 0) and
-//!   ignored on read. The `current` flag is not part of the format: read as false.
+//! - `doJumpId` is written as sequence + 1 (what QGC writes; QGC's own home is its seq 0).
+//!   In the file a `DO_JUMP`'s param1 names its target by `doJumpId` (QGC resolves it to a
+//!   sequence number on load); in [`Plan`] it is the target's index in `items`. The reader and
+//!   writer convert, and a jump to a `doJumpId` that no item has is an error.
+//! - `mission.plannedHomePosition` is required by QGroundControl's loader: the writer refuses
+//!   a plan without [`Plan::home`]; the reader accepts its absence.
+//! - The `current` flag is not part of the format: read as false.
 //! - Errors name the JSON path, e.g. `mission.items[2].params[4]`; JSON syntax errors (also
 //!   numbers that overflow f64, the only way to spell a non-finite number in JSON) name line and
 //!   column.
@@ -36,6 +41,7 @@ use serde_json::{Map, Value};
 
 use super::{
     is_global_frame, FenceCircle, FencePolygon, GeoFence, GeoPoint, Plan, PlanError, PlanItem,
+    MAV_CMD_DO_JUMP,
 };
 
 /// `fileType` of a plan file.
@@ -191,7 +197,8 @@ fn geo_point(v: &Value, path: &str) -> Result<GeoPoint, PlanError> {
     })
 }
 
-fn read_item(v: &Value, path: &str) -> Result<PlanItem, PlanError> {
+/// Read one item and its `doJumpId` (if it has one).
+fn read_item(v: &Value, path: &str) -> Result<(PlanItem, Option<i64>), PlanError> {
     let m = as_obj(v, path)?;
     let ty_path = join(path, "type");
     let ty = as_str(required(m, path, "type")?, &ty_path)?;
@@ -228,9 +235,9 @@ fn read_item(v: &Value, path: &str) -> Result<PlanItem, PlanError> {
         required(m, path, "autoContinue")?,
         &join(path, "autoContinue"),
     )?;
-    if let Some(j) = optional(m, "doJumpId") {
-        as_int(j, &join(path, "doJumpId"), 0, i64::from(u32::MAX))?;
-    }
+    let do_jump_id = optional(m, "doJumpId")
+        .map(|j| as_int(j, &join(path, "doJumpId"), 0, i64::from(u32::MAX)))
+        .transpose()?;
     let params_path = join(path, "params");
     let params = as_arr(required(m, path, "params")?, &params_path)?;
     if params.len() != 7 {
@@ -279,7 +286,7 @@ fn read_item(v: &Value, path: &str) -> Result<PlanItem, PlanError> {
         z_m: to_f32(p[6], &format!("{params_path}[6]"))?,
     };
     item.check().map_err(|msg| field_err(path, msg))?;
-    Ok(item)
+    Ok((item, do_jump_id))
 }
 
 fn read_geofence(v: &Value, path: &str) -> Result<GeoFence, PlanError> {
@@ -415,9 +422,28 @@ pub fn from_str(text: &str) -> Result<Plan, PlanError> {
     }
     let items = as_arr(required(mission, "mission", "items")?, "mission.items")?;
     plan.items.reserve(items.len());
+    let mut jump_ids = Vec::with_capacity(items.len());
     for (i, it) in items.iter().enumerate() {
-        plan.items
-            .push(read_item(it, &format!("mission.items[{i}]"))?);
+        let (item, id) = read_item(it, &format!("mission.items[{i}]"))?;
+        plan.items.push(item);
+        // QGC numbers items from 1 (its home is 0); an item without an id gets that number.
+        jump_ids.push(id.unwrap_or(i as i64 + 1));
+    }
+    // DO_JUMP targets: doJumpId in the file → index in `items`.
+    for (i, item) in plan.items.iter_mut().enumerate() {
+        if item.command == MAV_CMD_DO_JUMP {
+            let want = item.param1;
+            let target = jump_ids
+                .iter()
+                .position(|&id| id as f32 == want)
+                .ok_or_else(|| {
+                    field_err(
+                        &format!("mission.items[{i}].params[0]"),
+                        format!("DO_JUMP target doJumpId {want} is not the doJumpId of any item"),
+                    )
+                })?;
+            item.param1 = target as f32;
+        }
     }
     if let Some(g) = optional(m, "geoFence") {
         plan.geofence = read_geofence(g, "geoFence")?;
@@ -466,6 +492,12 @@ fn obj(pairs: Vec<(&str, Value)>) -> Value {
 /// Write a plan as QGroundControl `.plan` JSON (4-space indent, trailing newline).
 pub fn to_string(plan: &Plan) -> Result<String, PlanError> {
     plan.validate()?;
+    let Some(home) = plan.home else {
+        return Err(PlanError::Invalid {
+            what: "home".into(),
+            message: "QGroundControl requires mission.plannedHomePosition: set Plan::home".into(),
+        });
+    };
     let items: Vec<Value> = plan
         .items
         .iter()
@@ -479,7 +511,12 @@ pub fn to_string(plan: &Plan) -> Result<String, PlanError> {
                 (
                     "params",
                     Value::Array(vec![
-                        num32(it.param1),
+                        if it.command == MAV_CMD_DO_JUMP {
+                            // Target index → the target's doJumpId (index + 1).
+                            num32(it.param1 + 1.0)
+                        } else {
+                            num32(it.param1)
+                        },
                         num32(it.param2),
                         num32(it.param3),
                         num32(it.param4),
@@ -498,12 +535,10 @@ pub fn to_string(plan: &Plan) -> Result<String, PlanError> {
         ("hoverSpeed", num(plan.hover_speed_m_s)),
         ("items", Value::Array(items)),
     ];
-    if let Some(h) = plan.home {
-        mission.push((
-            "plannedHomePosition",
-            Value::Array(vec![num(h.lat_deg), num(h.lon_deg), num(h.alt_m)]),
-        ));
-    }
+    mission.push((
+        "plannedHomePosition",
+        Value::Array(vec![num(home.lat_deg), num(home.lon_deg), num(home.alt_m)]),
+    ));
     mission.push(("vehicleType", Value::from(plan.vehicle_type)));
     mission.push(("version", Value::from(MISSION_VERSION)));
 

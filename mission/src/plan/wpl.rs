@@ -19,13 +19,18 @@
 //! - **read**: the first data row becomes [`Plan::home`] (its x, y, z; `None` if all three are
 //!   0, as written for "no home"), and every following row becomes an item, in file order.
 //!
+//! A `DO_JUMP`'s param1 is a row number in the file (home = row 0, as ArduPilot counts) and an
+//! index into [`Plan::items`] in memory: the reader subtracts 1, the writer adds 1.
+//!
 //! Numbers are written with Rust's shortest round-trip formatting, so reading a file this
 //! module wrote and writing it again gives byte-identical text. NaN params (allowed by MAVLink)
 //! are written `NaN`, which Python's `float()` reads. Geofence, rally points and the `.plan`
 //! speed/vehicle fields have no place in this format: they are dropped on write and take their
 //! defaults on read.
 
-use super::{GeoPoint, Plan, PlanError, PlanItem, MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL};
+use super::{
+    GeoPoint, Plan, PlanError, PlanItem, MAV_CMD_DO_JUMP, MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL,
+};
 
 /// The only header this module reads and writes.
 pub const HEADER: &str = "QGC WPL 110";
@@ -95,7 +100,18 @@ pub fn from_str(text: &str) -> Result<Plan, PlanError> {
                 plan.home = Some(home);
             }
         } else {
+            let mut row = row;
             row.check().map_err(|m| err(line_no, m))?;
+            if row.command == MAV_CMD_DO_JUMP {
+                // In the file the target is a row number (home = row 0); in a Plan, an index.
+                if !(row.param1 >= 1.0 && row.param1.fract() == 0.0) {
+                    return Err(err(
+                        line_no,
+                        format!("DO_JUMP target row {} is not an item row (≥ 1)", row.param1),
+                    ));
+                }
+                row.param1 -= 1.0;
+            }
             plan.items.push(row);
         }
     }
@@ -220,7 +236,14 @@ pub fn to_string(plan: &Plan) -> Result<String, PlanError> {
         );
     }
     for (i, it) in plan.items.iter().enumerate() {
-        push_row(&mut out, i + 1, it);
+        if it.command == MAV_CMD_DO_JUMP {
+            let mut row = *it;
+            // Item index → row number (row 0 is home).
+            row.param1 += 1.0;
+            push_row(&mut out, i + 1, &row);
+        } else {
+            push_row(&mut out, i + 1, it);
+        }
     }
     Ok(out)
 }

@@ -2,14 +2,15 @@
 //!
 //! Input: runs and rendered figures. Output: one HTML5 document with inline CSS and inline SVG
 //! (nothing external, opens offline): a header naming the runs, the figures in order
-//! (`<figure id="fig-{id}">`, each SVG drawing its own title), the metrics table (`id="metrics-table"`: one row per leaf of
-//! `metrics.json`, one column per run, null → "—") and the parameters table
-//! (`id="params-table"`). All text from files is HTML-escaped.
+//! (`<figure id="fig-{id}">`, each SVG drawing its own title), the metrics table
+//! (`id="metrics-table"`: one row per leaf of `metrics.json` in file order, one column per run,
+//! null → "—") and the parameters table (`id="params-table"`). All text from files is
+//! HTML-escaped.
 
 use std::fmt::Write as _;
 
 use super::plots::Figure;
-use super::{flatten_json, format_value, RunData};
+use super::{format_value, RunData};
 
 /// Escape text for HTML content and attribute values.
 pub fn escape(s: &str) -> String {
@@ -91,11 +92,10 @@ pub fn assemble(runs: &[RunData], figures: &[Figure]) -> String {
     h.push_str("</section>\n");
 
     // Metrics: union of leaf paths over runs, in first-seen order.
-    let flat: Vec<Vec<(String, serde_json::Value)>> =
-        runs.iter().map(|r| flatten_json(&r.metrics)).collect();
+    let flat: Vec<&Vec<(String, serde_json::Value)>> = runs.iter().map(|r| &r.metrics).collect();
     let mut keys: Vec<&str> = Vec::new();
     for f in &flat {
-        for (k, _) in f {
+        for (k, _) in f.iter() {
             if !keys.contains(&k.as_str()) {
                 keys.push(k);
             }

@@ -1,17 +1,17 @@
 //! # report — the self-contained `report.html` of one run or a comparison of runs
 //!
-//! Inputs: one or more [`RunData`] (a label, the trace columns of `trace.csv`, the
-//! `metrics.json` value and the run's parameters). Output: one HTML file with inline SVG plots
-//! and inline CSS — no scripts, fonts or links to fetch, so it opens offline.
+//! Inputs: one or more [`RunData`] (a label, the trace columns of `trace.csv`, the rows of
+//! `metrics.json` in file order and the run's parameters). Output: one HTML file with inline
+//! SVG plots and inline CSS — no scripts, fonts or links to fetch, so it opens offline.
 //!
 //! Plots (the analogues of the paper's Figs. 4–17; several runs are overlaid, one colour per
-//! run, dashed = setpoint / truth / second quantity), see [`plots::PLOTS`]:
-//! x and y position vs setpoint (Figs. 4, 11), altitude z vs setpoint (Figs. 5, 12), swing angle
-//! (the cable's angle from vertical `acos(cos θ_l cos φ_l)` and φ_l, deg; Figs. 6, 13), pitch and
-//! roll with their setpoints θ_d, φ_d (deg; Figs. 7, 14), ESO total disturbances TD_x and TD_z (m/s²; Figs. 8–9, 15–16), CDKF
-//! swing-rate estimates vs truth (deg/s; Figs. 10, 17) and the four rotor thrusts (N, one plot
-//! per run). Then the metrics table (every leaf of `metrics.json`, one column per run, `null`
-//! shown as "—") and the parameters table.
+//! run, dashed = setpoint / truth / desired value), see [`plots::PLOTS`]: x and y position vs
+//! setpoint (Figs. 4, 11), altitude z vs setpoint (Figs. 5, 12), swing angle (the cable's angle
+//! from vertical `acos(cos θ_l cos φ_l)` and φ_l, deg; Figs. 6, 13), pitch and roll with their
+//! desired values θ_d, φ_d (deg; Figs. 7, 14), ESO total disturbances TD_x and TD_z (m/s²;
+//! Figs. 8–9, 15–16), CDKF swing-rate estimates vs truth (deg/s; Figs. 10, 17) and the four
+//! rotor thrusts (N, one plot per run). Then the metrics table (every leaf of `metrics.json`,
+//! one column per run, `null` shown as "—") and the parameters table.
 //!
 //! Trace columns are looked up by name (see [`table::Table`]); a plot whose columns a run lacks
 //! says so under the figure (or draws a placeholder) instead of failing; only `time_s` is
@@ -22,6 +22,7 @@
 
 pub mod decimate;
 mod html;
+pub mod ordered;
 pub mod plots;
 pub mod svg;
 pub mod table;
@@ -86,8 +87,9 @@ pub struct RunData {
     pub label: String,
     /// Trace columns (`trace.csv`); must contain `time_s`.
     pub trace: Table,
-    /// `metrics.json` as parsed JSON (any shape; every leaf is shown).
-    pub metrics: serde_json::Value,
+    /// `metrics.json` flattened to (path, leaf) rows in file order (any shape; every leaf is
+    /// shown; see [`flatten_json`] to build this from a `serde_json::Value`).
+    pub metrics: Vec<(String, serde_json::Value)>,
     /// Parameters as (name, value) text pairs, in file order.
     pub params: Vec<(String, String)>,
 }
@@ -99,8 +101,8 @@ fn read_text(path: &Path) -> Result<String, ReportError> {
     })
 }
 
-fn parse_json(text: &str, file: &str) -> Result<serde_json::Value, ReportError> {
-    serde_json::from_str(text).map_err(|e| ReportError::Json {
+fn parse_ordered(text: &str, file: &str) -> Result<ordered::Ordered, ReportError> {
+    ordered::Ordered::parse(text).map_err(|e| ReportError::Json {
         file: file.to_string(),
         message: e.to_string(),
     })
@@ -136,58 +138,11 @@ pub fn format_number(v: f64) -> String {
     format!("{v:.decimals$}")
 }
 
-/// Flatten a JSON value into (path, leaf) rows. Object keys are joined with `.`; array
-/// elements use their `name`/`window`/`label`/`id` string if they have one, else `[i]`.
+/// Flatten a JSON value into (path, leaf) rows (see [`ordered`]; a `Value`'s object keys
+/// come in `serde_json`'s order — parse text with [`ordered::Ordered::parse`] to keep the
+/// file's order).
 pub fn flatten_json(v: &serde_json::Value) -> Vec<(String, serde_json::Value)> {
-    fn walk(v: &serde_json::Value, path: String, out: &mut Vec<(String, serde_json::Value)>) {
-        let join = |p: &str, k: &str| {
-            if p.is_empty() {
-                k.to_string()
-            } else {
-                format!("{p}.{k}")
-            }
-        };
-        match v {
-            serde_json::Value::Object(m) if !m.is_empty() => {
-                for (k, x) in m {
-                    walk(x, join(&path, k), out);
-                }
-            }
-            serde_json::Value::Array(a) if !a.is_empty() && !a.iter().all(|x| x.is_number()) => {
-                for (i, x) in a.iter().enumerate() {
-                    let name = x.as_object().and_then(|m| {
-                        ["name", "window", "label", "id"]
-                            .iter()
-                            .find_map(|k| m.get(*k).and_then(|n| n.as_str()))
-                    });
-                    let seg = name.map_or_else(|| format!("[{i}]"), str::to_string);
-                    let p = if name.is_some() {
-                        join(&path, &seg)
-                    } else {
-                        format!("{path}{seg}")
-                    };
-                    match (name, x) {
-                        // Do not repeat the naming key as its own row.
-                        (Some(_), serde_json::Value::Object(m)) => {
-                            for (k, y) in m {
-                                if ["name", "window", "label", "id"].contains(&k.as_str())
-                                    && y.is_string()
-                                {
-                                    continue;
-                                }
-                                walk(y, join(&p, k), out);
-                            }
-                        }
-                        _ => walk(x, p, out),
-                    }
-                }
-            }
-            leaf => out.push((path, leaf.clone())),
-        }
-    }
-    let mut out = Vec::new();
-    walk(v, String::new(), &mut out);
-    out
+    ordered::Ordered::from(v).flatten()
 }
 
 /// Parameters from `params.json`: an object (flattened, values as text), an array of
@@ -232,6 +187,21 @@ pub fn parse_params(
     }
 }
 
+/// Parameters from parsed `params.json` text, objects in file order.
+fn parse_params_ordered(
+    o: &ordered::Ordered,
+    file: &str,
+) -> Result<Vec<(String, String)>, ReportError> {
+    match o {
+        ordered::Ordered::Map(_) => Ok(o
+            .flatten()
+            .into_iter()
+            .map(|(k, x)| (k, format_param(&x)))
+            .collect()),
+        other => parse_params(&other.to_value(), file),
+    }
+}
+
 /// Parameter values are shown in full (they are inputs, not results).
 fn format_param(v: &serde_json::Value) -> String {
     match v {
@@ -251,9 +221,9 @@ impl RunData {
     ) -> Result<RunData, ReportError> {
         let trace = Table::parse(trace_csv, "trace.csv")?;
         trace.require("time_s")?;
-        let metrics = parse_json(metrics_json, "metrics.json")?;
+        let metrics = parse_ordered(metrics_json, "metrics.json")?.flatten();
         let params = match params_json {
-            Some(t) => parse_params(&parse_json(t, "params.json")?, "params.json")?,
+            Some(t) => parse_params_ordered(&parse_ordered(t, "params.json")?, "params.json")?,
             None => Vec::new(),
         };
         Ok(RunData {
@@ -325,6 +295,27 @@ pub fn write_comparison(runs: &[RunData], out: &Path) -> Result<(), ReportError>
         path: out.display().to_string(),
         source,
     })
+}
+
+/// Write every plot as a standalone `{dir}/{id}.svg` (e.g. for a README picture); returns
+/// the paths in report order.
+pub fn write_svg_files(
+    runs: &[RunData],
+    dir: &Path,
+) -> Result<Vec<std::path::PathBuf>, ReportError> {
+    if runs.is_empty() {
+        return Err(ReportError::Input("no runs to plot".into()));
+    }
+    let mut paths = Vec::new();
+    for f in plots::render_all(runs)? {
+        let path = dir.join(format!("{}.svg", f.id));
+        std::fs::write(&path, &f.svg).map_err(|source| ReportError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        paths.push(path);
+    }
+    Ok(paths)
 }
 
 /// Write the report of a single run.

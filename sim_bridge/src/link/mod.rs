@@ -11,10 +11,12 @@
 //!
 //! **Transport.** UDP. The simulator binds `127.0.0.1:4560` (`--bind`); the autopilot binds
 //! an ephemeral port (or `--hil-bind`) and talks to `--sim 127.0.0.1:4560`. MAVLink 2 only,
-//! unsigned, common dialect. The autopilot speaks first: it sends HEARTBEAT at 1 Hz (wall
-//! clock) and the simulator learns its address from the first valid HEARTBEAT or
-//! HIL_ACTUATOR_CONTROLS from system 1 / component 1 (so a restarted simulator finds a running
-//! autopilot within 1 s, and a restarted autopilot is found by its first heartbeat).
+//! unsigned, common dialect. The autopilot speaks first: it sends HEARTBEAT (wall clock:
+//! 10 Hz while no frames arrive, 1 Hz while they do), and the simulator takes the address of
+//! the latest valid HEARTBEAT from system 1 / component 1 as its peer (so a simulator started
+//! or restarted after the autopilot finds it within 0.1 s, and a restarted autopilot is found
+//! by its first heartbeat); HIL_ACTUATOR_CONTROLS from any other address are dropped
+//! (counted `foreign`).
 //!
 //! **Identities.** Simulator: system 1, component 51 ([`hil::SIM_SYSTEM_ID`],
 //! [`hil::SIM_COMPONENT_ID`]; a user component id, so it never collides with the autopilot's
@@ -61,8 +63,8 @@
 //! `controls[4..16]` = 0; `mode` = MAV_MODE_FLAG_HIL_ENABLED | MAV_MODE_FLAG_SAFETY_ARMED
 //! (when armed); `flags` bit 0 = HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP. The simulator clamps
 //! commands to 0..1, applies zero thrust while not armed, and rejects non-finite commands.
-//! Plus `HEARTBEAT` (#0) at 1 Hz wall clock: MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4,
-//! `base_mode` with HIL_ENABLED | CUSTOM_MODE_ENABLED (| SAFETY_ARMED).
+//! Plus `HEARTBEAT` (#0), 10 Hz / 1 Hz wall clock (above): MAV_TYPE_QUADROTOR,
+//! MAV_AUTOPILOT_PX4, `base_mode` with HIL_ENABLED | CUSTOM_MODE_ENABLED (| SAFETY_ARMED).
 //!
 //! **Errors.** Bytes that are not a MAVLink 2 frame, truncated frames, wrong CRC, unknown or
 //! unexpected message ids, non-finite values and mismatched names decode to a typed error;

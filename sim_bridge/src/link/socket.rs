@@ -1,8 +1,9 @@
 //! # UDP shell of the simulator's HIL link (tokio)
 //!
 //! Owns the UDP socket bound on `--bind` (default 127.0.0.1:4560) and the autopilot's address
-//! (learned from the first valid message from system 1 / component 1, updated when a valid
-//! message comes from a new address, e.g. a restarted autopilot). rust-mavlink's `udpin` is
+//! (learned from a valid HEARTBEAT from system 1 / component 1, moved by a HEARTBEAT from a
+//! new address, e.g. a restarted autopilot; actuator messages from any other address are
+//! counted as `foreign` and dropped). rust-mavlink's `udpin` is
 //! deliberately not used (it answers only the last sender and silently drops sends before
 //! the first packet, `DESIGN.md`). Datagrams are decoded by [`super::hil`]; malformed ones
 //! are counted and dropped here.
@@ -12,6 +13,8 @@
 //! deadline. In lockstep the reply usually arrives within tens of µs, so spinning saves the
 //! epoll/wake-up latency that otherwise dominates the exchange. (tokio's own `try_recv_from`
 //! consults its readiness cache, which only the reactor refreshes, so it cannot spin.)
+//! Spinning is off by default: on a loaded 2-core machine two spinning processes starve each
+//! other (measured 12× instead of 277× real time for Case 1).
 
 use super::hil::{decode_autopilot_datagram, AutopilotMessage, HilDecodeError};
 use std::io;
@@ -30,8 +33,10 @@ pub struct SocketCounters {
     pub malformed: u64,
     /// Sends that failed (e.g. ICMP port unreachable while the autopilot is down).
     pub send_errors: u64,
-    /// Times the autopilot's address was learned or changed.
+    /// Times the autopilot's address was learned or changed (by a HEARTBEAT).
     pub peer_changes: u64,
+    /// Datagrams with actuator messages from an address that is not the peer (dropped).
+    pub foreign: u64,
 }
 
 /// The simulator's end of the HIL link.
@@ -156,12 +161,24 @@ impl SimSocket {
     ) {
         self.counters.received += 1;
         let mut bad = false;
-        let mut good = false;
+        let mut foreign = false;
         for item in decode_autopilot_datagram(&self.rx[..n]) {
             match item {
-                Ok(msg) => {
-                    good = true;
+                Ok(msg @ AutopilotMessage::Heartbeat { .. }) => {
+                    // Only a HEARTBEAT moves the peer: a restarted autopilot announces
+                    // itself first, and a stray actuator message cannot hijack the link.
+                    if self.peer != Some(src) {
+                        self.peer = Some(src);
+                        self.counters.peer_changes += 1;
+                    }
                     on_message(msg, src);
+                }
+                Ok(msg @ AutopilotMessage::Actuator(_)) => {
+                    if self.peer == Some(src) {
+                        on_message(msg, src);
+                    } else {
+                        foreign = true;
+                    }
                 }
                 Err(e) => {
                     bad = true;
@@ -169,12 +186,11 @@ impl SimSocket {
                 }
             }
         }
-        if good && self.peer != Some(src) {
-            self.peer = Some(src);
-            self.counters.peer_changes += 1;
-        }
         if bad {
             self.counters.malformed += 1;
+        }
+        if foreign {
+            self.counters.foreign += 1;
         }
     }
 }

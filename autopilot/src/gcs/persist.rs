@@ -1,0 +1,285 @@
+//! # Parameter persistence and QGroundControl `.params` import/export
+//!
+//! Inputs: a [`ParamRegistry`], a file path or text. Outputs: the file / text, or the
+//! registry updated all-or-nothing.
+//!
+//! File format: QGroundControl's `.params` text (QGC `ParameterManager`
+//! `writeParametersToStream` / `readParametersFromStream`): lines starting with `#` are
+//! comments; every other non-empty line is five tab-separated fields
+//! `vehicle_id  component_id  name  value  type` (type = MAV_PARAM_TYPE: 6 INT32, 9 REAL32).
+//! The persisted file is the same format, so a saved file can be loaded into QGC and back.
+//! Values are written with Rust's shortest round-trip decimal, so a save/load round trip
+//! is exact. On import a REAL32 value that is exactly a float32 is read through f32
+//! ([`widen_f32`]), as it would have travelled over MAVLink, so QGC's full-precision f32
+//! text (`0.224999994039535522`) loads as the value a PARAM_SET would give (0.225); any
+//! other value keeps its f64 digits.
+//!
+//! Import rules (stricter than QGC, which skips bad lines): a wrong field count, a
+//! non-numeric id/value/type, an unknown name or a type that does not match the
+//! parameter is an error naming the line, and so is a value the registry refuses; nothing
+//! changes unless every line is good. Vehicle and component ids are read but not checked
+//! (a file from another system id loads).
+//!
+//! Persistence is atomic: write `<file>.tmp`, fsync it, rename it over the file, fsync
+//! the directory. A crash at any point leaves either the old or the new file, never a
+//! partial one. A missing file is not an error (defaults); a corrupt one is, and the
+//! registry keeps its values.
+
+use std::fs::{self, File};
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+use super::messages::param_type;
+use crate::params::{widen_f32, ParamError, ParamKind, ParamRegistry, PARAMS};
+
+/// A `.params` line that cannot be imported.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ImportError {
+    /// Not five tab-separated fields.
+    #[error("line {line}: expected 5 tab-separated fields, found {found}")]
+    FieldCount {
+        /// 1-based line number.
+        line: usize,
+        /// Fields found.
+        found: usize,
+    },
+    /// A field is not a number.
+    #[error("line {line}: {field} {text:?} is not a number")]
+    NotANumber {
+        /// 1-based line number.
+        line: usize,
+        /// Which field.
+        field: &'static str,
+        /// The text.
+        text: String,
+    },
+    /// The name is not a parameter.
+    #[error("line {line}: unknown parameter {name:?}")]
+    UnknownName {
+        /// 1-based line number.
+        line: usize,
+        /// The name.
+        name: String,
+    },
+    /// The type column does not match the parameter.
+    #[error("line {line}: {name} has type {got}, expected {expected}")]
+    WrongType {
+        /// 1-based line number.
+        line: usize,
+        /// The parameter.
+        name: String,
+        /// Type in the file.
+        got: u32,
+        /// The parameter's type.
+        expected: u8,
+    },
+    /// The file is not UTF-8 text.
+    #[error("not a text file")]
+    NotText,
+    /// The registry refused the value.
+    #[error("line {line}: {source}")]
+    Refused {
+        /// 1-based line number.
+        line: usize,
+        /// Why.
+        source: ParamError,
+    },
+}
+
+/// Loading or saving the parameter file failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PersistError {
+    /// File system error.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: io::Error,
+    },
+    /// The file is corrupt; the registry was left unchanged.
+    #[error("{path}: corrupt parameter file: {source}")]
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// The first bad line.
+        source: ImportError,
+    },
+}
+
+/// Export the registry as QGroundControl `.params` text.
+pub fn export_qgc(reg: &ParamRegistry, system_id: u8, component_id: u8) -> String {
+    let mut s = String::with_capacity(64 * reg.len() + 256);
+    s.push_str(&format!("# Onboard parameters for Vehicle {system_id}\n"));
+    s.push_str("#\n# Stack: slung-sitl autopilot\n# Vehicle: Multi-Rotor\n#\n");
+    s.push_str("# Vehicle-Id Component-Id Name Value Type\n");
+    for (_, def, v) in reg.iter() {
+        let (text, t) = match def.kind {
+            ParamKind::Float => (format!("{v}"), param_type::REAL32),
+            ParamKind::Int => (format!("{}", v.round() as i64), param_type::INT32),
+        };
+        s.push_str(&format!(
+            "{system_id}\t{component_id}\t{}\t{text}\t{t}\n",
+            def.name
+        ));
+    }
+    s
+}
+
+/// Parse `.params` text into (name, value) pairs, checking names, types and values.
+pub fn parse_qgc(text: &str) -> Result<Vec<(&'static str, f64)>, ImportError> {
+    let mut out = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line = i + 1;
+        let l = raw.trim_end_matches('\r');
+        if l.trim().is_empty() || l.trim_start().starts_with('#') {
+            continue;
+        }
+        let f: Vec<&str> = l.split('\t').collect();
+        if f.len() != 5 {
+            return Err(ImportError::FieldCount {
+                line,
+                found: f.len(),
+            });
+        }
+        let num = |field: &'static str, t: &str| ImportError::NotANumber {
+            line,
+            field,
+            text: t.to_owned(),
+        };
+        f[0].trim()
+            .parse::<u32>()
+            .map_err(|_| num("vehicle id", f[0]))?;
+        f[1].trim()
+            .parse::<u32>()
+            .map_err(|_| num("component id", f[1]))?;
+        let name = f[2].trim();
+        let value: f64 = f[3].trim().parse().map_err(|_| num("value", f[3]))?;
+        let t: u32 = f[4].trim().parse().map_err(|_| num("type", f[4]))?;
+        let Some(def) = ParamRegistry::index_of(name).map(|i| &PARAMS[i]) else {
+            return Err(ImportError::UnknownName {
+                line,
+                name: name.to_owned(),
+            });
+        };
+        let expected = match def.kind {
+            ParamKind::Float => param_type::REAL32,
+            ParamKind::Int => param_type::INT32,
+        };
+        let type_ok = match def.kind {
+            ParamKind::Float => t == u32::from(param_type::REAL32),
+            // QGC may write any integer width for an integer parameter.
+            ParamKind::Int => (1..=6).contains(&t),
+        };
+        if !type_ok {
+            return Err(ImportError::WrongType {
+                line,
+                name: name.to_owned(),
+                got: t,
+                expected,
+            });
+        }
+        // A value that is exactly a float32 (QGC prints f32 with 18 digits) is read as the
+        // f32 it was; any other text keeps its full f64 value (our own exact saves).
+        let value = match def.kind {
+            ParamKind::Float if value.is_finite() && f64::from(value as f32) == value => {
+                widen_f32(value as f32)
+            }
+            _ => value,
+        };
+        def.check(value)
+            .map_err(|source| ImportError::Refused { line, source })?;
+        out.push((def.name, value));
+    }
+    Ok(out)
+}
+
+/// Import `.params` text into the registry, all-or-nothing; returns the number of values.
+pub fn import_qgc(text: &str, reg: &mut ParamRegistry) -> Result<usize, ImportError> {
+    let pairs = parse_qgc(text)?;
+    // Every value was checked line by line, so this cannot refuse; map it anyway.
+    reg.set_all(pairs.iter().copied())
+        .map_err(|source| ImportError::Refused { line: 0, source })
+}
+
+fn io_err(path: &Path, source: io::Error) -> PersistError {
+    PersistError::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+/// The temporary file a save writes first.
+pub fn temp_path(path: &Path) -> PathBuf {
+    let mut name = path
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
+    name.push(".tmp");
+    path.with_file_name(name)
+}
+
+/// Write `bytes` to `path` atomically, writing through `write` (tests inject failures).
+/// On any error the temporary file is removed and `path` is untouched.
+pub fn write_atomic_with<F>(path: &Path, bytes: &[u8], write: F) -> Result<(), PersistError>
+where
+    F: FnOnce(&mut File, &[u8]) -> io::Result<()>,
+{
+    let tmp = temp_path(path);
+    let result = (|| {
+        let mut f = File::create(&tmp)?;
+        write(&mut f, bytes)?;
+        f.sync_all()?;
+        drop(f);
+        fs::rename(&tmp, path)?;
+        // Make the rename itself durable.
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if let Ok(d) = File::open(dir) {
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
+    })();
+    result.map_err(|e| {
+        let _ = fs::remove_file(&tmp);
+        io_err(path, e)
+    })
+}
+
+/// Save the registry to `path` atomically (QGC `.params` format).
+pub fn save(
+    path: &Path,
+    reg: &ParamRegistry,
+    system_id: u8,
+    component_id: u8,
+) -> Result<(), PersistError> {
+    let text = export_qgc(reg, system_id, component_id);
+    write_atomic_with(path, text.as_bytes(), |f, b| f.write_all(b))
+}
+
+/// What [`load`] found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoadOutcome {
+    /// No file: the registry keeps its defaults.
+    NotFound,
+    /// This many values were loaded.
+    Loaded(usize),
+}
+
+/// Load `path` into the registry. A missing file leaves the registry as is; a corrupt
+/// file is an error and leaves it as is too.
+pub fn load(path: &Path, reg: &mut ParamRegistry) -> Result<LoadOutcome, PersistError> {
+    let bytes = match fs::read(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(LoadOutcome::NotFound),
+        Err(e) => return Err(io_err(path, e)),
+    };
+    let corrupt = |source| PersistError::Corrupt {
+        path: path.to_owned(),
+        source,
+    };
+    let text = String::from_utf8(bytes).map_err(|_| corrupt(ImportError::NotText))?;
+    import_qgc(&text, reg)
+        .map(LoadOutcome::Loaded)
+        .map_err(corrupt)
+}

@@ -1,0 +1,427 @@
+//! # GCS sockets (tokio): UDP to 14550 / 14540 with a peer table, and a TCP server on 5760
+//!
+//! Inputs: datagrams and TCP bytes from ground stations and scripts; typed messages to
+//! send with a [`Destination`]. Outputs: [`InboundFrame`]s (from [`GcsLink::recv`] /
+//! [`GcsLink::try_recv`]), each tagged with the link id of the peer or connection it came
+//! from, so replies go back the same way.
+//!
+//! Why not rust-mavlink's `udpin`: it answers only the last sender, and its async `send`
+//! silently sends nothing before the first packet arrives (DESIGN.md). Like PX4's mavlink
+//! module, each UDP endpoint here
+//! - sends to its default remote from the start (127.0.0.1:14550 for ground stations —
+//!   QGroundControl waits for the vehicle to speak first — and 127.0.0.1:14540 for MAVSDK /
+//!   offboard), and
+//! - answers every peer that talks to it: a peer table (address → link id, last seen) holds
+//!   several peers at once; a peer silent for `peer_timeout_s` (wall clock: this is a
+//!   network concern, not simulation) is dropped. Broadcasts go to every peer and to the
+//!   default remote (once, if that remote is also a peer).
+//!
+//! The TCP server (127.0.0.1:5760, for MAVProxy and pymavlink `tcp:`) gives every
+//! connection its own link id and its own [`FrameStream`], so a MAVLink frame split across
+//! TCP reads is reassembled. Every address and port is configurable; port 0 binds an
+//! ephemeral port (tests). Sending never blocks: UDP uses `try_send_to`, TCP queues to a
+//! per-connection writer task (a connection that cannot keep up loses messages, counted).
+
+use std::io;
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+use tokio::net::{TcpListener, UdpSocket};
+use tokio::sync::mpsc;
+use tokio::task::JoinHandle;
+
+use super::gcs_codec::{DecodeError, DecodedFrame, FrameStream, GcsCodec};
+use crate::gcs::messages::{Destination, GcsOutbound, InboundFrame};
+
+/// One UDP endpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct UdpEndpoint {
+    /// Local address to bind.
+    pub bind: SocketAddr,
+    /// Where to send before (and besides) any peer talks to us.
+    pub default_remote: Option<SocketAddr>,
+}
+
+/// Socket configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct GcsLinkConfig {
+    /// UDP endpoints. Default: bind 127.0.0.1:18570 → 127.0.0.1:14550 (ground stations)
+    /// and bind 127.0.0.1:14580 → 127.0.0.1:14540 (MAVSDK / offboard), PX4's SITL ports.
+    pub udp: Vec<UdpEndpoint>,
+    /// TCP server address (None = no server). Default 127.0.0.1:5760.
+    pub tcp_listen: Option<SocketAddr>,
+    /// Drop a UDP peer silent for this long, s (wall clock). Default 10.
+    pub peer_timeout_s: f64,
+    /// Inbound queue length, messages. Default 1024.
+    pub inbound_capacity: usize,
+}
+
+fn addr(s: &str) -> SocketAddr {
+    // Literal addresses below; parsing cannot fail.
+    s.parse()
+        .unwrap_or_else(|_| SocketAddr::from(([127, 0, 0, 1], 0)))
+}
+
+impl Default for GcsLinkConfig {
+    fn default() -> Self {
+        Self {
+            udp: vec![
+                UdpEndpoint {
+                    bind: addr("127.0.0.1:18570"),
+                    default_remote: Some(addr("127.0.0.1:14550")),
+                },
+                UdpEndpoint {
+                    bind: addr("127.0.0.1:14580"),
+                    default_remote: Some(addr("127.0.0.1:14540")),
+                },
+            ],
+            tcp_listen: Some(addr("127.0.0.1:5760")),
+            peer_timeout_s: 10.0,
+            inbound_capacity: 1024,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct UdpPeer {
+    link: u16,
+    socket: usize,
+    addr: SocketAddr,
+    last_seen: Instant,
+}
+
+#[derive(Debug)]
+struct TcpConn {
+    link: u16,
+    tx: mpsc::Sender<Vec<u8>>,
+}
+
+#[derive(Debug, Default)]
+struct Tables {
+    udp: Vec<UdpPeer>,
+    tcp: Vec<TcpConn>,
+    next_link: u16,
+}
+
+impl Tables {
+    fn new_link(&mut self) -> u16 {
+        self.next_link = self.next_link.wrapping_add(1).max(1);
+        self.next_link
+    }
+
+    fn touch_udp(&mut self, socket: usize, addr: SocketAddr, now: Instant) -> u16 {
+        if let Some(p) = self
+            .udp
+            .iter_mut()
+            .find(|p| p.socket == socket && p.addr == addr)
+        {
+            p.last_seen = now;
+            return p.link;
+        }
+        let link = self.new_link();
+        self.udp.push(UdpPeer {
+            link,
+            socket,
+            addr,
+            last_seen: now,
+        });
+        link
+    }
+}
+
+#[derive(Debug, Default)]
+struct Counters {
+    decode_errors: AtomicU64,
+    tcp_dropped: AtomicU64,
+    udp_send_errors: AtomicU64,
+}
+
+#[derive(Debug)]
+struct Shared {
+    sockets: Vec<(Arc<UdpSocket>, Option<SocketAddr>)>,
+    tables: Mutex<Tables>,
+    counters: Counters,
+    peer_timeout: Duration,
+}
+
+impl Shared {
+    fn tables(&self) -> MutexGuard<'_, Tables> {
+        // A panicking holder cannot leave the tables inconsistent: recover them.
+        self.tables.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// The running GCS link: sockets, peer table, reader tasks.
+#[derive(Debug)]
+pub struct GcsLink {
+    shared: Arc<Shared>,
+    rx: mpsc::Receiver<InboundFrame>,
+    codec: GcsCodec,
+    tasks: Vec<JoinHandle<()>>,
+    udp_addrs: Vec<SocketAddr>,
+    tcp_addr: Option<SocketAddr>,
+    scratch: Vec<(usize, SocketAddr)>,
+}
+
+fn count_error(shared: &Shared, r: &Result<DecodedFrame, DecodeError>) {
+    if matches!(
+        r,
+        Err(DecodeError::BadCrc { .. }
+            | DecodeError::BadPayload { .. }
+            | DecodeError::IncompatFlags(_))
+    ) {
+        shared
+            .counters
+            .decode_errors
+            .fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+impl GcsLink {
+    /// Bind every socket and start the reader tasks (needs a tokio runtime).
+    pub async fn start(cfg: &GcsLinkConfig, system_id: u8, component_id: u8) -> io::Result<Self> {
+        let mut sockets = Vec::with_capacity(cfg.udp.len());
+        let mut udp_addrs = Vec::with_capacity(cfg.udp.len());
+        for ep in &cfg.udp {
+            let s = UdpSocket::bind(ep.bind).await?;
+            udp_addrs.push(s.local_addr()?);
+            sockets.push((Arc::new(s), ep.default_remote));
+        }
+        let listener = match cfg.tcp_listen {
+            Some(a) => Some(TcpListener::bind(a).await?),
+            None => None,
+        };
+        let tcp_addr = match &listener {
+            Some(l) => Some(l.local_addr()?),
+            None => None,
+        };
+        let timeout = if cfg.peer_timeout_s.is_finite() && cfg.peer_timeout_s > 0.0 {
+            Duration::from_secs_f64(cfg.peer_timeout_s)
+        } else {
+            Duration::from_secs(10)
+        };
+        let shared = Arc::new(Shared {
+            sockets,
+            tables: Mutex::new(Tables::default()),
+            counters: Counters::default(),
+            peer_timeout: timeout,
+        });
+        let (tx, rx) = mpsc::channel(cfg.inbound_capacity.max(16));
+        let mut tasks = Vec::new();
+        for i in 0..shared.sockets.len() {
+            tasks.push(tokio::spawn(udp_reader(shared.clone(), i, tx.clone())));
+        }
+        if let Some(l) = listener {
+            tasks.push(tokio::spawn(tcp_acceptor(shared.clone(), l, tx.clone())));
+        }
+        Ok(Self {
+            shared,
+            rx,
+            codec: GcsCodec::new(system_id, component_id),
+            tasks,
+            udp_addrs,
+            tcp_addr,
+            scratch: Vec::with_capacity(16),
+        })
+    }
+
+    /// Local addresses of the UDP endpoints (in configuration order).
+    pub fn udp_addrs(&self) -> &[SocketAddr] {
+        &self.udp_addrs
+    }
+
+    /// Local address of the TCP server.
+    pub fn tcp_addr(&self) -> Option<SocketAddr> {
+        self.tcp_addr
+    }
+
+    /// Number of live UDP peers plus TCP connections.
+    pub fn peer_count(&self) -> usize {
+        let t = self.shared.tables();
+        t.udp.len() + t.tcp.len()
+    }
+
+    /// Malformed frames received so far (all links).
+    pub fn decode_errors(&self) -> u64 {
+        self.shared.counters.decode_errors.load(Ordering::Relaxed)
+    }
+
+    /// Messages dropped because a TCP client could not keep up.
+    pub fn tcp_dropped(&self) -> u64 {
+        self.shared.counters.tcp_dropped.load(Ordering::Relaxed)
+    }
+
+    /// Wait for the next inbound message (`None` when every reader has stopped).
+    pub async fn recv(&mut self) -> Option<InboundFrame> {
+        self.rx.recv().await
+    }
+
+    /// The next inbound message if one is waiting.
+    pub fn try_recv(&mut self) -> Option<InboundFrame> {
+        self.rx.try_recv().ok()
+    }
+
+    /// Encode `msg` once and send it to `dest`. Never blocks.
+    pub fn send(&mut self, dest: Destination, msg: &GcsOutbound) {
+        let bytes = self.codec.encode(msg);
+        let now = Instant::now();
+        let shared = &self.shared;
+        let targets = &mut self.scratch;
+        targets.clear();
+        let mut tcp_fail = 0u64;
+        {
+            let mut t = shared.tables();
+            let timeout = shared.peer_timeout;
+            t.udp.retain(|p| now.duration_since(p.last_seen) <= timeout);
+            t.tcp.retain(|c| !c.tx.is_closed());
+            match dest {
+                Destination::All => {
+                    for p in &t.udp {
+                        targets.push((p.socket, p.addr));
+                    }
+                    for (i, (_, remote)) in shared.sockets.iter().enumerate() {
+                        if let Some(r) = remote {
+                            if !t.udp.iter().any(|p| p.socket == i && p.addr == *r) {
+                                targets.push((i, *r));
+                            }
+                        }
+                    }
+                    for c in &t.tcp {
+                        if c.tx.try_send(bytes.to_vec()).is_err() {
+                            tcp_fail += 1;
+                        }
+                    }
+                }
+                Destination::Peer(peer) => {
+                    if let Some(p) = t.udp.iter().find(|p| p.link == peer.link) {
+                        targets.push((p.socket, p.addr));
+                    } else if let Some(c) = t.tcp.iter().find(|c| c.link == peer.link) {
+                        if c.tx.try_send(bytes.to_vec()).is_err() {
+                            tcp_fail += 1;
+                        }
+                    }
+                }
+            }
+        }
+        shared
+            .counters
+            .tcp_dropped
+            .fetch_add(tcp_fail, Ordering::Relaxed);
+        for &(i, a) in targets.iter() {
+            if shared.sockets[i].0.try_send_to(bytes, a).is_err() {
+                shared
+                    .counters
+                    .udp_send_errors
+                    .fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+}
+
+impl Drop for GcsLink {
+    fn drop(&mut self) {
+        for t in &self.tasks {
+            t.abort();
+        }
+    }
+}
+
+async fn udp_reader(shared: Arc<Shared>, index: usize, tx: mpsc::Sender<InboundFrame>) {
+    let socket = shared.sockets[index].0.clone();
+    let mut codec = GcsCodec::new(0, 0);
+    let mut buf = vec![0u8; 65536];
+    let mut frames = Vec::with_capacity(8);
+    loop {
+        let (n, from) = match socket.recv_from(&mut buf).await {
+            Ok(v) => v,
+            // ICMP errors from earlier sends surface here on some systems: keep going,
+            // without spinning if the error persists.
+            Err(_) => {
+                tokio::time::sleep(Duration::from_millis(1)).await;
+                continue;
+            }
+        };
+        frames.clear();
+        codec.decode_datagram(&buf[..n], |r| {
+            count_error(&shared, &r);
+            if let Ok(f) = r {
+                frames.push(f);
+            }
+        });
+        if frames.is_empty() {
+            continue;
+        }
+        let link = shared.tables().touch_udp(index, from, Instant::now());
+        for f in &frames {
+            if tx.send(f.on_link(link)).await.is_err() {
+                return;
+            }
+        }
+    }
+}
+
+async fn tcp_acceptor(shared: Arc<Shared>, listener: TcpListener, tx: mpsc::Sender<InboundFrame>) {
+    loop {
+        let Ok((stream, _)) = listener.accept().await else {
+            // E.g. out of file descriptors: back off instead of spinning.
+            tokio::time::sleep(Duration::from_millis(10)).await;
+            continue;
+        };
+        let _ = stream.set_nodelay(true);
+        let (rd, wr) = stream.into_split();
+        let (wtx, mut wrx) = mpsc::channel::<Vec<u8>>(256);
+        let link = {
+            let mut t = shared.tables();
+            let link = t.new_link();
+            t.tcp.push(TcpConn { link, tx: wtx });
+            link
+        };
+        tokio::spawn(async move {
+            // write_all by hand: the workspace's tokio has no `io-util`.
+            'conn: while let Some(b) = wrx.recv().await {
+                let mut off = 0;
+                while off < b.len() {
+                    if wr.writable().await.is_err() {
+                        break 'conn;
+                    }
+                    match wr.try_write(&b[off..]) {
+                        Ok(n) => off += n,
+                        Err(e) if e.kind() == io::ErrorKind::WouldBlock => {}
+                        Err(_) => break 'conn,
+                    }
+                }
+            }
+        });
+        let shared2 = shared.clone();
+        let tx2 = tx.clone();
+        tokio::spawn(async move {
+            let mut stream = FrameStream::new();
+            let mut buf = vec![0u8; 4096];
+            loop {
+                if rd.readable().await.is_err() {
+                    break;
+                }
+                let n = match rd.try_read(&mut buf) {
+                    Ok(0) => break,
+                    Ok(n) => n,
+                    Err(e) if e.kind() == io::ErrorKind::WouldBlock => continue,
+                    Err(_) => break,
+                };
+                stream.push(&buf[..n]);
+                while let Some(r) = stream.next_frame() {
+                    count_error(&shared2, &r);
+                    if let Ok(f) = r {
+                        if tx2.send(f.on_link(link)).await.is_err() {
+                            return;
+                        }
+                    }
+                }
+            }
+            shared2.tables().tcp.retain(|c| c.link != link);
+        });
+    }
+}

@@ -1,0 +1,228 @@
+"""pytest fixtures for the end-to-end client tests: start the SITL stack, connect to it.
+
+The stack comes from ``$SLUNG_BIN_DIR`` (``tools/test.sh`` sets it to ``target/release``;
+default ``<repo>/target/release``). It is started as ``mission sitl --speed 1`` when the
+``mission`` binary has that subcommand, else as ``sim_bridge --speed 1`` plus
+``autopilot`` (``SLUNG_STACK=mission|direct`` forces one). Real time (``--speed 1``): the
+clients (MAVSDK, MAVProxy) keep wall-clock timeouts, as against a real vehicle.
+
+Each test module gets its own freshly started stack (so a failed flight cannot leave the
+next module a vehicle in the air), in its own temporary working and home directory (the
+autopilot's persisted parameters land there, never in the user's files), with its output in
+``stack-*.log`` files whose tails are attached to every failure report. Everything is
+stopped at teardown: SIGINT (Ctrl-C, what `mission sitl` expects), then SIGTERM, then
+SIGKILL, each bounded. Only 127.0.0.1 is used.
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+TOOLS = REPO / "tools"
+sys.path.insert(0, str(TOOLS))
+
+import slung_mav as sm  # noqa: E402
+
+GCS_URL = os.environ.get("SLUNG_GCS_URL", "udpin:127.0.0.1:14550")
+#: Wall-clock budget for the stack to come up (cold start on a loaded 2-core CI machine).
+STARTUP_TIMEOUT_S = 45.0
+SPEED = os.environ.get("SLUNG_SITL_SPEED", "1")
+
+
+def bin_dir() -> Path:
+    return Path(os.environ.get("SLUNG_BIN_DIR", REPO / "target" / "release"))
+
+
+def _port_free(port: int, kind: int) -> bool:
+    s = socket.socket(socket.AF_INET, kind)
+    try:
+        s.bind(("127.0.0.1", port))
+        return True
+    except OSError:
+        return False
+    finally:
+        s.close()
+
+
+def _help(exe: Path, *args: str) -> str:
+    try:
+        out = subprocess.run([str(exe), *args, "--help"], capture_output=True, text=True,
+                             timeout=20)
+    except (OSError, subprocess.TimeoutExpired):
+        return ""
+    return out.stdout + out.stderr
+
+
+class Stack:
+    """The running SITL processes."""
+
+    def __init__(self, workdir: Path):
+        self.workdir = workdir
+        self.procs: list[tuple[str, subprocess.Popen, Path]] = []
+
+    def commands(self) -> list[tuple[str, list[str]]]:
+        d = bin_dir()
+        mission, sim, ap = d / "mission", d / "sim_bridge", d / "autopilot"
+        extra = shlex.split(os.environ.get("SLUNG_SITL_ARGS", ""))
+        choice = os.environ.get("SLUNG_STACK", "auto")
+        if choice not in ("auto", "mission", "direct"):
+            raise pytest.UsageError(f"SLUNG_STACK={choice!r}: use auto, mission or direct")
+        if choice in ("auto", "mission") and mission.exists() and "--speed" in _help(mission,
+                                                                                    "sitl"):
+            return [("mission-sitl", [str(mission), "sitl", "--speed", SPEED, *extra])]
+        if choice == "mission":
+            raise RuntimeError(f"{mission} has no working `sitl` subcommand")
+        for exe in (sim, ap):
+            if not exe.exists():
+                raise RuntimeError(f"{exe} not found: build with `cargo build --release --bins` "
+                                   "or set SLUNG_BIN_DIR")
+        return [("sim_bridge", [str(sim), "--speed", SPEED]), ("autopilot", [str(ap), *extra])]
+
+    def start(self) -> None:
+        busy = [p for p, k in ((4560, socket.SOCK_DGRAM), (14550, socket.SOCK_DGRAM),
+                               (5760, socket.SOCK_STREAM)) if not _port_free(p, k)]
+        if busy:
+            raise RuntimeError(f"127.0.0.1 port(s) {busy} already in use: is another SITL "
+                               "or ground station running?")
+        env = dict(os.environ)
+        env.update(HOME=str(self.workdir), XDG_CONFIG_HOME=str(self.workdir / ".config"),
+                   XDG_DATA_HOME=str(self.workdir / ".local"), RUST_LOG=env.get("RUST_LOG",
+                                                                               "info"))
+        for name, cmd in self.commands():
+            log = self.workdir / f"stack-{name}.log"
+            with open(log, "wb") as f:
+                f.write(("$ " + " ".join(cmd) + "\n").encode())
+                f.flush()
+                p = subprocess.Popen(cmd, cwd=self.workdir, env=env, stdout=f,
+                                     stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                     start_new_session=True)
+            self.procs.append((name, p, log))
+            time.sleep(0.3)
+
+    def dead(self) -> list[str]:
+        return [f"{n} exited with {p.returncode}" for n, p, _ in self.procs
+                if p.poll() is not None]
+
+    def wait_ready(self) -> None:
+        """HEARTBEAT from 1/1 and a LOCAL_POSITION_NED (the simulator link is up)."""
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        last_err = None
+        while time.monotonic() < deadline:
+            if self.dead():
+                raise RuntimeError(f"stack died during start-up: {self.dead()}\n{self.tails()}")
+            try:
+                v = sm.Vehicle.connect(GCS_URL, timeout=5.0)
+            except sm.MavTimeout as e:
+                last_err = e
+                continue
+            try:
+                v.wait("LOCAL_POSITION_NED", max(1.0, deadline - time.monotonic()),
+                       what="LOCAL_POSITION_NED (simulator link up)")
+                return
+            finally:
+                v.close()
+        raise RuntimeError(f"stack not ready within {STARTUP_TIMEOUT_S:.0f} s: {last_err}\n"
+                           f"{self.tails()}")
+
+    def stop(self) -> None:
+        for sig, grace in ((signal.SIGINT, 8.0), (signal.SIGTERM, 4.0), (signal.SIGKILL, 4.0)):
+            alive = [p for _, p, _ in self.procs if p.poll() is None]
+            if not alive:
+                break
+            for p in alive:
+                try:
+                    os.killpg(p.pid, sig)  # our child's own session (start_new_session)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + grace
+            for p in alive:
+                try:
+                    p.wait(timeout=max(0.1, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        # The session leader is gone; make sure no child of it lingers (e.g. `mission sitl`
+        # killed before it could stop its two binaries).
+        for _, p, _ in self.procs:
+            try:
+                os.killpg(p.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+
+    def tails(self, n: int = 40) -> str:
+        out = []
+        for name, _, log in self.procs:
+            try:
+                lines = log.read_text(errors="replace").splitlines()[-n:]
+            except OSError:
+                lines = ["<no log>"]
+            out.append(f"--- {name} ({log}) last {len(lines)} lines ---\n" + "\n".join(lines))
+        return "\n".join(out)
+
+
+_current_stack: Stack | None = None
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    """A freshly started SITL stack for this test module."""
+    global _current_stack
+    st = Stack(tmp_path_factory.mktemp("sitl"))
+    try:
+        st.start()
+        _current_stack = st
+        st.wait_ready()
+    except BaseException:
+        st.stop()
+        _current_stack = None
+        raise
+    yield st
+    st.stop()
+    _current_stack = None
+
+
+@pytest.fixture
+def vehicle(stack):
+    """A pymavlink connection (udpin 14550, as a ground station) to the running stack."""
+    dead = stack.dead()
+    if dead:
+        pytest.fail(f"the stack is not running: {dead}\n{stack.tails()}")
+    v = sm.Vehicle.connect(GCS_URL, timeout=15.0)
+    try:
+        v.fetch_capabilities()
+    except sm.MavTimeout:
+        pass  # test_identity checks AUTOPILOT_VERSION itself
+    yield v
+    v.close()
+    dead = stack.dead()
+    if dead:
+        pytest.fail(f"the stack died during the test: {dead}\n{stack.tails()}")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    rep = outcome.get_result()
+    if rep.failed and _current_stack is not None:
+        rep.sections.append(("SITL stack logs", _current_stack.tails()))
+
+
+def run_tool(script: str, *args: str, timeout: float) -> subprocess.CompletedProcess:
+    """Run ``tools/<script>`` with this interpreter, bounded by ``timeout`` seconds."""
+    return subprocess.run([sys.executable, str(TOOLS / script), *args], capture_output=True,
+                          text=True, timeout=timeout, cwd=REPO)
+
+
+@pytest.fixture
+def tool():
+    """``tool(script, *args, timeout=...)``: run a script of ``tools/``."""
+    return run_tool

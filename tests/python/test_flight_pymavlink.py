@@ -1,0 +1,94 @@
+"""Flights through pymavlink and the user scripts of tools/, at real time (--speed 1).
+
+Every flight ends landed and auto-disarmed; all waits are bounded and generous (the
+motion itself is simulation-timed, the bounds are only there so a broken stack cannot
+hang CI).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import pytest
+
+import slung_mav as sm
+from slung_mav import mavlink
+
+WAYPOINT_NORTH_M = 5.0
+
+
+def takeoff_altitude(vehicle) -> float:
+    try:
+        return float(vehicle.param_read("MIS_TAKEOFF_ALT").value)
+    except sm.MavTimeout:
+        return 2.5  # PX4's default
+
+
+def test_record_telemetry_tool(vehicle, tool, tmp_path):
+    vehicle.close()  # the tool binds UDP 14550 itself
+    out = tmp_path / "telemetry.csv"
+    r = tool("record_telemetry.py", "--duration", "3", "--out", str(out), timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    with open(out, newline="") as f:
+        rows = list(csv.DictReader(f))
+    seen = {(row["msg"], row["name"]) for row in rows}
+    for key in [("ATTITUDE", "roll"), ("ATTITUDE", "pitch"), ("LOCAL_POSITION_NED", "z"),
+                ("NAMED_VALUE_FLOAT", "TD_N"), ("NAMED_VALUE_FLOAT", "SW_PH_E"),
+                ("DEBUG_VECT", "SWING_E.x")]:
+        assert key in seen, f"{key} not recorded"
+    att = [int(row["time_boot_ms"]) for row in rows if row["msg"] == "ATTITUDE"
+           and row["name"] == "roll"]
+    assert len(att) >= 30, f"only {len(att)} ATTITUDE samples in 3 s (20 Hz expected)"
+    assert att == sorted(att), "vehicle time went backwards"
+    assert all(math.isfinite(float(row["value"])) for row in rows)
+
+
+def test_arm_takeoff_fly_land_disarm(vehicle):
+    # Given the vehicle on the ground, disarmed,
+    alt = takeoff_altitude(vehicle)
+    lp0 = vehicle.wait("LOCAL_POSITION_NED", 3.0)
+    home = vehicle.wait("GLOBAL_POSITION_INT", 3.0)
+    # When armed and switched to TAKEOFF (pymavlink's PX4 mode mapping),
+    vehicle.arm(timeout=30.0)
+    vehicle.set_mode("TAKEOFF")
+    # Then it climbs to the takeoff altitude and holds there (PX4: AUTO.LOITER).
+    vehicle.wait_until(lambda: vehicle.height() >= 0.85 * alt
+                       and vehicle.landed_state == mavlink.MAV_LANDED_STATE_IN_AIR,
+                       60.0, f"height {0.85 * alt:.2f} m in the air")
+    vehicle.wait_mode("LOITER", 30.0)
+    # When sent to a waypoint 5 m north (DO_REPOSITION, as QGC's "go to location"),
+    lat, lon = sm.offset_degE7(home.lat, home.lon, WAYPOINT_NORTH_M, 0.0)
+    ack = vehicle.command_int(mavlink.MAV_CMD_DO_REPOSITION,
+                              mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                              [-1, mavlink.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0, math.nan],
+                              lat, lon, alt)
+    vehicle.require_accepted(ack, "DO_REPOSITION")
+
+    def at_waypoint():
+        lp = vehicle.local_position
+        return (lp is not None and abs(lp.x - lp0.x - WAYPOINT_NORTH_M) < 0.5
+                and abs(lp.y - lp0.y) < 0.5 and math.hypot(lp.vx, lp.vy) < 0.3)
+
+    # Then it gets there and stops,
+    vehicle.wait_until(at_waypoint, 60.0, f"hover {WAYPOINT_NORTH_M} m north")
+    assert vehicle.height() == pytest.approx(alt, abs=0.5)
+    # When switched to LAND, Then it lands there and disarms by itself.
+    vehicle.set_mode("LAND")
+    vehicle.wait_landed_disarmed(90.0)
+    lp = vehicle.wait("LOCAL_POSITION_NED", 3.0)
+    assert math.hypot(lp.x - lp0.x - WAYPOINT_NORTH_M, lp.y - lp0.y) < 1.0, \
+        f"landed at ({lp.x - lp0.x:.2f}, {lp.y - lp0.y:.2f}) m from the start"
+    assert abs(lp.z - lp0.z) < 0.3, "not on the ground"
+
+
+def test_fly_mission_tool(vehicle, tool):
+    # The user-facing script: built-in square, MISSION_START, reached items reported.
+    vehicle.close()  # the tool binds UDP 14550 itself
+    r = tool("fly_mission.py", "--square", "3", "--alt", "2", "--timeout", "150", timeout=200)
+    assert r.returncode == 0, r.stdout + r.stderr
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert summary["missed_waypoints"] == []
+    assert {1, 2, 3, 4} <= set(summary["reached"]), summary
+    assert summary["landed"] and summary["disarmed"]
