@@ -28,3 +28,6 @@ export SLUNG_BIN_DIR="$PWD/target/release"
 
 echo "== cargo test (workspace)"
 cargo test --workspace --release -- --test-threads=2
+
+echo "== python end-to-end client tests (pymavlink, MAVSDK, MAVProxy against the real stack)"
+"$SLUNG_PYTHON" -m pytest tests/python -q

@@ -7,6 +7,14 @@
 //! `out/<scenario>-<controller>-<model>`, relative to the current directory), then prints a
 //! summary table.
 //!
+//! With `--controller both` it flies the scenario once per controller into `DIR/adrc` and
+//! `DIR/pbc` (default DIR `out/<scenario>-<model>`) and writes `DIR/report.html` comparing
+//! them. Every run directory also gets its own `report.html`.
+//!
+//! `mission compare DIR... [--out FILE]` overlays several run directories (each with
+//! `trace.csv` and `metrics.json`) in one report (default `report.html` in the current
+//! directory).
+//!
 //! `<scenario>` is a path to a scenario file, or a bare name looked up as `<name>.toml` in
 //! `$MISSION_SCENARIOS_DIR`, then in `mission/scenarios/` of the workspace the executable
 //! was built in, then in the source tree it was compiled from (see
@@ -21,6 +29,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use mission::inprocess::{self, RunOptions, RunOutput};
+use mission::report;
 use mission::scenario::{Controller, Model, Scenario};
 
 #[derive(Debug, Parser)]
@@ -40,9 +49,10 @@ enum Command {
     Run {
         /// Scenario file path, or a name in mission/scenarios (e.g. case1, case2).
         scenario: String,
-        /// Outer-loop controller (default: the scenario's).
+        /// Outer-loop controller (default: the scenario's); `both` flies ADRC and PBC and
+        /// writes a comparison report.
         #[arg(long, value_enum)]
-        controller: Option<Controller>,
+        controller: Option<ControllerChoice>,
         /// Plant model (default: the scenario's).
         #[arg(long, value_enum)]
         model: Option<Model>,
@@ -56,6 +66,23 @@ enum Command {
         #[arg(long)]
         noise: bool,
     },
+    /// Overlay several run directories in one report.html.
+    Compare {
+        /// Run directories, each with trace.csv and metrics.json (params.json optional).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output HTML file.
+        #[arg(long, default_value = "report.html")]
+        out: PathBuf,
+    },
+}
+
+/// `--controller`: one of the two, or both for a comparison.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ControllerChoice {
+    Adrc,
+    Pbc,
+    Both,
 }
 
 fn main() -> ExitCode {
@@ -76,38 +103,89 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             };
-            let opt = RunOptions {
-                controller,
-                model,
-                rate_hz: Some(rate),
-                noise: noise.then_some(true),
-                duration_s: None,
+            let controllers: Vec<Option<Controller>> = match controller {
+                None => vec![None],
+                Some(ControllerChoice::Adrc) => vec![Some(Controller::Adrc)],
+                Some(ControllerChoice::Pbc) => vec![Some(Controller::Pbc)],
+                Some(ControllerChoice::Both) => vec![Some(Controller::Adrc), Some(Controller::Pbc)],
             };
-            let output = match inprocess::run(&scn, &opt) {
-                Ok(o) => o,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(2);
-                }
-            };
-            let dir = out.unwrap_or_else(|| {
-                PathBuf::from("out").join(format!(
-                    "{}-{}-{}",
-                    output.spec.scenario,
-                    output.spec.controller.name(),
-                    output.spec.model.name()
-                ))
-            });
-            match write_outputs(&dir, &output) {
-                Ok(()) => {
-                    print_summary(&dir, &output);
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
+            let comparing = controllers.len() > 1;
+            let mut run_dirs = Vec::new();
+            for ctrl in controllers {
+                let opt = RunOptions {
+                    controller: ctrl,
+                    model,
+                    rate_hz: Some(rate),
+                    noise: noise.then_some(true),
+                    duration_s: None,
+                };
+                let output = match inprocess::run(&scn, &opt) {
+                    Ok(o) => o,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::from(2);
+                    }
+                };
+                let s = &output.spec;
+                let dir = match (&out, comparing) {
+                    (Some(d), false) => d.clone(),
+                    (Some(d), true) => d.join(s.controller.name()),
+                    (None, false) => PathBuf::from("out").join(format!(
+                        "{}-{}-{}",
+                        s.scenario,
+                        s.controller.name(),
+                        s.model.name()
+                    )),
+                    (None, true) => PathBuf::from("out")
+                        .join(format!("{}-{}", s.scenario, s.model.name()))
+                        .join(s.controller.name()),
+                };
+                if let Err(e) = write_outputs(&dir, &output) {
                     eprintln!("error: {}: {e}", dir.display());
-                    ExitCode::from(1)
+                    return ExitCode::from(1);
+                }
+                print_summary(&dir, &output);
+                run_dirs.push(dir);
+            }
+            if comparing {
+                let parent = run_dirs[0]
+                    .parent()
+                    .map(PathBuf::from)
+                    .unwrap_or_else(|| PathBuf::from("."));
+                let report = parent.join("report.html");
+                if let Err(code) = compare(&run_dirs, &report) {
+                    return code;
                 }
             }
+            ExitCode::SUCCESS
+        }
+        Command::Compare { dirs, out } => match compare(&dirs, &out) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(code) => code,
+        },
+    }
+}
+
+/// Loads each run directory and writes one comparison report.
+fn compare(dirs: &[PathBuf], out: &std::path::Path) -> Result<(), ExitCode> {
+    let mut runs = Vec::with_capacity(dirs.len());
+    for d in dirs {
+        match report::RunData::load(d) {
+            Ok(r) => runs.push(r),
+            Err(e) => {
+                eprintln!("error: {}: {e}", d.display());
+                return Err(ExitCode::from(2));
+            }
+        }
+    }
+    match report::write_comparison(&runs, out) {
+        Ok(()) => {
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Err(ExitCode::from(1))
         }
     }
 }
@@ -124,7 +202,9 @@ fn write_outputs(dir: &std::path::Path, o: &RunOutput) -> std::io::Result<()> {
         .map(|(k, v)| (k.clone(), serde_json::json!(v)))
         .collect();
     let json = serde_json::to_string_pretty(&params).map_err(std::io::Error::other)?;
-    std::fs::write(dir.join("params.json"), json + "\n")
+    std::fs::write(dir.join("params.json"), json + "\n")?;
+    let run = report::RunData::load(dir).map_err(std::io::Error::other)?;
+    report::write_report(&run, &dir.join("report.html")).map_err(std::io::Error::other)
 }
 
 fn fmt(v: Option<f64>, digits: usize) -> String {
@@ -178,9 +258,10 @@ fn print_summary(dir: &std::path::Path, o: &RunOutput) {
         );
     }
     println!(
-        "wrote {}, {} and {}",
+        "wrote {}, {}, {} and {}",
         dir.join("trace.csv").display(),
         dir.join("metrics.json").display(),
-        dir.join("params.json").display()
+        dir.join("params.json").display(),
+        dir.join("report.html").display()
     );
 }

@@ -393,8 +393,9 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                 let deadline = origin + Duration::from_micros(until_us);
                 let deadline = deadline.min(Instant::now() + Duration::from_millis(100));
                 let mut heard = false;
+                let precise = matches!(pacing, Pacing::RealTime { .. });
                 socket
-                    .recv_until(deadline, spin, &mut |msg, _src| match msg {
+                    .recv_until(deadline, spin, precise, &mut |msg, _src| match msg {
                         AutopilotMessage::Actuator(a) => {
                             heard = true;
                             match lockstep.on_reply(a.time_usec, now_us(origin)) {
@@ -465,7 +466,7 @@ fn stats_line(
     let wall_s = first_frame_wall.map_or(0.0, |t| t.elapsed().as_secs_f64());
     let rtf = if wall_s > 0.0 { sim_s / wall_s } else { 0.0 };
     format!(
-        "counters: frames_sent={} resent={} accepted={} late_applied={} duplicates={} unexpected={} missed={} lost_events={} overruns={} datagrams_sent={} datagrams_received={} malformed={} foreign={} send_errors={} sim_time_s={sim_s:.3} wall_s={wall_s:.3} real_time_factor={rtf:.1}",
+        "counters: frames_sent={} resent={} accepted={} late_applied={} duplicates={} unexpected={} missed={} lost_events={} overruns={} datagrams_sent={} datagrams_received={} malformed={} foreign={} seq_gaps={} send_errors={} sim_time_s={sim_s:.3} wall_s={wall_s:.3} real_time_factor={rtf:.1}",
         c.frames_sent,
         c.resent,
         c.accepted,
@@ -479,6 +480,7 @@ fn stats_line(
         s.received,
         s.malformed,
         s.foreign,
+        s.seq_gaps,
         s.send_errors,
     )
 }

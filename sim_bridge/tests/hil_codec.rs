@@ -152,7 +152,13 @@ fn golden_actuator_controls_decode_to_the_typed_frame() {
 #[test]
 fn golden_heartbeat_decodes_disarmed() {
     let msgs = decode_all(&hex(GOLDEN_HEARTBEAT));
-    assert_eq!(msgs, vec![Ok(AutopilotMessage::Heartbeat { armed: false })]);
+    assert_eq!(
+        msgs,
+        vec![Ok(AutopilotMessage::Heartbeat {
+            armed: false,
+            seq: 8
+        })]
+    );
 }
 
 #[test]

@@ -119,6 +119,8 @@ def test_mavproxy_mission_flight(stack, tmp_path):
         mp = MavProxy(tmp_path)
         pump = lambda: obs.recv(None, 0.05)  # noqa: E731 - keep the observer's link alive
         mp.expect(r"Detected vehicle 1:1", 30.0, pump)
+        # MAVProxy downloads the parameter list by itself first (PARAM_REQUEST_LIST).
+        mp.expect(r"Received \d+ parameters", 60.0, pump)
 
         # A parameter through MAVProxy, read back independently.
         mp.send("param set PBC_KP_X 1.25")

@@ -89,8 +89,9 @@ pub struct ActuatorFrame {
 pub enum AutopilotMessage {
     /// HIL_ACTUATOR_CONTROLS.
     Actuator(ActuatorFrame),
-    /// HEARTBEAT (the autopilot announcing itself; `armed` from `base_mode`).
-    Heartbeat { armed: bool },
+    /// HEARTBEAT (the autopilot announcing itself; `armed` from `base_mode`; `seq` the
+    /// MAVLink sequence number).
+    Heartbeat { armed: bool, seq: u8 },
 }
 
 /// Why a datagram was rejected.
@@ -339,6 +340,7 @@ fn decode_frame(frame: &RawFrame<'_>) -> Result<AutopilotMessage, HilDecodeError
                 armed: m
                     .base_mode
                     .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
+                seq: frame.header.sequence,
             }
         }
         id => return Err(HilDecodeError::UnexpectedMessage(id)),

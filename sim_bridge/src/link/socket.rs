@@ -37,6 +37,9 @@ pub struct SocketCounters {
     pub peer_changes: u64,
     /// Datagrams with actuator messages from an address that is not the peer (dropped).
     pub foreign: u64,
+    /// Messages from the autopilot missing by its MAVLink sequence numbers (lost on the way
+    /// or dropped by the kernel).
+    pub seq_gaps: u64,
 }
 
 /// The simulator's end of the HIL link.
@@ -49,6 +52,8 @@ pub struct SimSocket {
     rx: Vec<u8>,
     counters: SocketCounters,
     last_error: Option<HilDecodeError>,
+    /// Sequence number expected next from the peer.
+    next_seq: Option<u8>,
 }
 
 impl SimSocket {
@@ -65,6 +70,7 @@ impl SimSocket {
             rx: vec![0; 65_536],
             counters: SocketCounters::default(),
             last_error: None,
+            next_seq: None,
         })
     }
 
@@ -116,40 +122,72 @@ impl SimSocket {
     /// Wait for datagrams until `deadline` (busy-polling for up to `spin` first), decode the
     /// first one that arrives and hand each of its messages to `on_message`. Returns whether
     /// a datagram arrived (valid or not); `false` means the deadline passed.
+    ///
+    /// `precise`: wake up within ~0.1 ms of `deadline` instead of tokio's 1 ms timer
+    /// granularity (real-time pacing): the last millisecond is waited in short `nanosleep`s
+    /// between non-blocking reads, which blocks the runtime thread for at most 0.2 ms at a time.
     pub async fn recv_until(
         &mut self,
         deadline: Instant,
         spin: Duration,
+        precise: bool,
         on_message: &mut impl FnMut(AutopilotMessage, SocketAddr),
     ) -> bool {
         let spin_end = Instant::now() + spin;
         loop {
-            match self.raw.recv_from(&mut self.rx) {
-                Ok((n, src)) => {
-                    self.handle(n, src, on_message);
+            if self.try_recv(on_message) {
+                return true;
+            }
+            if Instant::now() >= spin_end {
+                break;
+            }
+            std::hint::spin_loop();
+        }
+        loop {
+            let now = Instant::now();
+            if now >= deadline {
+                return false;
+            }
+            let remaining = deadline - now;
+            if precise && remaining <= Duration::from_micros(1500) {
+                std::thread::sleep(remaining.min(Duration::from_micros(200)));
+                if self.try_recv(on_message) {
                     return true;
                 }
-                Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
-                    if Instant::now() >= spin_end {
-                        break;
-                    }
-                    std::hint::spin_loop();
-                }
-                // ICMP errors from an earlier send surface here on some systems: ignore.
-                Err(_) => {}
+                continue;
             }
-        }
-        let deadline = tokio::time::Instant::from_std(deadline);
-        loop {
-            match tokio::time::timeout_at(deadline, self.socket.recv_from(&mut self.rx)).await {
+            // tokio rounds timers up to whole milliseconds: stop 1 ms early when precise.
+            let wake = if precise {
+                deadline - Duration::from_millis(1)
+            } else {
+                deadline
+            };
+            let wake = tokio::time::Instant::from_std(wake);
+            match tokio::time::timeout_at(wake, self.socket.recv_from(&mut self.rx)).await {
                 Ok(Ok((n, src))) => {
                     self.handle(n, src, on_message);
                     return true;
                 }
-                // Connection-refused style errors: keep waiting until the deadline.
-                Ok(Err(_)) => continue,
-                Err(_) => return false,
+                // Connection-refused style errors: keep waiting.
+                Ok(Err(_)) => {}
+                Err(_) => {
+                    if !precise {
+                        return false;
+                    }
+                }
             }
+        }
+    }
+
+    /// One non-blocking read; true if a datagram was handled.
+    fn try_recv(&mut self, on_message: &mut impl FnMut(AutopilotMessage, SocketAddr)) -> bool {
+        match self.raw.recv_from(&mut self.rx) {
+            Ok((n, src)) => {
+                self.handle(n, src, on_message);
+                true
+            }
+            // WouldBlock, or an ICMP error from an earlier send: nothing to read.
+            Err(_) => false,
         }
     }
 
@@ -164,17 +202,20 @@ impl SimSocket {
         let mut foreign = false;
         for item in decode_autopilot_datagram(&self.rx[..n]) {
             match item {
-                Ok(msg @ AutopilotMessage::Heartbeat { .. }) => {
+                Ok(msg @ AutopilotMessage::Heartbeat { seq, .. }) => {
                     // Only a HEARTBEAT moves the peer: a restarted autopilot announces
                     // itself first, and a stray actuator message cannot hijack the link.
                     if self.peer != Some(src) {
                         self.peer = Some(src);
                         self.counters.peer_changes += 1;
+                        self.next_seq = None;
                     }
+                    count_seq(&mut self.next_seq, &mut self.counters.seq_gaps, seq);
                     on_message(msg, src);
                 }
-                Ok(msg @ AutopilotMessage::Actuator(_)) => {
+                Ok(msg @ AutopilotMessage::Actuator(a)) => {
                     if self.peer == Some(src) {
+                        count_seq(&mut self.next_seq, &mut self.counters.seq_gaps, a.seq);
                         on_message(msg, src);
                     } else {
                         foreign = true;
@@ -193,4 +234,12 @@ impl SimSocket {
             self.counters.foreign += 1;
         }
     }
+}
+
+/// Count the messages skipped by the peer's sequence numbers.
+fn count_seq(next: &mut Option<u8>, gaps: &mut u64, seq: u8) {
+    if let Some(expected) = *next {
+        *gaps += u64::from(seq.wrapping_sub(expected));
+    }
+    *next = Some(seq.wrapping_add(1));
 }

@@ -63,7 +63,10 @@ def fly(url: str, north_m: float, alt_m: float) -> None:
         h = tel.health()
         return (h.is_local_position_ok and h.is_global_position_ok and h.is_home_position_ok
                 and h.is_armable)
-    wait_for(health_ok, 30.0, "health ok (local/global/home position, armable)")
+    try:
+        wait_for(health_ok, 30.0, "health ok (local/global/home position, armable)")
+    except Fail as e:
+        raise Fail(f"{e}: {vars(tel.health())}") from None
     step("health")
 
     kp = par.get_param_float("ADRC_KP_X")
