@@ -595,12 +595,21 @@ def load_plan(path: str) -> list:
 
 
 def _load_wpl(path: str, text: str) -> list:
-    lines = [ln for ln in text.splitlines() if ln.strip()]
-    if not lines[0].startswith("QGC WPL 110"):
-        raise PlanError(f"{path}: unsupported header {lines[0]!r} (want 'QGC WPL 110')")
+    """``QGC WPL 110``, read as pymavlink's ``mavwp`` and the ``mission`` crate read it:
+    any whitespace separates the 12 fields, blank and ``#`` lines are skipped, the first
+    data row is the home position (not a mission item: item 0 is the row after it), and a
+    DO_JUMP's param1 counts rows with home as row 0 (so it is one more than the item index).
+    """
+    lines = [(n, ln.strip()) for n, ln in enumerate(text.lstrip("\ufeff").splitlines(), 1)]
+    if not lines or lines[0][1] != "QGC WPL 110":
+        raise PlanError(f"{path}: unsupported header {lines[0][1] if lines else ''!r} "
+                        "(want 'QGC WPL 110')")
+    rows = [(n, ln) for n, ln in lines[1:] if ln and not ln.startswith("#")]
+    if len(rows) < 2:
+        raise PlanError(f"{path}: no mission items (the first row is the home position)")
     items = []
-    for n, ln in enumerate(lines[1:], start=2):
-        f = ln.split("\t") if "\t" in ln else ln.split()
+    for n, ln in rows[1:]:
+        f = ln.split()
         if len(f) != 12:
             raise PlanError(f"{path}:{n}: expected 12 fields, got {len(f)}")
         try:
@@ -612,16 +621,23 @@ def _load_wpl(path: str, text: str) -> list:
         global_frame = frame in (mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
                                  mavlink.MAV_FRAME_GLOBAL_INT,
                                  mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
-        if frame == mavlink.MAV_FRAME_GLOBAL:
-            frame = mavlink.MAV_FRAME_GLOBAL_INT
-        elif frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT:
-            frame = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+        if global_frame and not all(math.isfinite(v) for v in p[4:7]):
+            raise PlanError(f"{path}:{n}: non-finite position")
+        frame = _INT_FRAME.get(frame, frame)
         x = int(round(p[4] * 1e7)) if global_frame else int(p[4])
         y = int(round(p[5] * 1e7)) if global_frame else int(p[5])
+        if cmd == mavlink.MAV_CMD_DO_JUMP:
+            p[0] -= 1  # row number (home = row 0) -> item index
         items.append(MissionItem(cmd, frame, p[0], p[1], p[2], p[3], x, y, p[6], cur, auto))
-    if not items:
-        raise PlanError(f"{path}: no mission items")
     return items
+
+
+# MISSION_ITEM float frames -> their MISSION_ITEM_INT equivalents.
+_INT_FRAME = {
+    mavlink.MAV_FRAME_GLOBAL: mavlink.MAV_FRAME_GLOBAL_INT,
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT: mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT: mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+}
 
 
 def _load_qgc_plan(path: str, plan: dict) -> list:
@@ -632,6 +648,7 @@ def _load_qgc_plan(path: str, plan: dict) -> list:
     except (KeyError, TypeError, AttributeError) as e:
         raise PlanError(f"{path}: not a QGroundControl plan: missing {e}") from e
     items = []
+    jump_ids = {}  # QGC doJumpId -> item index
 
     def add_simple(it, where):
         try:
@@ -642,10 +659,9 @@ def _load_qgc_plan(path: str, plan: dict) -> list:
             raise PlanError(f"{path}: {where}: bad SimpleItem: {e}") from e
         if len(params) != 7:
             raise PlanError(f"{path}: {where}: params must have 7 values")
-        if frame == mavlink.MAV_FRAME_GLOBAL:
-            frame = mavlink.MAV_FRAME_GLOBAL_INT
-        elif frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT:
-            frame = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+        frame = _INT_FRAME.get(frame, frame)
+        if "doJumpId" in it:
+            jump_ids[it["doJumpId"]] = len(items)
         lat, lon = params[4], params[5]
         x = 0 if math.isnan(lat) else int(round(lat * 1e7))
         y = 0 if math.isnan(lon) else int(round(lon * 1e7))
@@ -667,5 +683,11 @@ def _load_qgc_plan(path: str, plan: dict) -> list:
             raise PlanError(f"{path}: item {n}: unknown type {kind!r}")
     if not items:
         raise PlanError(f"{path}: the plan has no mission items")
+    for n, item in enumerate(items):
+        if item.command == mavlink.MAV_CMD_DO_JUMP:
+            target = jump_ids.get(int(item.param1))
+            if target is None:
+                raise PlanError(f"{path}: item {n}: DO_JUMP to unknown doJumpId {item.param1}")
+            item.param1 = float(target)  # QGC's doJumpId -> our item index
     items[0].current = 1
     return items

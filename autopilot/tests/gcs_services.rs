@@ -426,3 +426,23 @@ fn battery_drains_with_thrust_on_the_sim_clock() {
     );
     assert!(b.remaining_pct() < 100.0 && b.remaining_pct() > 90.0);
 }
+
+#[test]
+fn time_jumps_do_not_burst_and_a_new_run_restarts_the_schedule() {
+    use autopilot::gcs::Streams;
+    let mut s = Streams::new(&StreamRates::default());
+    let hb = |s: &mut Streams, t_us: i64| {
+        let mut n = 0;
+        s.due(t_us, |id| n += usize::from(id == msg_id::HEARTBEAT));
+        n
+    };
+    assert_eq!(hb(&mut s, 0), 1);
+    assert_eq!(hb(&mut s, 500_000), 0);
+    // A jump of 100 s forward gives one heartbeat, not 100.
+    assert_eq!(hb(&mut s, 100_000_000), 1);
+    assert_eq!(hb(&mut s, 100_500_000), 0);
+    assert_eq!(hb(&mut s, 101_000_000), 1);
+    // Time going backwards (a new simulation run) restarts at once.
+    assert_eq!(hb(&mut s, 0), 1);
+    assert_eq!(hb(&mut s, 1_000_000), 1);
+}

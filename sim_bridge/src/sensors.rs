@@ -73,7 +73,11 @@ impl Default for SensorParams {
 pub struct StateSensorParams {
     /// Sample rate, Hz (0 = off; at most the physics rate). Default 250.
     pub rate_hz: f64,
-    /// This sensor's noise switch (ANDed with the global one). Default true.
+    /// This sensor's noise switch (ANDed with the global one). Default **false**: the paper
+    /// assumes the vehicle state is measured (mocap-like), and the ADRC's ESO at its default
+    /// bandwidth Ω = 1000 rad/s turns millimetres of position noise into tens of m/s² of
+    /// "disturbance" (its gain on y is (1 − e^(−ΩT))³/T² ≈ 6·10⁴ s⁻² at 250 Hz). Switch it on
+    /// for robustness studies together with a lower `ESO_OMEGA`.
     pub noise_enabled: bool,
     /// Position noise standard deviation per axis, m. Default 0.005.
     pub position_std_m: f64,
@@ -89,7 +93,7 @@ impl Default for StateSensorParams {
     fn default() -> Self {
         Self {
             rate_hz: 250.0,
-            noise_enabled: true,
+            noise_enabled: false,
             position_std_m: 0.005,
             velocity_std_m_s: 0.01,
             attitude_std_rad: 0.002,

@@ -107,6 +107,7 @@ fn noise_off_gives_exact_truth() {
 #[test]
 fn per_sensor_switch_turns_only_that_sensor_noise_off() {
     let mut p = SensorParams::default();
+    p.state.noise_enabled = true; // off by default (see StateSensorParams)
     p.swing.noise_enabled = false;
     let mut s = SensorSuite::new(&p, 5);
     let truth = moving_truth(0.0);

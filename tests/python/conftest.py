@@ -86,7 +86,10 @@ class Stack:
             if not exe.exists():
                 raise RuntimeError(f"{exe} not found: build with `cargo build --release --bins` "
                                    "or set SLUNG_BIN_DIR")
-        return [("sim_bridge", [str(sim), "--speed", SPEED]), ("autopilot", [str(ap), *extra])]
+        sim_cmd = [str(sim), "--speed", SPEED]
+        if "--on-ground" in _help(sim):
+            sim_cmd.append("--on-ground")  # as `mission sitl`: landed, payload on the ground
+        return [("sim_bridge", sim_cmd), ("autopilot", [str(ap), *extra])]
 
     def start(self) -> None:
         busy = [p for p, k in ((4560, socket.SOCK_DGRAM), (14550, socket.SOCK_DGRAM),

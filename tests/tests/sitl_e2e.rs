@@ -251,6 +251,7 @@ fn five_percent_datagram_loss_neither_hangs_nor_changes_the_flight() {
     let a = ap.counters();
     assert!(dropped > 300, "only {dropped} of {forwarded} dropped");
     assert!(s["resent"] > 100.0, "sim: {s:?}");
+    assert!(s["seq_gaps"] > 50.0, "sim: {s:?}"); // replies lost, seen in the MAVLink seq
     assert!(a["repeats"] > 50.0, "autopilot: {a:?}");
     assert_eq!(s["accepted"], 5001.0, "sim: {s:?}");
     assert_eq!(a["frames_stepped"], 5001.0, "autopilot: {a:?}");

@@ -163,8 +163,16 @@ pub fn thrust_axis(euler: &[f64; 3]) -> [f64; 3] {
 /// Body rates ω = J2(φ, θ)·η̇ (eq. 7–8), rad/s.
 #[inline(always)]
 pub fn body_rates(euler: &[f64; 3], euler_rate: &[f64; 3]) -> [f64; 3] {
-    let (sph, cph) = euler[0].sin_cos();
-    let (sth, cth) = euler[1].sin_cos();
+    body_rates_trig(euler[0].sin_cos(), euler[1].sin_cos(), euler_rate)
+}
+
+/// [`body_rates`] from (sin φ, cos φ) and (sin θ, cos θ) already computed (bit-identical).
+#[inline(always)]
+pub fn body_rates_trig(
+    (sph, cph): (f64, f64),
+    (sth, cth): (f64, f64),
+    euler_rate: &[f64; 3],
+) -> [f64; 3] {
     let [phd, thd, psd] = *euler_rate;
     [
         phd - sth * psd,
@@ -230,19 +238,70 @@ pub fn euler_accel(
     )
 }
 
+/// Sines and cosines of the five angles of a [`FullState`] (θ_l, φ_l, φ, θ, ψ): what one
+/// evaluation of the equations needs. Computing them once per state and sharing them
+/// between the equations of motion, the payload kinematics and the body rates gives
+/// bit-identical results to recomputing them (same `sin_cos` of the same value).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct FullTrig {
+    /// (sin θ_l, cos θ_l).
+    pub swing_lat: (f64, f64),
+    /// (sin φ_l, cos φ_l).
+    pub swing_lon: (f64, f64),
+    /// (sin φ, cos φ), roll.
+    pub roll: (f64, f64),
+    /// (sin θ, cos θ), pitch.
+    pub pitch: (f64, f64),
+    /// (sin ψ, cos ψ), yaw.
+    pub yaw: (f64, f64),
+}
+
+impl FullTrig {
+    /// The sines and cosines of the angles of `s`.
+    #[inline(always)]
+    pub fn of(s: &FullState) -> Self {
+        Self {
+            swing_lat: s.q[idx::THETA_L].sin_cos(),
+            swing_lon: s.q[idx::PHI_L].sin_cos(),
+            roll: s.q[idx::ROLL].sin_cos(),
+            pitch: s.q[idx::PITCH].sin_cos(),
+            yaw: s.q[idx::YAW].sin_cos(),
+        }
+    }
+
+    /// The cable frame (eq. 2, eq. 6) at these swing angles.
+    #[inline(always)]
+    pub fn cable_frame(&self) -> CableFrame {
+        let (stl, ctl) = self.swing_lat;
+        let (spl, cpl) = self.swing_lon;
+        CableFrame::from_trig(stl, ctl, spl, cpl)
+    }
+}
+
 /// Evaluates the equations of motion: derivative, cable tension and payload acceleration.
 #[inline]
 pub fn evaluate(p: &PhysicalParams, s: &FullState, u: &BodyInput) -> Result<FullEval, ModelError> {
-    let [_, _, _, tl, pl, ph, th, ps] = s.q;
+    evaluate_with_trig(p, s, &FullTrig::of(s), u)
+}
+
+/// [`evaluate`] with the sines and cosines of `s`'s angles already computed
+/// (`trig` must be [`FullTrig::of`]`(s)`; the result is then bit-identical).
+#[inline(always)]
+pub fn evaluate_with_trig(
+    p: &PhysicalParams,
+    s: &FullState,
+    trig: &FullTrig,
+    u: &BodyInput,
+) -> Result<FullEval, ModelError> {
     let [_, _, _, tld, pld, phd, thd, psd] = s.qd;
-    let (stl, ctl) = tl.sin_cos();
+    let (stl, ctl) = trig.swing_lat;
     if ctl.abs() < SINGULAR_COS {
         return Err(ModelError::SwingSingular);
     }
-    let (spl, cpl) = pl.sin_cos();
-    let (sph, cph) = ph.sin_cos();
-    let (sth, cth) = th.sin_cos();
-    let (sps, cps) = ps.sin_cos();
+    let (spl, cpl) = trig.swing_lon;
+    let (sph, cph) = trig.roll;
+    let (sth, cth) = trig.pitch;
+    let (sps, cps) = trig.yaw;
 
     let mq = p.quad_mass_kg;
     let ml = p.payload_mass_kg;
@@ -326,7 +385,13 @@ pub fn tension(p: &PhysicalParams, s: &FullState, u: &BodyInput) -> Result<f64, 
 
 /// Payload position X_l (eq. 2), inertial, m.
 pub fn payload_position(p: &PhysicalParams, s: &FullState) -> [f64; 3] {
-    let n = CableFrame::new(s.q[idx::THETA_L], s.q[idx::PHI_L]).n;
+    payload_position_cf(p, s, &CableFrame::new(s.q[idx::THETA_L], s.q[idx::PHI_L]))
+}
+
+/// [`payload_position`] with the cable frame of `s` already computed (bit-identical).
+#[inline(always)]
+pub fn payload_position_cf(p: &PhysicalParams, s: &FullState, cf: &CableFrame) -> [f64; 3] {
+    let n = cf.n;
     let l = p.cable_length_m;
     [s.q[0] + l * n[0], s.q[1] + l * n[1], s.q[2] + l * n[2]]
 }
@@ -335,9 +400,16 @@ pub fn payload_position(p: &PhysicalParams, s: &FullState) -> [f64; 3] {
 pub fn payload_velocity(p: &PhysicalParams, s: &FullState) -> [f64; 3] {
     let tl = s.q[idx::THETA_L];
     let cf = CableFrame::new(tl, s.q[idx::PHI_L]);
+    payload_velocity_cf(p, s, &cf, tl.cos())
+}
+
+/// [`payload_velocity`] with the cable frame and cos θ_l of `s` already computed
+/// (bit-identical).
+#[inline(always)]
+pub fn payload_velocity_cf(p: &PhysicalParams, s: &FullState, cf: &CableFrame, ctl: f64) -> [f64; 3] {
     let l = p.cable_length_m;
     let a = l * s.qd[idx::THETA_L];
-    let b = l * tl.cos() * s.qd[idx::PHI_L];
+    let b = l * ctl * s.qd[idx::PHI_L];
     [
         s.qd[0] + a * cf.e_theta[0] + b * cf.e_phi[0],
         s.qd[1] + a * cf.e_theta[1] + b * cf.e_phi[1],
