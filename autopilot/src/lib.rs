@@ -3,7 +3,8 @@
 //! Pure core (no sockets, clocks, threads or logging; time comes in as an argument):
 //! estimators ([`estimation`]: ESO, CDKF), controllers ([`control`]: ADRC, PBC, attitude,
 //! rate, mixer), the fixed-rate [`scheduler`], [`params`], and the MAVLink/paper
-//! [`frames`] conversions. The thin shell ([`link`], `main.rs`) wraps them with MAVLink,
+//! [`frames`] conversions, and [`vehicle`], which joins them with the commander,
+//! navigator, mission protocol and GCS services. The thin shell ([`link`], `main.rs`) wraps them with MAVLink,
 //! tokio and tracing.
 //!
 //! Frames inside (paper convention, see `DESIGN.md`): inertial x forward (north), y left
@@ -21,3 +22,4 @@ pub mod params;
 pub mod profile;
 pub mod scheduler;
 pub mod types;
+pub mod vehicle;

@@ -13,10 +13,12 @@
 //!    every estimator at the current state (`reset`). The first tick resets too.
 //! 2. CDKF (paper 3.1): both swing filters (θ_l, φ_l) propagate by dt, and update when a new
 //!    finite measurement came with this tick.
-//! 3. Outer loops: ADRC (paper 3.2) **and** PBC (eqs. 34–35 corrected, fed the CDKF's
-//!    filtered angles and rates — the raw 0.1 rad-σ measurement would be too noisy) both step
-//!    every tick. The ESO sample time is the latest measured dt (its prediction in `commit`
-//!    spans the next interval, which in lockstep equals the last one); `CTRL_OUTER` picks whose setpoint flies.
+//! 3. Outer loops: ADRC (paper 3.2) steps every tick, whichever controller flies, so its
+//!    ESOs stay current; PBC (eqs. 34–35 corrected, fed the CDKF's filtered angles and rates
+//!    — the raw 0.1 rad-σ measurement would be too noisy) is a static law and is evaluated
+//!    only when `CTRL_OUTER` selects it. The ESO sample time is the latest measured dt (its
+//!    prediction in `commit` spans the next interval, which in lockstep equals the last one),
+//!    retuned only when dt changes by more than round-off (relative 1e-9).
 //!    Because the ESOs always run with the thrust actually applied and the measured attitude,
 //!    a switch between controllers is bumpless for the observers, and the total-disturbance
 //!    telemetry is always available. (The λ pair of the angle/rate loops changes with the
@@ -44,6 +46,12 @@ use thiserror::Error;
 
 /// A dt larger than this many nominal periods is treated as a glitch (nominal used).
 pub const DT_MAX_PERIODS: f64 = 4.0;
+
+/// Relative change of the measured dt below which the ESOs keep their sample time. The
+/// floating-point jitter of t_k − t_{k−1} on a fixed-rate clock is ~1e-12 relative (t_k = k·T
+/// rounded); retuning the observer gains for it would change them by round-off only, so
+/// they are recomputed only when the period really changes.
+const SAMPLE_TIME_REL_TOL: f64 = 1e-9;
 
 /// What one tick consumes.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -331,8 +339,9 @@ impl FlightControl {
             return self.fault_output(telem);
         }
 
-        // The ESO sample time is the control period actually elapsing.
-        if self.adrc.config().sample_time_s != dt {
+        // The ESO sample time is the control period actually elapsing (up to round-off).
+        let ts = self.adrc.config().sample_time_s;
+        if (dt - ts).abs() > SAMPLE_TIME_REL_TOL * ts {
             let mut c = *self.adrc.config();
             c.sample_time_s = dt;
             // dt ∈ (0, 4/50 s] always lies in the ESO's accepted range.
@@ -341,12 +350,12 @@ impl FlightControl {
             }
         }
 
-        // 3. Both outer loops run; CTRL_OUTER picks the one that flies.
+        // 3. The ADRC step (ESO correction + its law) runs every tick so its observers stay
+        //    current; the PBC law (stateless but for its held last command) only when it flies.
         let adrc_sp = self.adrc.step(state, sp);
-        let pbc_sp = self.pbc.step(state, &swing, sp);
         let att_sp = match outer {
             OuterController::Adrc => adrc_sp,
-            OuterController::Pbc => pbc_sp,
+            OuterController::Pbc => self.pbc.step(state, &swing, sp),
         };
 
         // 4. Nested loops (paper 3.3).

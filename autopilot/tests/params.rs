@@ -10,6 +10,7 @@ use std::collections::HashSet;
 
 const PREFIXES: &[&str] = &[
     "ADRC_", "PBC_", "ESO_", "CDKF_", "ATT_", "RATE_", "MIX_", "SCHED_", "VEH_", "PAY_", "CTRL_",
+    "COM_", "FS_", "LND_", "MIS_", "NAV_",
 ];
 
 #[test]
@@ -179,11 +180,13 @@ fn refused_sets_change_nothing() {
 
 #[test]
 fn config_round_trips_through_the_registry() {
-    // Given every parameter moved off its default (to a valid value), When the typed config
-    // is built and written back to a fresh registry, Then both registries are identical —
-    // so the config covers every parameter.
+    // Given every control-core parameter moved off its default (to a valid value), When
+    // the typed config is built and written back to a fresh registry, Then both registries
+    // are identical — so the config covers every control parameter. (The commander and
+    // navigator rows, from MIS_TAKEOFF_ALT on, have their own typed views; see below.)
     let mut r = ParamRegistry::new();
-    for (i, def, _) in ParamRegistry::new().iter() {
+    let control_rows = ParamId::MisTakeoffAlt.index();
+    for (i, def, _) in ParamRegistry::new().iter().take(control_rows) {
         let v = if def.max > def.default {
             if def.kind == ParamKind::Int {
                 def.default + 1.0
@@ -239,4 +242,37 @@ fn wire_floats_widen_to_their_decimal_value() {
         r.set_f32("ADRC_KP_X", f32::NAN),
         Err(ParamError::NotFinite { .. })
     ));
+}
+
+#[test]
+fn commander_and_navigator_rows_feed_their_typed_views() {
+    // Given every commander/navigator row moved off its default (to a valid value)
+    let mut r = ParamRegistry::new();
+    let first = ParamId::MisTakeoffAlt.index();
+    for (i, def, _) in ParamRegistry::new().iter().skip(first) {
+        let v = if def.kind == ParamKind::Int {
+            if def.max > def.default {
+                def.default + 1.0
+            } else {
+                def.min
+            }
+        } else {
+            def.default + 0.5 * (def.max - def.default).min(1.0)
+        };
+        r.set_index(i, v).unwrap();
+    }
+    // Then the typed views carry the new values
+    let c = r.commander_params();
+    let n = r.navigator_params();
+    assert_eq!(c.takeoff_alt_m, r.get(ParamId::MisTakeoffAlt));
+    assert_eq!(c.land_trigger_s, r.get(ParamId::LndTrigTime));
+    assert_eq!(
+        c.gcs_action,
+        autopilot::commander::GcsLossAction::Land,
+        "FS_GCS_ACTION 3"
+    );
+    assert_eq!(n.cruise_speed_m_s, r.get(ParamId::NavSpeed));
+    assert_eq!(n.land_lead_m, r.get(ParamId::NavLandLead));
+    assert_ne!(c, autopilot::commander::CommanderParams::default());
+    assert_ne!(n, autopilot::navigator::NavigatorParams::default());
 }

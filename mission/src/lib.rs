@@ -4,11 +4,18 @@
 //! - [`inprocess`]: steps the autopilot and plant libraries together, no sockets.
 //! - [`trace`]: the per-tick trace (`trace.csv`).
 //! - [`metrics`]: settling times, peaks, IAE, RMS (`metrics.json`).
+//! - [`sitl`]: starts and stops the `sim_bridge` + `autopilot` stack; [`gcs_client`]: a
+//!   MAVLink ground station over UDP; [`sitl_trace`]: the SITL trace (sim truth + telemetry);
+//!   [`fly`]: `mission fly` (a scenario or plan flown over MAVLink).
 
+pub mod fly;
+pub mod gcs_client;
 pub mod inprocess;
 pub mod metrics;
 pub mod plan;
 pub mod report;
 pub mod tlog;
 pub mod scenario;
+pub mod sitl;
+pub mod sitl_trace;
 pub mod trace;

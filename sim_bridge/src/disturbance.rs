@@ -244,6 +244,13 @@ impl Disturbances {
         vehicle_velocity: [f64; 3],
         payload_velocity: [f64; 3],
     ) -> ([f64; 3], [f64; 3]) {
+        let w = &self.params.wind;
+        if w.vehicle_drag_n_s2_m2 == 0.0 && w.payload_drag_n_s2_m2 == 0.0 {
+            // No drag: the wind velocity does not enter (`drag_force` adds nothing), so skip
+            // evaluating it. The gust process is a deterministic function of t, so not
+            // sampling it here changes nothing elsewhere.
+            return (w.vehicle_force_n, w.payload_force_n);
+        }
         let wind = self.wind_velocity(time_s);
         let w = &self.params.wind;
         let vehicle = drag_force(

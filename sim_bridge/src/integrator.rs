@@ -44,8 +44,21 @@ pub fn rk4_step<S: OdeState, E>(
     dt: f64,
     mut f: impl FnMut(&S) -> Result<S, E>,
 ) -> Result<S, E> {
-    let h2 = 0.5 * dt;
     let k1 = f(s)?;
+    rk4_step_with_k1(s, dt, &k1, f)
+}
+
+/// [`rk4_step`] with the first stage k1 = f(s) already evaluated (e.g. by a caller that
+/// needed the derivative at the step start anyway); bit-identical to [`rk4_step`].
+#[inline(always)]
+pub fn rk4_step_with_k1<S: OdeState, E>(
+    s: &S,
+    dt: f64,
+    k1: &S,
+    mut f: impl FnMut(&S) -> Result<S, E>,
+) -> Result<S, E> {
+    let h2 = 0.5 * dt;
+    let k1 = *k1;
     let k2 = f(&s.add_scaled(h2, &k1))?;
     let k3 = f(&s.add_scaled(h2, &k2))?;
     let k4 = f(&s.add_scaled(dt, &k3))?;

@@ -14,8 +14,11 @@
 //! real time and the last command is held. The autopilot speaks first (HEARTBEAT).
 //!
 //! Never exits on a lost autopilot: it logs "autopilot not responding, waiting" and keeps
-//! resending. Exits on Ctrl-C or after `--duration` simulated seconds, logging the counters.
-//! `RUST_LOG` selects the log level (default `info`; counters every few seconds at `debug`).
+//! resending. Exits on Ctrl-C or after `--duration` simulated seconds, logging one
+//! `counters: key=value …` line (lockstep and socket counters, simulated and wall time, real-
+//! time factor). `--trace FILE` writes the true state at every exchange as CSV (what the
+//! end-to-end tests check). `RUST_LOG` selects the log level (default `info`; the counters
+//! every 5 s at `debug`).
 
 use clap::{Parser, ValueEnum};
 use sim_bridge::link::hil::{AutopilotMessage, ImuData, SensorEncoder, SensorFrame, StateData};

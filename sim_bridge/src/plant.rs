@@ -249,6 +249,7 @@ impl Plant {
         Ok(plant)
     }
 
+    #[inline]
     fn body_input(&mut self, thrusts: &[f64; 4], t_s: f64) -> BodyInput {
         let (u1, tau) = self.rotors.wrench(thrusts);
         let f = self.model.free_state();
@@ -298,7 +299,7 @@ impl Plant {
         t.vehicle.acceleration_m_s2 = out.vehicle_acceleration_m_s2;
         t.vehicle.euler_rad = f.euler_rad;
         t.vehicle.euler_rate_rad_s = f.euler_rate_rad_s;
-        t.vehicle.body_rate_rad_s = full::body_rates(&f.euler_rad, &f.euler_rate_rad_s);
+        t.vehicle.body_rate_rad_s = self.model.body_rates_rad_s();
         t.vehicle.on_ground = c.vehicle_on_ground;
         t.payload.position_m = f.payload_position_m;
         t.payload.velocity_m_s = f.payload_velocity_m_s;

@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import time
 
 import pytest
 
@@ -74,6 +75,25 @@ def test_arm_takeoff_fly_land_disarm(vehicle):
     # Then it gets there and stops,
     vehicle.wait_until(at_waypoint, 60.0, f"hover {WAYPOINT_NORTH_M} m north")
     assert vehicle.height() == pytest.approx(alt, abs=0.5)
+    # When the outer loop is switched to PBC in flight (CTRL_OUTER 0 -> 1), Then either it
+    # is taken bumplessly (the hover stays within 0.5 m for 5 s) or refused with the old
+    # value echoed and a STATUSTEXT (the two documented behaviours); then back to ADRC.
+    t0 = time.monotonic()
+    echo = vehicle.param_set("CTRL_OUTER", 1)
+    if echo.value == 1:
+        worst = 0.0
+        t_end = time.monotonic() + 5.0
+        while time.monotonic() < t_end:
+            vehicle.recv("LOCAL_POSITION_NED", 0.5)
+            lp = vehicle.local_position
+            worst = max(worst, math.dist((lp.x - lp0.x, lp.y - lp0.y, lp.z),
+                                         (WAYPOINT_NORTH_M, 0.0, lp0.z - alt)))
+        assert worst < 0.5, f"the hover moved {worst:.2f} m after switching to PBC"
+        assert vehicle.param_set("CTRL_OUTER", 0).value == 0
+    else:
+        assert echo.value == 0
+        vehicle.recv(None, 1.0)
+        assert vehicle.statustext_since(t0), "in-flight switch refused without a STATUSTEXT"
     # When switched to LAND, Then it lands there and disarms by itself.
     vehicle.set_mode("LAND")
     vehicle.wait_landed_disarmed(90.0)

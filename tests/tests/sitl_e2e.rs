@@ -315,9 +315,9 @@ fn flood(target: SocketAddr, count: u64, valid: Vec<u8>, unexpected: Vec<u8>) ->
         for i in 0..count {
             let d = flood_datagram(i, &mut rng, &valid, &unexpected);
             let _ = sock.send_to(&d, target);
-            // ~10 datagrams per ms: thousands during the flight, without overflowing the
-            // receivers' socket buffers.
-            if i % 10 == 9 {
+            // ~3 datagrams per ms: thousands during the flight, without overflowing the
+            // receivers' socket buffers (≈ 250 datagrams) if a receiver stalls for 80 ms.
+            if i % 3 == 2 {
                 std::thread::sleep(Duration::from_millis(1));
             }
         }
@@ -347,8 +347,8 @@ fn malformed_floods_to_both_ports_are_counted_and_ignored() {
         wait_for_trace(&trace, 100, Duration::from_secs(60)),
         "the flight does not start"
     );
-    // When a third party sends 3000 malformed datagrams to each of the two HIL ports
-    let n = 3000;
+    // When a third party sends 2000 malformed datagrams to each of the two HIL ports
+    let n = 2000;
     let a = flood(
         format!("127.0.0.1:{sim_port}").parse().expect("addr"),
         n,

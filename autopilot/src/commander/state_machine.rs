@@ -236,6 +236,12 @@ impl Commander {
         }
     }
 
+    /// The stored mission's size changed between steps (an upload or clear completed):
+    /// commands handled before the next step (MISSION_START, mode Mission) see it.
+    pub fn set_mission_count(&mut self, count: u16) {
+        self.inputs.mission_count = count;
+    }
+
     /// Record one SET_POSITION_TARGET_LOCAL_NED (paper frame). Unusable setpoints (no
     /// position or velocity on some axis) are dropped and do not refresh the stream.
     pub fn handle_offboard_setpoint(&mut self, now_s: f64, sp: OffboardSetpoint) {

@@ -311,15 +311,22 @@ impl Eso {
     /// Change T (live tuning), keeping the state; takes effect from the next `predict`.
     /// Out-of-range values are clamped, non-finite ones ignored.
     pub fn set_sample_time(&mut self, sample_time_s: f64) {
-        self.t = clamp_or(sample_time_s, SAMPLE_TIME_MIN_S, SAMPLE_TIME_MAX_S, self.t);
-        self.retune();
+        let t = clamp_or(sample_time_s, SAMPLE_TIME_MIN_S, SAMPLE_TIME_MAX_S, self.t);
+        // The gains are a function of (Ω, T, method) only: same T, same gains.
+        if t != self.t {
+            self.t = t;
+            self.retune();
+        }
     }
 
     /// Change Ω (live tuning), keeping the state; takes effect from the next `predict`.
     /// Out-of-range values are clamped, non-finite ones ignored.
     pub fn set_bandwidth(&mut self, omega_rad_s: f64) {
-        self.omega = clamp_or(omega_rad_s, OMEGA_MIN_RAD_S, OMEGA_MAX_RAD_S, self.omega);
-        self.retune();
+        let omega = clamp_or(omega_rad_s, OMEGA_MIN_RAD_S, OMEGA_MAX_RAD_S, self.omega);
+        if omega != self.omega {
+            self.omega = omega;
+            self.retune();
+        }
     }
 
     /// Change the discretisation, keeping the estimate; the next step restarts from it.

@@ -19,6 +19,7 @@
 //! [`ParamRegistry::set_all`] (all-or-nothing).
 
 pub mod config;
+pub mod flight;
 pub mod table;
 
 pub use config::{AxisGains, ControlConfig, LoopLambdas, OuterController, VehicleModel};

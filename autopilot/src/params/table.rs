@@ -8,6 +8,9 @@
 //! choices (ESO_METHOD current, ADRC_X_INPUT measured pitch, ATT_FF kinematic) and the rotor
 //! constants shared with the plant (arm 0.225 m, f_max 10 N, k_Q 0.016 m). The lateral (y)
 //! gains default to the x-axis gains (the paper designs only x–z; y is the same construction).
+//! The commander (`COM_`, `FS_`, `LND_`, `MIS_`) and navigator (`NAV_`) rows mirror the
+//! defaults and ranges documented in `commander/params.rs` and `navigator/params.rs`; their
+//! typed views are [`super::flight`].
 
 use super::{ParamDef, ParamKind};
 
@@ -125,4 +128,50 @@ param_table! {
     VehGravity => "VEH_GRAVITY", Float, 9.81, 1.0, 30.0, "m/s^2", "Gravitational acceleration g";
     PayMass => "PAY_MASS", Float, 0.5, 0.0, 100.0, "kg", "Payload mass m_l (Table 1)";
     PayCableLen => "PAY_CABLE_LEN", Float, 0.7, 0.01, 50.0, "m", "Cable length l (Table 1)";
+    // --- commander (commander/params.rs; PX4 names where PX4 has them) ---
+    MisTakeoffAlt => "MIS_TAKEOFF_ALT", Float, 2.5, 0.5, 100.0, "m",
+        "Takeoff height above home when NAV_TAKEOFF gives none";
+    ComAltMax => "COM_ALT_MAX", Float, 120.0, 1.0, 1000.0, "m",
+        "Highest height above home a takeoff or reposition may ask for";
+    ComDisarmLand => "COM_DISARM_LAND", Float, 2.0, -1.0, 20.0, "s",
+        "Auto-disarm delay after landing (< 0 disables)";
+    ComDisarmPrflt => "COM_DISARM_PRFLT", Float, 10.0, 0.0, 60.0, "s",
+        "Auto-disarm when armed on the ground without takeoff (0 disables)";
+    FsGcsTimeout => "FS_GCS_TIMEOUT", Float, 5.0, 1.0, 60.0, "s",
+        "Ground-station silence that counts as link loss (sim clock)";
+    FsGcsAction => "FS_GCS_ACTION", Int, 2.0, 0.0, 3.0, "",
+        "GCS link loss: 0 none, 1 hold, 2 hold then return, 3 hold then land";
+    FsGcsDelay => "FS_GCS_DELAY", Float, 10.0, 0.0, 300.0, "s",
+        "Hold this long after GCS link loss before returning / landing";
+    ComOfLossT => "COM_OF_LOSS_T", Float, 1.0, 0.1, 10.0, "s",
+        "Offboard setpoint silence that triggers the offboard failsafe (hold)";
+    LndAltMax => "LND_ALT_MAX", Float, 0.3, 0.05, 5.0, "m",
+        "Land detector: height above home under which the vehicle may be landed";
+    LndVzMax => "LND_VZ_MAX", Float, 0.25, 0.05, 2.0, "m/s",
+        "Land detector: vertical speed under which the vehicle may be landed";
+    LndVxyMax => "LND_VXY_MAX", Float, 0.5, 0.05, 5.0, "m/s",
+        "Land detector: horizontal speed under which the vehicle may be landed";
+    LndTrigTime => "LND_TRIG_TIME", Float, 0.5, 0.0, 10.0, "s",
+        "Land detector: how long the landed conditions must hold";
+    // --- navigator (navigator/params.rs; limits chosen for the slung load) ---
+    NavSpeed => "NAV_SPEED", Float, 3.0, 0.1, 15.0, "m/s", "Default horizontal cruise speed";
+    NavSpeedMax => "NAV_SPEED_MAX", Float, 6.0, 0.5, 15.0, "m/s",
+        "Cap for cruise, DO_CHANGE_SPEED and reposition speeds";
+    NavClimbSpd => "NAV_CLIMB_SPD", Float, 1.0, 0.1, 5.0, "m/s", "Climb speed";
+    NavDescSpd => "NAV_DESC_SPD", Float, 0.8, 0.1, 5.0, "m/s", "Descent speed for transits";
+    NavLandSpd => "NAV_LAND_SPD", Float, 0.5, 0.1, 2.0, "m/s", "Final landing sink rate";
+    NavAccMax => "NAV_ACC_MAX", Float, 1.0, 0.1, 5.0, "m/s^2",
+        "Reference acceleration limit (quasi-static swing ~ a/g)";
+    NavJerkMax => "NAV_JERK_MAX", Float, 1.0, 0.1, 20.0, "m/s^3", "Reference jerk limit";
+    NavRampMin => "NAV_RAMP_MIN", Float, 2.8, 0.0, 10.0, "s",
+        "Shortest speed ramp (about two pendulum periods)";
+    NavAccRad => "NAV_ACC_RAD", Float, 1.0, 0.05, 50.0, "m",
+        "Default horizontal acceptance radius of a waypoint";
+    NavAccAlt => "NAV_ACC_ALT", Float, 0.5, 0.05, 10.0, "m", "Vertical acceptance of a waypoint";
+    NavRtlAlt => "NAV_RTL_ALT", Float, 10.0, 0.0, 200.0, "m", "Lowest return height above home";
+    NavMisClimb => "NAV_MIS_CLIMB", Float, 1.0, 0.0, 10.0, "m",
+        "Below this height a mission item is reached by climbing vertically first";
+    NavYawRate => "NAV_YAW_RATE", Float, 0.5, 0.05, 3.0, "rad/s", "Yaw reference rate limit";
+    NavLandLead => "NAV_LAND_LEAD", Float, 0.5, 0.1, 3.0, "m",
+        "Landing reference kept at most this far below the vehicle";
 }

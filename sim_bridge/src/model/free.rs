@@ -162,13 +162,27 @@ impl FreeState {
 
     /// The two bodies of a taut 8-DOF state (exact: eq. 2–4).
     pub fn from_full(p: &PhysicalParams, s: &FullState) -> Self {
+        let tl = s.q[idx::THETA_L];
+        let cf = CableFrame::new(tl, s.q[idx::PHI_L]);
+        Self::from_full_cf(p, s, &cf, tl.cos())
+    }
+
+    /// [`FreeState::from_full`] with the sines and cosines of `s`'s angles already computed
+    /// (`trig` = [`full::FullTrig::of`]`(s)`; bit-identical result).
+    #[inline]
+    pub fn from_full_trig(p: &PhysicalParams, s: &FullState, trig: &full::FullTrig) -> Self {
+        Self::from_full_cf(p, s, &trig.cable_frame(), trig.swing_lat.1)
+    }
+
+    #[inline(always)]
+    fn from_full_cf(p: &PhysicalParams, s: &FullState, cf: &CableFrame, ctl: f64) -> Self {
         Self {
             vehicle_position_m: [s.q[idx::X], s.q[idx::Y], s.q[idx::Z]],
             vehicle_velocity_m_s: [s.qd[idx::X], s.qd[idx::Y], s.qd[idx::Z]],
             euler_rad: [s.q[idx::ROLL], s.q[idx::PITCH], s.q[idx::YAW]],
             euler_rate_rad_s: [s.qd[idx::ROLL], s.qd[idx::PITCH], s.qd[idx::YAW]],
-            payload_position_m: full::payload_position(p, s),
-            payload_velocity_m_s: full::payload_velocity(p, s),
+            payload_position_m: full::payload_position_cf(p, s, cf),
+            payload_velocity_m_s: full::payload_velocity_cf(p, s, cf, ctl),
         }
     }
 

@@ -27,6 +27,10 @@
 //! The rotation block decouples (suspension point at the centre of mass, ERRATA eq. 10): with
 //! ω = J2·η̇ (eq. 7–8), I ω̇ + ω × I ω = τ (ERRATA eq. 14) and η̈ = J2⁻¹(ω̇ − J̇2 η̇).
 //!
+//! Cost: one evaluation needs five `sin_cos` ([`FullTrig`]); callers that already have them
+//! pass them in ([`evaluate_with_trig`]), and [`rk4_step_shared_trig`] derives the RK4
+//! stages' from the step start's by angle addition (equal up to round-off).
+//!
 //! Singularities: θ = ±90° (J2 singular, gimbal lock) and θ_l = ±90° (cable horizontal
 //! along y: φ_l undefined) return a [`ModelError`] instead of non-finite numbers.
 
@@ -269,6 +273,25 @@ impl FullTrig {
         }
     }
 
+    /// The sines and cosines at the angles of `to`, given `self` = those at the angles of
+    /// `from`: by the angle-addition formulas with a Taylor series of the (small) increment
+    /// Δ = to − from, which costs a few multiplications instead of a libm `sin_cos`. Used
+    /// for the RK4 stages, whose angles differ from the step start by h·q̇. The result is
+    /// within ~2 ulp of `FullTrig::of(to)` (round-off, not bit-identical); an increment
+    /// larger than [`SHIFT_MAX_RAD`] falls back to `sin_cos`. `self` should be exact (from
+    /// [`FullTrig::of`]), so that the error does not accumulate.
+    #[inline(always)]
+    pub fn shifted(&self, from: &FullState, to: &FullState) -> Self {
+        let sh = |(s0, c0): (f64, f64), i: usize| shift_sin_cos(s0, c0, from.q[i], to.q[i]);
+        Self {
+            swing_lat: sh(self.swing_lat, idx::THETA_L),
+            swing_lon: sh(self.swing_lon, idx::PHI_L),
+            roll: sh(self.roll, idx::ROLL),
+            pitch: sh(self.pitch, idx::PITCH),
+            yaw: sh(self.yaw, idx::YAW),
+        }
+    }
+
     /// The cable frame (eq. 2, eq. 6) at these swing angles.
     #[inline(always)]
     pub fn cable_frame(&self) -> CableFrame {
@@ -276,6 +299,49 @@ impl FullTrig {
         let (spl, cpl) = self.swing_lon;
         CableFrame::from_trig(stl, ctl, spl, cpl)
     }
+}
+
+/// Largest angle increment, rad, for which [`FullTrig::shifted`] uses the angle-addition
+/// formulas (the Taylor series below is then exact to < 1e-19).
+pub const SHIFT_MAX_RAD: f64 = 0.0625;
+
+/// (sin b, cos b) from (sin a, cos a) = (`s0`, `c0`) for nearby angles a, b (rad).
+#[inline(always)]
+fn shift_sin_cos(s0: f64, c0: f64, a: f64, b: f64) -> (f64, f64) {
+    let d = b - a;
+    if d == 0.0 {
+        return (s0, c0);
+    }
+    if !(d.abs() <= SHIFT_MAX_RAD) {
+        return b.sin_cos();
+    }
+    // sin d and cos d − 1 by Taylor series to d⁹ and d⁸: for |d| ≤ 1/16 the first omitted
+    // terms are below 2e-20 relative.
+    let d2 = d * d;
+    let sd = d + d * d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0 + d2 / 362880.0)));
+    let cm = d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0 + d2 / 40320.0)));
+    // sin(a + d) = sin a + (sin a·(cos d − 1) + cos a·sin d), and likewise for cos: the
+    // small correction is added last to keep the rounding error at ~1 ulp.
+    (s0 + (s0 * cm + c0 * sd), c0 + (c0 * cm - s0 * sd))
+}
+
+/// One RK4 step of the 8-DOF model of `dt` s from `s`, input `u` held, given
+/// `trig` = [`FullTrig::of`]`(s)` and the first stage `k1` = [`derivative`]`(s)` (both of
+/// which the caller has anyway). The three later stages get their sines and cosines from
+/// `trig` by [`FullTrig::shifted`]; otherwise this is [`crate::integrator::rk4_step`]
+/// with [`derivative`], equal to it up to round-off.
+#[inline]
+pub fn rk4_step_shared_trig(
+    p: &PhysicalParams,
+    s: &FullState,
+    trig: &FullTrig,
+    k1: &FullState,
+    dt: f64,
+    u: &BodyInput,
+) -> Result<FullState, ModelError> {
+    crate::integrator::rk4_step_with_k1(s, dt, k1, |x| {
+        evaluate_with_trig(p, x, &trig.shifted(s, x), u).map(|e| e.derivative)
+    })
 }
 
 /// Evaluates the equations of motion: derivative, cable tension and payload acceleration.
@@ -406,7 +472,12 @@ pub fn payload_velocity(p: &PhysicalParams, s: &FullState) -> [f64; 3] {
 /// [`payload_velocity`] with the cable frame and cos θ_l of `s` already computed
 /// (bit-identical).
 #[inline(always)]
-pub fn payload_velocity_cf(p: &PhysicalParams, s: &FullState, cf: &CableFrame, ctl: f64) -> [f64; 3] {
+pub fn payload_velocity_cf(
+    p: &PhysicalParams,
+    s: &FullState,
+    cf: &CableFrame,
+    ctl: f64,
+) -> [f64; 3] {
     let l = p.cable_length_m;
     let a = l * s.qd[idx::THETA_L];
     let b = l * ctl * s.qd[idx::PHI_L];
@@ -461,6 +532,41 @@ mod tests {
             assert!(v.abs() < 1e-14, "{v}");
         }
         assert!((e.tension_n - p.payload_mass_kg * p.gravity_m_s2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn shifted_trig_matches_libm_to_round_off() {
+        // Given angles over several turns and increments up to beyond SHIFT_MAX_RAD
+        let mut worst = 0.0_f64;
+        let mut x = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for k in 0..20_000 {
+            let a = 20.0 * uniform();
+            let d = [1e-9, 1e-4, 1e-2, 0.06, 0.2][k % 5] * uniform();
+            let mut from = FullState::default();
+            from.q[idx::THETA_L..].fill(a);
+            let mut to = from;
+            to.q[idx::THETA_L..].iter_mut().for_each(|q| *q += d);
+            // When the trig at `to` is shifted from the exact trig at `from`
+            let t = FullTrig::of(&from).shifted(&from, &to);
+            let exact = FullTrig::of(&to);
+            // Then every sine and cosine agrees with libm to a few ulp
+            for (got, want) in
+                [t.swing_lat, t.pitch, t.yaw]
+                    .iter()
+                    .zip([exact.swing_lat, exact.pitch, exact.yaw])
+            {
+                worst = worst
+                    .max((got.0 - want.0).abs())
+                    .max((got.1 - want.1).abs());
+            }
+        }
+        assert!(worst <= 4.0 * f64::EPSILON, "worst error {worst:e}");
     }
 
     #[test]

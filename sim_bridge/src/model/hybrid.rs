@@ -39,7 +39,7 @@
 //! uses the free-body code while slack, which then stays exactly in the plane.
 
 use super::free::{self, norm3, Contacts, FreeState};
-use super::full::{self, CableFrame, FullState};
+use super::full::{self, CableFrame, FullState, FullTrig};
 use super::longitudinal::{self, lidx, LongitudinalState};
 use super::{BodyInput, ModelError, ModelKind, PhysicalParams};
 use crate::integrator::rk4_step;
@@ -89,6 +89,11 @@ pub struct HybridModel {
     contacts: Contacts,
     events: CableEvents,
     out: HybridOutputs,
+    /// Sines and cosines of the angles of the taut 8-DOF state (meaningful while `body` is
+    /// `Full`; default otherwise). Kept with `body` so each state's trig is computed once.
+    trig: FullTrig,
+    /// The two bodies in Cartesian form, `free_of(&body)`, kept with `body`.
+    free: FreeState,
 }
 
 #[inline]
@@ -136,8 +141,11 @@ impl HybridModel {
             contacts,
             events: CableEvents::default(),
             out: HybridOutputs::default(),
+            trig: FullTrig::default(),
+            free: FreeState::default(),
         };
-        m.out = m.outputs_for(&m.body, m.contacts, &BodyInput::default())?;
+        (m.trig, m.free) = m.caches_of(&m.body);
+        m.out = m.outputs_for(&m.body, &m.trig, m.contacts, &BodyInput::default())?;
         Ok(m)
     }
 
@@ -190,7 +198,19 @@ impl HybridModel {
 
     /// Both bodies in Cartesian form (always available, exact conversion when taut).
     pub fn free_state(&self) -> FreeState {
-        self.free_of(&self.body)
+        self.free
+    }
+
+    /// Vehicle body rates ω = J2·η̇ (eq. 7–8) of the current state, rad/s.
+    pub fn body_rates_rad_s(&self) -> [f64; 3] {
+        match &self.body {
+            Body::Full(s) => full::body_rates_trig(
+                self.trig.roll,
+                self.trig.pitch,
+                &[s.qd[5], s.qd[6], s.qd[7]],
+            ),
+            _ => full::body_rates(&self.free.euler_rad, &self.free.euler_rate_rad_s),
+        }
     }
 
     /// Swing angles [θ_l, φ_l] and rates; while slack, those of the vehicle → payload
@@ -253,6 +273,19 @@ impl HybridModel {
                 add_along(&mut f.payload_velocity_m_s, b, &cf.e_phi);
             }
         }
+        (self.trig, self.free) = self.caches_of(&self.body);
+    }
+
+    /// The cached trig and Cartesian form of `body`.
+    #[inline]
+    fn caches_of(&self, body: &Body) -> (FullTrig, FreeState) {
+        match body {
+            Body::Full(s) => {
+                let t = FullTrig::of(s);
+                (t, FreeState::from_full_trig(&self.p, s, &t))
+            }
+            _ => (FullTrig::default(), self.free_of(body)),
+        }
     }
 
     fn free_of(&self, b: &Body) -> FreeState {
@@ -287,7 +320,7 @@ impl HybridModel {
     /// the initial rotor wrench before the first step).
     pub fn refresh_outputs(&mut self, u: &BodyInput) -> Result<(), ModelError> {
         let u = self.restrict(u);
-        self.out = self.outputs_for(&self.body, self.contacts, &u)?;
+        self.out = self.outputs_for(&self.body, &self.trig, self.contacts, &u)?;
         Ok(())
     }
 
@@ -301,14 +334,20 @@ impl HybridModel {
         let mut contacts = self.contacts;
         let mut ev = self.events;
 
-        // 1. Step-boundary decisions with this step's input.
+        // 1. Step-boundary decisions with this step's input. For the 8-DOF model the
+        // evaluation that gives the tension also gives RK4's first stage k1 = f(s).
+        let mut k1_full = FullState::default();
         let tension_now = match &body {
-            Body::Full(s) => Some(full::tension(&p, s, &u)?),
+            Body::Full(s) => {
+                let e = full::evaluate_with_trig(&p, s, &self.trig, &u)?;
+                k1_full = e.derivative;
+                Some(e.tension_n)
+            }
             Body::Longitudinal(s) => Some(longitudinal::tension(&p, s, &u)),
             Body::Slack(_) => None,
         };
         if matches!(tension_now, Some(t) if t < 0.0) {
-            body = Body::Slack(self.free_of(&body));
+            body = Body::Slack(self.free);
             ev.slack_events += 1;
             ev.last_slack_time_s = Some(t0_s);
         }
@@ -325,7 +364,9 @@ impl HybridModel {
 
         // 2. Integrate (RK4, input held).
         body = match body {
-            Body::Full(s) => Body::Full(rk4_step(&s, dt_s, |x| full::derivative(&p, x, &u))?),
+            Body::Full(s) => Body::Full(full::rk4_step_shared_trig(
+                &p, &s, &self.trig, &k1_full, dt_s, &u,
+            )?),
             Body::Longitudinal(s) => Body::Longitudinal(rk4_step(&s, dt_s, |x| {
                 Ok::<_, ModelError>(longitudinal::derivative(&p, x, &u))
             })?),
@@ -346,9 +387,13 @@ impl HybridModel {
             return Err(ModelError::NonFinite);
         }
 
+        // The end state's trig and Cartesian form, computed once (ground check, outputs,
+        // the next step's k1, the truth).
+        let mut caches = self.caches_of(&body);
+
         // 3. A taut system touching the ground goes slack.
         if !matches!(body, Body::Slack(_)) {
-            let f = self.free_of(&body);
+            let f = caches.1;
             if f.payload_position_m[2] < 0.0 || f.vehicle_position_m[2] < 0.0 {
                 body = Body::Slack(f);
                 ev.slack_events += 1;
@@ -380,27 +425,32 @@ impl HybridModel {
                     ev.last_snap_impulse_n_s = j;
                 }
             }
+            // The slack branch may have moved the bodies or made the cable taut again.
+            caches = self.caches_of(&body);
         }
 
         // 5. Outputs at the end of the step, then commit.
-        let out = self.outputs_for(&body, contacts, &u)?;
+        let out = self.outputs_for(&body, &caches.0, contacts, &u)?;
         self.body = body;
         self.contacts = contacts;
         self.events = ev;
         self.out = out;
+        (self.trig, self.free) = caches;
         Ok(())
     }
 
+    /// Accelerations and tension of `body` (`trig` = its cached trig when `Full`).
     fn outputs_for(
         &self,
         body: &Body,
+        trig: &FullTrig,
         contacts: Contacts,
         u: &BodyInput,
     ) -> Result<HybridOutputs, ModelError> {
         let p = &self.p;
         Ok(match body {
             Body::Full(s) => {
-                let e = full::evaluate(p, s, u)?;
+                let e = full::evaluate_with_trig(p, s, trig, u)?;
                 let a = &e.derivative.qd;
                 HybridOutputs {
                     vehicle_acceleration_m_s2: [a[0], a[1], a[2]],

@@ -2,9 +2,11 @@
 //! `autopilot` binaries, stop them (SIGINT, so they log their counters), parse their
 //! counters and the simulator's `--trace` CSV.
 //!
-//! The binaries are built once per test process with `cargo build -p sim_bridge -p autopilot
-//! --bins` (the dev profile; `env!("CARGO_BIN_EXE_…")` only works inside the binaries' own
-//! crates) and taken from the workspace target directory.
+//! The binaries are taken from `$SLUNG_BIN_DIR` when it is set (`tools/test.sh` builds the
+//! release binaries and sets it); otherwise they are built once per test process with
+//! `cargo build -p sim_bridge -p autopilot --bins` (the dev profile;
+//! `env!("CARGO_BIN_EXE_…")` only works inside the binaries' own crates) and taken from the
+//! workspace target directory.
 
 #![allow(dead_code)]
 
@@ -40,6 +42,15 @@ fn target_dir() -> PathBuf {
 pub fn binaries() -> &'static (PathBuf, PathBuf) {
     static BINS: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
     BINS.get_or_init(|| {
+        if let Some(dir) = std::env::var_os("SLUNG_BIN_DIR").map(PathBuf::from) {
+            let bins = (dir.join("sim_bridge"), dir.join("autopilot"));
+            assert!(
+                bins.0.is_file() && bins.1.is_file(),
+                "SLUNG_BIN_DIR={} does not hold sim_bridge and autopilot",
+                dir.display()
+            );
+            return bins;
+        }
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let status = Command::new(cargo)
             .current_dir(workspace_root())

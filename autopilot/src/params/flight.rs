@@ -1,0 +1,56 @@
+//! # Typed views of the commander and navigator parameters
+//!
+//! Input: a [`ParamRegistry`] (values always within their ranges). Outputs:
+//! [`CommanderParams`] (`MIS_TAKEOFF_ALT`, `COM_`, `FS_`, `LND_` rows) and
+//! [`NavigatorParams`] (`NAV_` rows), in SI units, for [`crate::commander::Commander`] and
+//! [`crate::navigator::Navigator`]. The registry is the single source of defaults: a fresh
+//! registry gives exactly `CommanderParams::default()` and `NavigatorParams::default()`
+//! (tested), so the ground station reads and sets the values the stack flies with.
+
+use super::{ParamId as P, ParamRegistry};
+use crate::commander::{CommanderParams, GcsLossAction};
+use crate::navigator::NavigatorParams;
+
+impl ParamRegistry {
+    /// The commander's parameters.
+    pub fn commander_params(&self) -> CommanderParams {
+        let g = |id: P| self.get(id);
+        let action = g(P::FsGcsAction);
+        CommanderParams {
+            takeoff_alt_m: g(P::MisTakeoffAlt),
+            max_alt_m: g(P::ComAltMax),
+            disarm_land_delay_s: g(P::ComDisarmLand),
+            disarm_preflight_s: g(P::ComDisarmPrflt),
+            gcs_timeout_s: g(P::FsGcsTimeout),
+            // The row's range is 0..=3 and integral, so the cast is exact.
+            gcs_action: GcsLossAction::from_index(action.clamp(0.0, 3.0) as u8).unwrap_or_default(),
+            gcs_action_delay_s: g(P::FsGcsDelay),
+            offboard_timeout_s: g(P::ComOfLossT),
+            land_alt_max_m: g(P::LndAltMax),
+            land_vz_max_m_s: g(P::LndVzMax),
+            land_vxy_max_m_s: g(P::LndVxyMax),
+            land_trigger_s: g(P::LndTrigTime),
+        }
+    }
+
+    /// The navigator's parameters.
+    pub fn navigator_params(&self) -> NavigatorParams {
+        let g = |id: P| self.get(id);
+        NavigatorParams {
+            cruise_speed_m_s: g(P::NavSpeed),
+            max_speed_m_s: g(P::NavSpeedMax),
+            climb_speed_m_s: g(P::NavClimbSpd),
+            descent_speed_m_s: g(P::NavDescSpd),
+            land_speed_m_s: g(P::NavLandSpd),
+            accel_max_m_s2: g(P::NavAccMax),
+            jerk_max_m_s3: g(P::NavJerkMax),
+            ramp_min_s: g(P::NavRampMin),
+            accept_radius_m: g(P::NavAccRad),
+            accept_alt_m: g(P::NavAccAlt),
+            rtl_alt_m: g(P::NavRtlAlt),
+            mission_climb_first_m: g(P::NavMisClimb),
+            yaw_rate_max_rad_s: g(P::NavYawRate),
+            land_lead_m: g(P::NavLandLead),
+        }
+    }
+}

@@ -1,0 +1,557 @@
+//! # The vehicle: every pure part of the flight stack, joined (no sockets, clocks, logging)
+//!
+//! Owns the [`ParamRegistry`], the control core ([`FlightControl`]), the [`Commander`], the
+//! [`Navigator`], the [`MissionProtocol`] (with its store) and the [`GcsServices`]. The shell
+//! (`main.rs`) feeds it three things and sends what comes back:
+//! - [`Vehicle::on_sensor_frame`] once per new simulator frame (simulation time s, the
+//!   measured state in the paper frame — x north, y west, z up, SI — when ODOMETRY came, a
+//!   swing measurement when one came) → [`ActuatorDecision`] (normalised rotor commands
+//!   0..1, armed flag);
+//! - [`Vehicle::on_gcs_message`] for every decoded ground-station message → replies;
+//! - [`Vehicle::poll_gcs`] once per control tick (and, while the simulator is stalled, with a
+//!   clock the shell keeps advancing, so heartbeats continue) → due telemetry;
+//! - [`Vehicle::on_sim_link_lost`] when frames stop: motors off, a CRITICAL STATUSTEXT.
+//!
+//! Per frame (the commander/navigator recipe of their tests): commander step (with the
+//! navigator's status of the previous frame) → navigator step (its request, speed, home,
+//! offboard setpoint, the mission store) → if the motors are enabled, the navigator is
+//! active and the state is valid: [`FlightControl::tick`] with the navigator's setpoint; else
+//! all-zero commands. Commands are clamped to 0..1; a non-finite command becomes 0 (never
+//! sent). At each motors-on edge the control core is rebuilt from the registry, so an arming
+//! starts the estimators exactly like a fresh process (the ESOs never integrate the
+//! zero thrust of a disarmed vehicle).
+//!
+//! Clocks: the control core gets the simulator's time unchanged (a rerun from the same seed
+//! is reproducible, and equal to the in-process runner). The commander, navigator and
+//! mission protocol run on a monotonic vehicle clock = sim time + an offset that grows when
+//! the simulator restarts (time going backwards: fresh control core, the stack keeps its
+//! mission, parameters and home). The GCS services run on the clock the shell passes.
+//!
+//! External setpoint sources (`--hold-at-start`, `--scenario`, [`ExternalSource`]): armed
+//! from the first frame with a state, flying either the first measured position and yaw or
+//! a [`SetpointProfile`] sampled on the simulation clock, as an offboard-like source that
+//! bypasses commander and navigator (the scenario cases start in the air, where the land
+//! detector would see "landed at home"). Telemetry then reports armed, OFFBOARD, in air. A
+//! ground-station disarm (COMPONENT_ARM_DISARM param1 = 0) stops the source: motors off,
+//! and the commander (disarmed, on the ground rules) owns the vehicle from then on. A
+//! simulator loss turns the motors off until frames return; a simulator restart re-latches
+//! the source.
+//!
+//! Parameters: an accepted PARAM_SET is applied at once — control gains through
+//! [`FlightControl::apply_registry`] (refused, and the old value restored, if the core cannot
+//! run with it), the commander's and navigator's through their `set_params`;
+//! [`Vehicle::take_params_changed`] tells the shell to persist the registry.
+
+use crate::commander::command::{mav_cmd, Command, CommandOutcome};
+use crate::commander::offboard::OffboardSetpoint;
+use crate::commander::status::{severity, StatusText};
+use crate::commander::{
+    landed_state, mav_state, Commander, CommanderInputs, CommanderOutputs, FlightMode,
+};
+use crate::gcs::messages::{Destination, GcsInbound, GcsOutbound, InboundFrame};
+use crate::gcs::params_service::ParamHost;
+use crate::gcs::{GcsConfig, GcsServices, VehicleContext, VehicleSnapshot};
+use crate::mission::{MissionMsg, MissionProtocol, MissionProtocolParams, MissionReplies, PeerId};
+use crate::navigator::{mission_state, NavInputs, NavStatus, Navigator};
+use crate::params::{ParamChange, ParamRegistry};
+use crate::profile::SetpointProfile;
+use crate::scheduler::{ControlInput, ControlOutput, FlightControl, FlightControlError};
+use crate::types::{PositionSetpoint, SwingMeasurement, VehicleState};
+
+/// A setpoint source outside commander and navigator (tests, scenario runs).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum ExternalSource {
+    /// None: the commander and navigator fly (disarmed until a ground station arms).
+    #[default]
+    None,
+    /// Arm at the first frame with a state and hold its position and yaw.
+    HoldAtStart,
+    /// Arm at the first frame with a state and track this profile (simulation clock).
+    Profile(SetpointProfile),
+}
+
+/// How the vehicle is set up (not parameters: fixed for a run).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct VehicleConfig {
+    /// Identity, geodetic home/origin, stream rates, battery of the GCS services.
+    pub gcs: GcsConfig,
+    /// Mission protocol capacity, retries and timeouts.
+    pub mission: MissionProtocolParams,
+    /// External setpoint source. Default none.
+    pub external: ExternalSource,
+}
+
+/// What to send to the simulator for one frame.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ActuatorDecision {
+    /// Normalised rotor commands 0..1 (1 front, 2 right, 3 back, 4 left); all zero when the
+    /// motors are off. Always finite.
+    pub rotor_command: [f64; 4],
+    /// Motors armed (HIL_ACTUATOR_CONTROLS mode SAFETY_ARMED).
+    pub armed: bool,
+}
+
+/// Counters of the run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct VehicleCounters {
+    /// Control ticks run (frames with the motors on).
+    pub ticks: u64,
+    /// Ticks the core flagged as a fault (zero thrust sent).
+    pub faults: u64,
+    /// Simulator restarts seen (time went backwards).
+    pub restarts: u64,
+}
+
+/// The context the GCS services call into: registry, commander, mission, control core and
+/// navigator (so parameter sets reach all of them).
+struct Ctx<'a> {
+    registry: &'a mut ParamRegistry,
+    commander: &'a mut Commander,
+    mission: &'a mut MissionProtocol,
+    flight: &'a mut FlightControl,
+    navigator: &'a mut Navigator,
+}
+
+impl ParamHost for Ctx<'_> {
+    fn registry(&self) -> &ParamRegistry {
+        self.registry
+    }
+    fn registry_mut(&mut self) -> &mut ParamRegistry {
+        self.registry
+    }
+    fn apply_param_change(&mut self, _change: &ParamChange) -> Result<(), StatusText> {
+        self.flight
+            .apply_registry(self.registry)
+            .map_err(|e| StatusText::fmt(severity::WARNING, format_args!("Param refused: {e}")))?;
+        self.commander.set_params(self.registry.commander_params());
+        self.navigator.set_params(self.registry.navigator_params());
+        Ok(())
+    }
+}
+
+impl VehicleContext for Ctx<'_> {
+    fn handle_command(&mut self, now_s: f64, cmd: &Command) -> CommandOutcome {
+        // An upload may have completed since the last step.
+        self.commander
+            .set_mission_count(self.mission.store().count());
+        self.commander.handle_command(now_s, cmd)
+    }
+    fn handle_mission(&mut self, now_s: f64, peer: PeerId, msg: &MissionMsg) -> MissionReplies {
+        self.mission.on_message(now_s, peer, msg)
+    }
+    fn handle_offboard(&mut self, now_s: f64, sp: OffboardSetpoint) {
+        self.commander.handle_offboard_setpoint(now_s, sp);
+    }
+}
+
+fn state_finite(s: &VehicleState) -> bool {
+    s.position_m
+        .iter()
+        .chain(&s.velocity_m_s)
+        .chain(&s.euler_rad)
+        .chain(&s.body_rate_rad_s)
+        .all(|v| v.is_finite())
+}
+
+/// The whole pure stack.
+#[derive(Debug)]
+pub struct Vehicle {
+    registry: ParamRegistry,
+    flight: FlightControl,
+    commander: Commander,
+    navigator: Navigator,
+    mission: MissionProtocol,
+    gcs: GcsServices,
+    external: ExternalSource,
+    /// The external source is flying (latched at the first frame with a state).
+    external_active: bool,
+    /// A ground station stopped the external source.
+    external_stopped: bool,
+    hold: Option<PositionSetpoint>,
+    state: Option<VehicleState>,
+    swing_measured: Option<SwingMeasurement>,
+    nav_status: NavStatus,
+    cmd_out: Option<CommanderOutputs>,
+    last_output: Option<ControlOutput>,
+    motors_on: bool,
+    sim_alive: bool,
+    last_sim_s: Option<f64>,
+    clock_offset_s: f64,
+    now_s: f64,
+    unix_time_us: u64,
+    snapshot: VehicleSnapshot,
+    counters: VehicleCounters,
+}
+
+impl Vehicle {
+    /// A disarmed vehicle on `registry`'s parameters (e.g. loaded from the parameter file).
+    pub fn new(registry: ParamRegistry, cfg: &VehicleConfig) -> Result<Self, FlightControlError> {
+        let flight = FlightControl::from_registry(&registry)?;
+        let origin = cfg.gcs.origin;
+        Ok(Self {
+            commander: Commander::new(registry.commander_params(), origin),
+            navigator: Navigator::new(registry.navigator_params(), origin),
+            mission: MissionProtocol::new(cfg.mission),
+            gcs: GcsServices::new(&cfg.gcs),
+            registry,
+            flight,
+            external: cfg.external,
+            external_active: false,
+            external_stopped: false,
+            hold: None,
+            state: None,
+            swing_measured: None,
+            nav_status: NavStatus::default(),
+            cmd_out: None,
+            last_output: None,
+            motors_on: false,
+            sim_alive: false,
+            last_sim_s: None,
+            clock_offset_s: 0.0,
+            now_s: 0.0,
+            unix_time_us: 0,
+            snapshot: VehicleSnapshot::at_rest(),
+            counters: VehicleCounters::default(),
+        })
+    }
+
+    /// The parameters.
+    pub fn registry(&self) -> &ParamRegistry {
+        &self.registry
+    }
+
+    /// The commander (mode, armed, home).
+    pub fn commander(&self) -> &Commander {
+        &self.commander
+    }
+
+    /// The mission protocol and its store.
+    pub fn mission(&self) -> &MissionProtocol {
+        &self.mission
+    }
+
+    /// The GCS services (stream intervals, battery).
+    pub fn gcs(&self) -> &GcsServices {
+        &self.gcs
+    }
+
+    /// The navigator's status after the last frame.
+    pub fn nav_status(&self) -> &NavStatus {
+        &self.nav_status
+    }
+
+    /// The control core's output of the last tick (None while the motors are off).
+    pub fn last_output(&self) -> Option<&ControlOutput> {
+        self.last_output.as_ref().filter(|_| self.motors_on)
+    }
+
+    /// The last measured state.
+    pub fn state(&self) -> Option<&VehicleState> {
+        self.state.as_ref()
+    }
+
+    /// Counters so far.
+    pub fn counters(&self) -> VehicleCounters {
+        self.counters
+    }
+
+    /// Vehicle clock of the last frame, s (sim time + restart offset): the base of the
+    /// clock the shell passes to [`Self::poll_gcs`] and [`Self::on_gcs_message`].
+    pub fn clock_s(&self) -> f64 {
+        self.now_s
+    }
+
+    /// Motors on (armed and allowed to spin) after the last frame.
+    pub fn armed(&self) -> bool {
+        self.motors_on
+    }
+
+    /// The external source is flying.
+    pub fn external_active(&self) -> bool {
+        self.external_active && !self.external_stopped
+    }
+
+    /// Unix time for SYSTEM_TIME, µs (the shell knows it; 0 = unknown).
+    pub fn set_unix_time_us(&mut self, t: u64) {
+        self.unix_time_us = t;
+    }
+
+    /// SYS_STATUS.errors_comm: malformed frames counted by the link.
+    pub fn set_comm_errors(&mut self, n: u32) {
+        self.gcs.set_comm_errors(n);
+    }
+
+    /// True (once) after an accepted PARAM_SET: the shell persists [`Self::registry`].
+    pub fn take_params_changed(&mut self) -> bool {
+        self.gcs.take_params_changed()
+    }
+
+    /// The simulator restarted (its time went backwards): fresh control core on the new
+    /// run's clock, external source re-latched; mission, parameters and home are kept.
+    pub fn restart(&mut self) {
+        if let Ok(f) = FlightControl::from_registry(&self.registry) {
+            self.flight = f;
+        }
+        self.last_sim_s = None;
+        self.hold = None;
+        self.state = None;
+        self.swing_measured = None;
+        self.last_output = None;
+        self.motors_on = false;
+        self.external_active = false;
+        self.counters.restarts += 1;
+    }
+
+    /// One new simulator frame at simulation time `time_s`: `state` when ODOMETRY came with
+    /// it (else the last one is held), `swing` when a swing measurement came.
+    pub fn on_sensor_frame(
+        &mut self,
+        time_s: f64,
+        state: Option<VehicleState>,
+        swing: Option<SwingMeasurement>,
+    ) -> ActuatorDecision {
+        let t = if time_s.is_finite() {
+            time_s
+        } else {
+            self.last_sim_s.unwrap_or(0.0)
+        };
+        if self.last_sim_s.is_some_and(|last| t < last) {
+            self.restart();
+        }
+        if self.last_sim_s.is_none() && self.counters.restarts > 0 {
+            // First frame of a restarted simulator: the vehicle clock continues one period
+            // after where it was.
+            self.clock_offset_s = self.now_s + self.flight.nominal_period_s() - t;
+        }
+        self.last_sim_s = Some(t);
+        self.now_s = (t + self.clock_offset_s).max(self.now_s);
+        let now = self.now_s;
+        if let Some(s) = state {
+            self.state = Some(s);
+        }
+        if let Some(m) = swing.filter(|m| m.theta_l_rad.is_finite() && m.phi_l_rad.is_finite()) {
+            self.swing_measured = Some(m);
+        }
+        self.sim_alive = true;
+        let st = self.state.unwrap_or_default();
+        let state_valid = self.state.is_some_and(|s| state_finite(&s));
+
+        let inputs = CommanderInputs {
+            state: st,
+            state_valid,
+            sim_link_alive: true,
+            gcs_last_seen_s: self.gcs.gcs_last_seen_s(),
+            mission_count: self.mission.store().count(),
+            nav: self.nav_status,
+        };
+        let co = self.commander.step(now, &inputs);
+        for s in co.status.iter() {
+            self.gcs.push_status(*s);
+        }
+        self.cmd_out = Some(co);
+
+        // External source: offboard-like, bypasses the navigator.
+        if let Some(sp) = self.external_setpoint(t, state_valid) {
+            return self.fly(t, &st, swing, &sp);
+        }
+
+        let ni = NavInputs {
+            armed: co.armed,
+            landed: co.landed,
+            state: st,
+            home_m: co.home_m.unwrap_or(st.position_m),
+            offboard: self.commander.offboard_setpoint().copied(),
+            request: co.nav_request,
+            speed: co.speed_request,
+        };
+        let no = self.navigator.step(now, &ni, self.mission.store_mut());
+        self.nav_status = no.status;
+        if let Some(seq) = no.item_reached {
+            self.gcs.item_reached(seq);
+        }
+        if co.motors_enabled && no.active && state_valid {
+            self.fly(t, &st, swing, &no.setpoint)
+        } else {
+            self.motors_off()
+        }
+    }
+
+    fn external_setpoint(&mut self, t: f64, state_valid: bool) -> Option<PositionSetpoint> {
+        if self.external_stopped || !state_valid {
+            return None;
+        }
+        let st = self.state?;
+        let sp = match self.external {
+            ExternalSource::None => return None,
+            ExternalSource::Profile(p) => p.sample(t),
+            ExternalSource::HoldAtStart => *self.hold.get_or_insert(PositionSetpoint {
+                position_m: st.position_m,
+                yaw_rad: st.euler_rad[2],
+                ..PositionSetpoint::default()
+            }),
+        };
+        self.external_active = true;
+        Some(sp)
+    }
+
+    fn fly(
+        &mut self,
+        t: f64,
+        state: &VehicleState,
+        swing: Option<SwingMeasurement>,
+        setpoint: &PositionSetpoint,
+    ) -> ActuatorDecision {
+        if !self.motors_on {
+            // Motors-on edge: start the estimators as a fresh process does.
+            if let Ok(f) = FlightControl::from_registry(&self.registry) {
+                self.flight = f;
+            }
+        }
+        self.motors_on = true;
+        let out = self.flight.tick(&ControlInput {
+            time_s: t,
+            state: *state,
+            swing,
+            setpoint: *setpoint,
+        });
+        self.counters.ticks += 1;
+        if out.telemetry.fault {
+            self.counters.faults += 1;
+        }
+        let rotor_command = if out.rotor_command.iter().all(|c| c.is_finite()) {
+            out.rotor_command.map(|c| c.clamp(0.0, 1.0))
+        } else {
+            [0.0; 4]
+        };
+        self.last_output = Some(out);
+        ActuatorDecision {
+            rotor_command,
+            armed: true,
+        }
+    }
+
+    fn motors_off(&mut self) -> ActuatorDecision {
+        self.motors_on = false;
+        ActuatorDecision::default()
+    }
+
+    /// Frames stopped arriving (the shell's timeout): motors off at once and a CRITICAL
+    /// STATUSTEXT (from the commander); arming is refused until frames return.
+    pub fn on_sim_link_lost(&mut self, now_s: f64) {
+        if !self.sim_alive && self.cmd_out.is_some() {
+            return;
+        }
+        self.sim_alive = false;
+        let now = if now_s.is_finite() {
+            now_s.max(self.now_s)
+        } else {
+            self.now_s
+        };
+        let st = self.state.unwrap_or_default();
+        let inputs = CommanderInputs {
+            state: st,
+            state_valid: self.state.is_some_and(|s| state_finite(&s)),
+            sim_link_alive: false,
+            gcs_last_seen_s: self.gcs.gcs_last_seen_s(),
+            mission_count: self.mission.store().count(),
+            nav: self.nav_status,
+        };
+        let co = self.commander.step(now, &inputs);
+        for s in co.status.iter() {
+            self.gcs.push_status(*s);
+        }
+        self.cmd_out = Some(co);
+        let ni = NavInputs {
+            armed: false,
+            landed: co.landed,
+            state: st,
+            home_m: co.home_m.unwrap_or(st.position_m),
+            ..NavInputs::default()
+        };
+        self.nav_status = self
+            .navigator
+            .step(now, &ni, self.mission.store_mut())
+            .status;
+        self.motors_off();
+    }
+
+    /// One decoded ground-station message at `now_s` (vehicle clock, see
+    /// [`Self::clock_s`]); returns what to send now.
+    pub fn on_gcs_message(
+        &mut self,
+        now_s: f64,
+        frame: &InboundFrame,
+    ) -> std::vec::Drain<'_, (Destination, GcsOutbound)> {
+        if let GcsInbound::Command(cmd) = &frame.msg {
+            let disarm = cmd.command == mav_cmd::COMPONENT_ARM_DISARM && cmd.param(1) == 0.0;
+            if disarm && self.external_active() {
+                // A ground station takes the motors away from the external source.
+                self.external_stopped = true;
+                self.motors_on = false;
+                self.gcs.push_status(StatusText::new(
+                    severity::INFO,
+                    "Disarmed: external setpoint source stopped",
+                ));
+            }
+        }
+        let mut ctx = Ctx {
+            registry: &mut self.registry,
+            commander: &mut self.commander,
+            mission: &mut self.mission,
+            flight: &mut self.flight,
+            navigator: &mut self.navigator,
+        };
+        self.gcs.on_message(now_s, frame, &mut ctx)
+    }
+
+    /// Due telemetry, queued texts and mission-protocol retries at `now_s` (call once per
+    /// control tick, and with an advancing clock while the simulator is stalled).
+    pub fn poll_gcs(&mut self, now_s: f64) -> std::vec::Drain<'_, (Destination, GcsOutbound)> {
+        let replies = self.mission.poll(now_s);
+        self.gcs.forward_mission(&replies);
+        self.fill_snapshot(now_s);
+        self.gcs.poll(now_s, &self.snapshot, &self.registry)
+    }
+
+    fn fill_snapshot(&mut self, now_s: f64) {
+        let external = self.external_active();
+        let s = &mut self.snapshot;
+        s.time_s = now_s;
+        s.unix_time_us = self.unix_time_us;
+        s.state = self.state.unwrap_or_default();
+        s.state_valid = self.state.is_some_and(|st| state_finite(&st));
+        s.sim_link_alive = self.sim_alive;
+        s.swing_measured = self.swing_measured;
+        match self.last_output.as_ref().filter(|_| self.motors_on) {
+            Some(o) => {
+                s.swing_estimate = o.telemetry.swing;
+                s.total_disturbance = o.telemetry.total_disturbance;
+                s.rotor_thrust_n = o.rotor_thrust_n;
+                s.rotor_command = o.rotor_command;
+            }
+            None => {
+                s.rotor_thrust_n = [0.0; 4];
+                s.rotor_command = [0.0; 4];
+            }
+        }
+        if let Some(co) = &self.cmd_out {
+            s.set_commander(co);
+        }
+        if external && self.motors_on {
+            s.armed = true;
+            s.motors_enabled = true;
+            s.base_mode = FlightMode::Offboard.base_mode(true);
+            s.custom_mode = FlightMode::Offboard.custom_mode();
+            s.system_status = mav_state::ACTIVE;
+            s.landed_state = landed_state::IN_AIR;
+        }
+        let store = self.mission.store();
+        s.mission_seq = store.current();
+        s.mission_total = store.count();
+        s.mission_state = match self.nav_status.mission_state {
+            mission_state::UNKNOWN if store.count() == 0 => mission_state::NO_MISSION,
+            mission_state::UNKNOWN => mission_state::NOT_STARTED,
+            m => m,
+        };
+    }
+}

@@ -1,0 +1,786 @@
+//! # `mission fly`: a scenario or a mission plan flown over MAVLink against the real SITL
+//!
+//! Inputs: a [`FlyTarget`] (a scenario, or a plan file plus the scenario that sets up the
+//! plant — by default `ground`: disarmed on the ground at home, payload resting on the
+//! ground) and [`FlyOptions`] (controller, model, speed, output directory, ports). Outputs in
+//! the directory: `flight.tlog` (every frame the ground station received, wall-clock
+//! stamps), `sim_trace.csv` (the simulator's truth per exchange), `trace.csv` (the columns of
+//! `mission run`, see [`crate::sitl_trace`]), `metrics.json` (same schema), `params.json`,
+//! `report.html`, and the two processes' logs `sim_bridge.log`, `autopilot.log`.
+//!
+//! Sequence (both kinds): start the autopilot (ground-station UDP endpoint sending to our
+//! client's port; its HIL link aimed at a free simulator port; a private `HOME` so
+//! persisted parameters never leak between flights) → connect the client, wait for its
+//! HEARTBEAT → raise the slung-load telemetry rates (DEBUG_VECT `TD_NED`/`SWING_E` every
+//! control tick, NAMED_VALUE_FLOAT at 25 Hz, simulated time) → then:
+//! - **scenario** (case1, case2: airborne starts): the autopilot runs with `--scenario FILE`,
+//!   arming on the first frame and flying the profile itself; the client checks
+//!   `CTRL_OUTER` and records. The simulator runs with `--duration` = the scenario's and
+//!   ends the flight; scheduled payload kicks are the simulator's (`[plant.disturbance]`).
+//! - **plan**: the client sets the scenario's `[params]` and `CTRL_OUTER` (PARAM_SET, echo
+//!   checked), starts the simulator, waits for the simulator link, uploads the plan
+//!   (MISSION_COUNT → MISSION_ITEM_INT per request → MISSION_ACK), arms, starts the mission
+//!   (MISSION_START, else DO_SET_MODE AUTO.MISSION) and waits until the vehicle has flown,
+//!   landed and disarmed (disarming it itself once landed after the last item).
+//!
+//! The autopilot starts before the simulator so that the client is connected and the
+//! telemetry rates are set before simulated time starts (at `--speed 0` a 60 s case takes
+//! well under a second of wall time). Both processes are stopped (SIGINT, then SIGKILL) at
+//! the end, on Ctrl-C / SIGTERM ([`StopSignal`]) and when either dies; the outputs written
+//! from what was recorded are kept in every case, and the error says what happened.
+
+use std::io::IsTerminal;
+use std::io::Write;
+use std::net::{SocketAddr, UdpSocket};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use autopilot::navigator::geo::GeoOrigin;
+use autopilot::params::ParamRegistry;
+
+use crate::gcs_client::{GcsClient, GcsClientConfig, GcsError, LANDED_ON_GROUND};
+use crate::metrics::{self, MetricOptions, Metrics, RunLabel, Window};
+use crate::plan::{self, Plan};
+use crate::report;
+use crate::scenario::{Controller, Model, Scenario};
+use crate::sitl::{Stack, StackSpec, StopSignal, AUTOPILOT_BIN, SIM_BIN};
+use crate::sitl_trace::{self, SetpointSource};
+use crate::trace::TraceRow;
+
+/// The scenario a plan is flown in unless another is given: on the ground at home.
+pub const GROUND_SCENARIO: &str = "ground";
+
+/// What to fly.
+#[derive(Debug, Clone)]
+pub enum FlyTarget {
+    /// A scenario with its own setpoint profile (flown by the autopilot's `--scenario`).
+    Scenario {
+        /// The scenario.
+        scenario: Scenario,
+        /// Its file.
+        path: PathBuf,
+    },
+    /// A mission plan flown from the ground in `scenario`'s plant.
+    Plan {
+        /// The plan.
+        plan: Plan,
+        /// Its file.
+        plan_path: PathBuf,
+        /// The plant set-up (initial conditions, disturbances, params).
+        scenario: Scenario,
+        /// Its file.
+        scenario_path: PathBuf,
+    },
+}
+
+impl FlyTarget {
+    /// A short name for directories and labels.
+    pub fn name(&self) -> String {
+        match self {
+            FlyTarget::Scenario { scenario, .. } => scenario.meta.name.clone(),
+            FlyTarget::Plan { plan_path, .. } => plan_path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "plan".into()),
+        }
+    }
+
+    /// The plant scenario.
+    pub fn scenario(&self) -> &Scenario {
+        match self {
+            FlyTarget::Scenario { scenario, .. } | FlyTarget::Plan { scenario, .. } => scenario,
+        }
+    }
+}
+
+/// Is `arg` a plan file (by extension, or by content for an existing file)?
+pub fn looks_like_plan(arg: &str) -> bool {
+    let p = Path::new(arg);
+    let ext = p
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("plan" | "waypoints" | "wpl") => true,
+        Some("toml") => false,
+        _ => std::fs::read_to_string(p)
+            .map(|t| {
+                let t = t.trim_start_matches('\u{feff}').trim_start();
+                t.starts_with("QGC WPL") || t.starts_with('{')
+            })
+            .unwrap_or(false),
+    }
+}
+
+/// Resolves the command line's target: a plan file (flown in `scenario`, default
+/// [`GROUND_SCENARIO`]) or a scenario name/file.
+pub fn resolve_target(arg: &str, scenario: Option<&str>) -> Result<FlyTarget, FlyError> {
+    if looks_like_plan(arg) {
+        let plan_path = PathBuf::from(arg);
+        let plan = Plan::read_file(&plan_path).map_err(|e| FlyError::Plan {
+            file: arg.to_string(),
+            source: e,
+        })?;
+        plan.validate().map_err(|e| FlyError::Plan {
+            file: arg.to_string(),
+            source: e,
+        })?;
+        let name = scenario.unwrap_or(GROUND_SCENARIO);
+        let scenario_path = crate::scenario::resolve(name)?;
+        let scenario = Scenario::load(&scenario_path)?;
+        Ok(FlyTarget::Plan {
+            plan,
+            plan_path,
+            scenario,
+            scenario_path,
+        })
+    } else {
+        let path = crate::scenario::resolve(arg)?;
+        let scenario = Scenario::load(&path)?;
+        Ok(FlyTarget::Scenario { scenario, path })
+    }
+}
+
+/// How to fly it.
+#[derive(Debug, Clone)]
+pub struct FlyOptions {
+    /// Controller; None = the scenario's.
+    pub controller: Option<Controller>,
+    /// Plant model; None = the scenario's.
+    pub model: Option<Model>,
+    /// `sim_bridge --speed` (0 = lockstep as fast as possible). Default 0.
+    pub speed: f64,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Simulator HIL port; None = a free one.
+    pub sim_port: Option<u16>,
+    /// Our client's UDP port (the autopilot's ground-station remote); None = a free one.
+    pub gcs_port: Option<u16>,
+    /// Plans: give up after this much simulated time, s. Default 900.
+    pub max_sim_s: f64,
+    /// Give up after this much wall time (covers a hung stack). Default 600 s.
+    pub wall_timeout: Duration,
+    /// Directory of the binaries.
+    pub bin_dir: PathBuf,
+    /// Show a progress line (when stdout is a terminal).
+    pub progress: bool,
+    /// Ctrl-C / SIGTERM.
+    pub stop: StopSignal,
+}
+
+impl Default for FlyOptions {
+    fn default() -> Self {
+        Self {
+            controller: None,
+            model: None,
+            speed: 0.0,
+            out: PathBuf::from("out/fly"),
+            sim_port: None,
+            gcs_port: None,
+            max_sim_s: 900.0,
+            wall_timeout: Duration::from_secs(600),
+            bin_dir: crate::sitl::bin_dir(),
+            progress: true,
+            stop: StopSignal::manual(),
+        }
+    }
+}
+
+/// A flight that failed or was cut short (outputs written so far are kept).
+#[derive(Debug, thiserror::Error)]
+pub enum FlyError {
+    /// Bad scenario.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// Bad plan.
+    #[error("{file}: {source}")]
+    Plan {
+        /// The file.
+        file: String,
+        /// The reader's error.
+        #[source]
+        source: plan::PlanError,
+    },
+    /// A parameter the scenario sets is refused locally.
+    #[error("{0}")]
+    Param(String),
+    /// The stack could not be started.
+    #[error(transparent)]
+    Sitl(#[from] crate::sitl::SitlError),
+    /// The ground-station exchange failed.
+    #[error("ground station: {0}")]
+    Gcs(#[from] GcsError),
+    /// A process ended before the flight did.
+    #[error("{0}; the other process was stopped")]
+    ChildDied(String),
+    /// Ctrl-C or SIGTERM.
+    #[error("interrupted (Ctrl-C): both processes stopped, partial outputs kept in {0}")]
+    Interrupted(String),
+    /// The flight did not finish in time.
+    #[error("{0}")]
+    Timeout(String),
+    /// The simulator's trace could not be read.
+    #[error(transparent)]
+    Trace(#[from] sitl_trace::SimTraceError),
+    /// Outputs could not be written.
+    #[error("{what}: {source}")]
+    Io {
+        /// What.
+        what: String,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The report could not be written.
+    #[error("report: {0}")]
+    Report(String),
+}
+
+/// What a flight produced.
+#[derive(Debug, Clone)]
+pub struct FlyOutput {
+    /// Output directory.
+    pub dir: PathBuf,
+    /// Metrics (also in `metrics.json`).
+    pub metrics: Metrics,
+    /// Trace rows written.
+    pub rows: usize,
+    /// Frames in `flight.tlog`.
+    pub tlog_frames: u64,
+    /// Simulated time flown, s.
+    pub sim_time_s: f64,
+    /// Wall time, s.
+    pub wall_s: f64,
+    /// Mission items reached (plans).
+    pub items_reached: Vec<u16>,
+    /// Things worth telling (refused rate requests, lost telemetry, …).
+    pub notes: Vec<String>,
+}
+
+/// A free UDP port on 127.0.0.1 (bound, then released).
+pub fn free_udp_port() -> std::io::Result<u16> {
+    Ok(UdpSocket::bind("127.0.0.1:0")?.local_addr()?.port())
+}
+
+/// The autopilot arguments that aim its ground-station links at our client on `gcs_port`
+/// and keep every other endpoint off the default ports (so flights can run in parallel
+/// with another stack).
+pub fn autopilot_gcs_args(gcs_port: u16) -> Vec<String> {
+    vec![
+        "--gcs-bind".into(),
+        "127.0.0.1:0".into(),
+        "--gcs-remote".into(),
+        format!("127.0.0.1:{gcs_port}"),
+        "--no-offboard-link".into(),
+        "--no-tcp".into(),
+    ]
+}
+
+const T_CONNECT: Duration = Duration::from_secs(15);
+const T_CMD: Duration = Duration::from_secs(5);
+
+struct Progress {
+    on: bool,
+    last: Instant,
+    shown: bool,
+}
+
+impl Progress {
+    fn new(on: bool) -> Self {
+        Self {
+            on: on && std::io::stdout().is_terminal(),
+            last: Instant::now() - Duration::from_secs(1),
+            shown: false,
+        }
+    }
+
+    fn show(&mut self, sim_s: f64, total_s: Option<f64>, item: Option<(u16, u16)>, state: &str) {
+        if !self.on || self.last.elapsed() < Duration::from_millis(100) {
+            return;
+        }
+        self.last = Instant::now();
+        let mut line = match total_s {
+            Some(d) => {
+                let frac = (sim_s / d).clamp(0.0, 1.0);
+                let n = (frac * 30.0).round() as usize;
+                format!(
+                    "[{}{}] {:6.1}/{:.1} s sim",
+                    "#".repeat(n),
+                    "-".repeat(30 - n),
+                    sim_s,
+                    d
+                )
+            }
+            None => format!("{sim_s:7.1} s sim"),
+        };
+        if let Some((k, n)) = item {
+            line.push_str(&format!("  item {k}/{n}"));
+        }
+        line.push_str("  ");
+        line.push_str(state);
+        print!("\r{line:<78}");
+        let _ = std::io::stdout().flush();
+        self.shown = true;
+    }
+
+    fn done(&mut self) {
+        if self.shown {
+            println!();
+            self.shown = false;
+        }
+    }
+}
+
+/// The parameters a flight flies: defaults, the scenario's `[params]`, the controller.
+fn flight_params(scn: &Scenario, controller: Controller) -> Result<Vec<(String, f64)>, FlyError> {
+    let mut reg = ParamRegistry::new();
+    for (k, v) in &scn.params {
+        reg.set(k, *v)
+            .map_err(|e| FlyError::Param(format!("{}: params.{k}: {e}", scn.origin)))?;
+    }
+    reg.set("CTRL_OUTER", controller.ctrl_outer())
+        .map_err(|e| FlyError::Param(format!("CTRL_OUTER: {e}")))?;
+    Ok(reg
+        .iter()
+        .map(|(_, def, v)| (def.name.to_string(), v))
+        .collect())
+}
+
+/// Local targets (paper frame) of the plan's items, about `origin` (the vehicle's home).
+fn mission_targets(plan: &Plan, origin: &GeoOrigin) -> Vec<Option<[f64; 3]>> {
+    plan.items
+        .iter()
+        .map(|it| {
+            let nav = matches!(
+                it.command,
+                plan::MAV_CMD_NAV_WAYPOINT
+                    | plan::MAV_CMD_NAV_LOITER_TIME
+                    | plan::MAV_CMD_NAV_TAKEOFF
+                    | plan::MAV_CMD_NAV_LAND
+            );
+            if !nav {
+                return None;
+            }
+            let xy = if plan::is_global_frame(it.frame) && (it.x_lat_deg, it.y_lon_deg) != (0.0, 0.0)
+            {
+                origin.to_local_xy(it.x_lat_deg, it.y_lon_deg)
+            } else {
+                None
+            };
+            let [x, y] = xy.unwrap_or([f64::NAN, f64::NAN]);
+            let z = if it.command == plan::MAV_CMD_NAV_LAND {
+                0.0
+            } else if it.frame == plan::MAV_FRAME_GLOBAL {
+                origin.z_from_amsl(f64::from(it.z_m))
+            } else {
+                f64::from(it.z_m)
+            };
+            Some([x, y, z])
+        })
+        .collect()
+}
+
+/// Flies `target` and writes the outputs.
+pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> {
+    let scn = target.scenario();
+    let controller = opt.controller.unwrap_or(scn.meta.controller);
+    let model = opt.model.unwrap_or(scn.meta.model);
+    let params = flight_params(scn, controller)?;
+    let dir = opt.out.clone();
+    let io = |what: String| move |source| FlyError::Io { what, source };
+    std::fs::create_dir_all(&dir).map_err(io(format!("create {}", dir.display())))?;
+    let home = dir.join(".autopilot-home");
+    std::fs::create_dir_all(&home).map_err(io(format!("create {}", home.display())))?;
+    let sim_trace = dir.join("sim_trace.csv");
+    let _ = std::fs::remove_file(&sim_trace);
+    let tlog = crate::gcs_client::tlog_path(&dir);
+
+    let sim_port = match opt.sim_port {
+        Some(p) => p,
+        None => free_udp_port().map_err(io("pick a simulator port".into()))?,
+    };
+    let gcs_bind = SocketAddr::from(([127, 0, 0, 1], opt.gcs_port.unwrap_or(0)));
+    let client = GcsClient::connect(&GcsClientConfig {
+        bind: gcs_bind,
+        tlog: Some(tlog.clone()),
+        ..GcsClientConfig::default()
+    })?;
+    let gcs_port = client.local_addr().port();
+
+    let (scenario_path, is_plan) = match target {
+        FlyTarget::Scenario { path, .. } => (path.clone(), false),
+        FlyTarget::Plan { scenario_path, .. } => (scenario_path.clone(), true),
+    };
+    let mut spec = StackSpec {
+        bin_dir: opt.bin_dir.clone(),
+        speed: opt.speed,
+        sim_addr: SocketAddr::from(([127, 0, 0, 1], sim_port)),
+        sim_scenario: Some(scenario_path.clone()),
+        model: Some(model),
+        sim_duration_s: (!is_plan).then_some(scn.meta.duration_s),
+        sim_trace: Some(sim_trace.clone()),
+        autopilot_scenario: (!is_plan).then(|| scenario_path.clone()),
+        controller: Some(controller),
+        params: Vec::new(),
+        autopilot_args: autopilot_gcs_args(gcs_port),
+        log_dir: Some(dir.clone()),
+        work_dir: None,
+        env: vec![
+            ("HOME".into(), home.clone()),
+            ("XDG_CONFIG_HOME".into(), home.join(".config")),
+            ("XDG_DATA_HOME".into(), home.join(".local")),
+        ],
+        rust_log: Some(std::env::var("RUST_LOG").unwrap_or_else(|_| "info".into())),
+        ..StackSpec::default()
+    };
+    // The autopilot only: the simulator starts once the client is set up.
+    let sim_spec = spec.clone();
+    spec.sim_scenario = None;
+    let mut stack = Stack::start_only(&spec, AUTOPILOT_BIN)?;
+
+    let wall0 = Instant::now();
+    let mut notes = Vec::new();
+    let mut progress = Progress::new(opt.progress);
+    let flown = run_flight(
+        target,
+        opt,
+        &client,
+        &mut stack,
+        &sim_spec,
+        controller,
+        &mut notes,
+        &mut progress,
+        wall0,
+    );
+    progress.done();
+    // Stop the autopilot first (the simulator, if still running, then waits harmlessly).
+    stack.stop(Duration::from_secs(5));
+    // Let the last datagrams in, then close the log.
+    std::thread::sleep(Duration::from_millis(100));
+    let view = client.view();
+    let telemetry = client.telemetry();
+    let stats = client.close()?;
+    let wall_s = wall0.elapsed().as_secs_f64();
+    if stats.undecoded > 0 {
+        notes.push(format!("{} frames could not be decoded", stats.undecoded));
+    }
+
+    // Outputs from whatever was recorded.
+    let outputs = write_outputs(
+        target, &dir, &sim_trace, &telemetry, controller, model, &params,
+    );
+    let flight_end = match &flown {
+        Ok(t) => Some(*t),
+        Err(_) => None,
+    };
+    match (flown, outputs) {
+        (Err(e), _) => Err(e),
+        (Ok(_), Err(e)) => Err(e),
+        (Ok(_), Ok((metrics, rows, sim_t))) => {
+            let td = telemetry.vects.get("TD_NED").map_or(0, Vec::len);
+            if rows > 0 && td == 0 && controller == Controller::Adrc {
+                notes.push("no TD_NED telemetry received (TD columns empty)".into());
+            }
+            Ok(FlyOutput {
+                dir,
+                metrics,
+                rows,
+                tlog_frames: stats.recorded,
+                sim_time_s: flight_end.unwrap_or(sim_t).max(sim_t),
+                wall_s,
+                items_reached: view.items_reached,
+                notes,
+            })
+        }
+    }
+}
+
+/// Why the watch loop stopped.
+fn check_stack(stack: &mut Stack, opt: &FlyOptions, wall0: Instant) -> Result<(), FlyError> {
+    if opt.stop.raised() {
+        return Err(FlyError::Interrupted(opt.out.display().to_string()));
+    }
+    if let Some(x) = stack.poll() {
+        return Err(FlyError::ChildDied(x.to_string()));
+    }
+    if wall0.elapsed() > opt.wall_timeout {
+        return Err(FlyError::Timeout(format!(
+            "the flight did not finish within {:.0} s of wall time",
+            opt.wall_timeout.as_secs_f64()
+        )));
+    }
+    Ok(())
+}
+
+fn mode_name(custom_mode: u32) -> &'static str {
+    let main = (custom_mode >> 16) & 0xFF;
+    let sub = (custom_mode >> 24) & 0xFF;
+    match (main, sub) {
+        (4, 2) => "takeoff",
+        (4, 3) => "hold",
+        (4, 4) => "mission",
+        (4, 5) => "return",
+        (4, 6) => "land",
+        (6, _) => "offboard",
+        _ => "other",
+    }
+}
+
+fn state_text(v: &crate::gcs_client::VehicleView) -> String {
+    let landed = match v.landed_state {
+        Some(1) => "on ground",
+        Some(2) => "in air",
+        Some(3) => "taking off",
+        Some(4) => "landing",
+        _ => "?",
+    };
+    format!(
+        "{} {} {}",
+        if v.armed { "armed" } else { "disarmed" },
+        mode_name(v.custom_mode),
+        landed
+    )
+}
+
+/// Runs the flight; returns the simulated time at its end.
+#[allow(clippy::too_many_arguments)]
+fn run_flight(
+    target: &FlyTarget,
+    opt: &FlyOptions,
+    client: &GcsClient,
+    stack: &mut Stack,
+    sim_spec: &StackSpec,
+    controller: Controller,
+    notes: &mut Vec<String>,
+    progress: &mut Progress,
+    wall0: Instant,
+) -> Result<f64, FlyError> {
+    // The vehicle's heartbeat (the autopilot's GCS link is up).
+    let end = Instant::now() + T_CONNECT;
+    loop {
+        check_stack(stack, opt, wall0)?;
+        if client.view().heartbeats > 0 {
+            break;
+        }
+        if Instant::now() >= end {
+            return Err(FlyError::Gcs(GcsError::Timeout {
+                what: "the autopilot's HEARTBEAT".into(),
+                timeout_s: T_CONNECT.as_secs_f64(),
+            }));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // Telemetry rates: TD and swing estimates every control tick, the named set at 25 Hz.
+    let tick_us = 1e6 / 250.0;
+    for (id, us) in [(250u32, tick_us), (251, 40_000.0)] {
+        if let Err(e) = client.set_message_interval(id, us as f32, T_CMD) {
+            notes.push(format!("telemetry rate of message {id} not changed: {e}"));
+        }
+    }
+    let mut client_params = ParamsClient { client, notes };
+    match target {
+        FlyTarget::Scenario { scenario, .. } => {
+            client_params.check("CTRL_OUTER", controller.ctrl_outer());
+            stack.start_more(sim_spec, SIM_BIN)?;
+            let total = scenario.meta.duration_s;
+            loop {
+                if opt.stop.raised() {
+                    return Err(FlyError::Interrupted(opt.out.display().to_string()));
+                }
+                if let Some(x) = stack.poll() {
+                    if x.name == SIM_BIN && x.status.success() {
+                        // --duration reached.
+                        return Ok(total);
+                    }
+                    return Err(FlyError::ChildDied(x.to_string()));
+                }
+                check_stack(stack, opt, wall0)?;
+                let v = client.view();
+                progress.show(v.sim_time_s, Some(total), None, &state_text(&v));
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+        FlyTarget::Plan { plan, scenario, .. } => {
+            // Parameters over MAVLink, as a ground station sets them.
+            let mut set: Vec<(String, f64)> = scenario.params.clone();
+            set.push(("CTRL_OUTER".into(), controller.ctrl_outer()));
+            for (k, v) in &set {
+                client_params.set(k, *v)?;
+            }
+            stack.start_more(sim_spec, SIM_BIN)?;
+            // Simulator link up: telemetry carries simulated time and a landed state.
+            let end = Instant::now() + T_CONNECT;
+            loop {
+                check_stack(stack, opt, wall0)?;
+                let v = client.view();
+                if v.sim_time_s > 0.5 && v.landed_state.is_some() {
+                    break;
+                }
+                if Instant::now() >= end {
+                    return Err(FlyError::Timeout(
+                        "no telemetry from a running simulation (is sim_bridge serving?)".into(),
+                    ));
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            client.upload_mission(&plan.items, Duration::from_secs(20))?;
+            client.arm(true, T_CMD)?;
+            if let Err(e) = client.mission_start(T_CMD) {
+                notes.push(format!("MISSION_START refused ({e}); used DO_SET_MODE AUTO.MISSION"));
+                client.set_px4_mode(4, 4, T_CMD)?;
+            }
+            let n = u16::try_from(plan.items.len()).unwrap_or(u16::MAX);
+            let last = n.saturating_sub(1);
+            let t_start = client.view().sim_time_s;
+            let mut disarm_sent = false;
+            loop {
+                check_stack(stack, opt, wall0)?;
+                let v = client.view();
+                let seq = v.mission_current.map_or(0, |m| m.0);
+                progress.show(
+                    v.sim_time_s,
+                    None,
+                    Some(((seq + 1).min(n), n)),
+                    &state_text(&v),
+                );
+                let landed = v.landed_state == Some(LANDED_ON_GROUND);
+                if v.has_flown && landed && !v.armed {
+                    return Ok(v.sim_time_s);
+                }
+                if v.has_flown && landed && v.items_reached.contains(&last) && !disarm_sent {
+                    // Landed after the last item and still armed: disarm as a pilot would.
+                    disarm_sent = true;
+                    if let Err(e) = client.arm(false, T_CMD) {
+                        notes.push(format!("disarm after landing refused: {e}"));
+                    }
+                }
+                if v.sim_time_s - t_start > opt.max_sim_s {
+                    return Err(FlyError::Timeout(format!(
+                        "mission not finished after {:.0} s of simulated time ({})",
+                        opt.max_sim_s,
+                        state_text(&v)
+                    )));
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+    }
+}
+
+/// Parameter exchanges that note (not fail) what is only a check.
+struct ParamsClient<'a> {
+    client: &'a GcsClient,
+    notes: &'a mut Vec<String>,
+}
+
+impl ParamsClient<'_> {
+    fn set(&mut self, name: &str, value: f64) -> Result<(), FlyError> {
+        self.client.param_set(name, value, T_CMD)?;
+        Ok(())
+    }
+
+    fn check(&mut self, name: &str, want: f64) {
+        match self.client.param_read(name, T_CMD) {
+            Ok((v, _)) if v == want => {}
+            Ok((v, _)) => self
+                .notes
+                .push(format!("vehicle reports {name} = {v}, expected {want}")),
+            Err(e) => self.notes.push(format!("could not read {name}: {e}")),
+        }
+    }
+}
+
+/// Builds and writes trace.csv, metrics.json, params.json and report.html.
+#[allow(clippy::too_many_arguments)]
+fn write_outputs(
+    target: &FlyTarget,
+    dir: &Path,
+    sim_trace: &Path,
+    telemetry: &crate::gcs_client::Telemetry,
+    controller: Controller,
+    model: Model,
+    params: &[(String, f64)],
+) -> Result<(Metrics, usize, f64), FlyError> {
+    let scn = target.scenario();
+    let sim = if sim_trace.is_file() {
+        sitl_trace::read_sim_trace(sim_trace)?
+    } else {
+        Vec::new()
+    };
+    let reg = {
+        let mut r = ParamRegistry::new();
+        for (k, v) in params {
+            let _ = r.set(k, *v);
+        }
+        r
+    };
+    let mixer = reg.control_config().mixer;
+    let (setpoint, windows) = match target {
+        FlyTarget::Scenario { scenario, .. } => (
+            SetpointSource::Profile(scenario.setpoint),
+            scenario.windows.clone(),
+        ),
+        FlyTarget::Plan { plan, .. } => {
+            let origin = GeoOrigin::default();
+            let t_end = sim.last().map_or(0.0, |r| r.time_s);
+            let w = if t_end > 0.0 {
+                vec![Window {
+                    name: "flight".into(),
+                    start_s: 0.0,
+                    end_s: t_end,
+                }]
+            } else {
+                Vec::new()
+            };
+            (
+                SetpointSource::Mission {
+                    targets: mission_targets(plan, &origin),
+                    start_m: scn.plant.initial.position_m,
+                },
+                w,
+            )
+        }
+    };
+    let rows: Vec<TraceRow> = sitl_trace::build_trace(&sim, telemetry, &setpoint, &mixer);
+    let io = |what: String| move |source| FlyError::Io { what, source };
+    crate::trace::write_csv_file(&dir.join("trace.csv"), &rows)
+        .map_err(io("write trace.csv".into()))?;
+    let physics_hz = scn.plant.config.physics_rate_hz;
+    let label = RunLabel {
+        scenario: target.name(),
+        controller: controller.name().to_string(),
+        model: model.name().to_string(),
+        // The simulator's default exchange: 4 physics substeps per control tick.
+        rate_hz: physics_hz / 4.0,
+    };
+    let mopt = MetricOptions {
+        include_td: controller == Controller::Adrc,
+        gravity_m_s2: scn.plant.config.physical.gravity_m_s2,
+    };
+    let mut metrics = metrics::compute(&rows, &windows, &label, &mopt);
+    let t_last = rows.last().map_or(0.0, |r| r.time_s);
+    for w in metrics.windows.iter_mut().filter(|w| w.end_s > t_last + 1e-9) {
+        // The flight stopped inside this window (interrupted or a process died).
+        w.mark_incomplete();
+    }
+    let json = serde_json::to_string_pretty(&metrics).map_err(|e| FlyError::Io {
+        what: "metrics.json".into(),
+        source: std::io::Error::other(e),
+    })?;
+    std::fs::write(dir.join("metrics.json"), json + "\n").map_err(io("write metrics.json".into()))?;
+    let pmap: serde_json::Map<String, serde_json::Value> = params
+        .iter()
+        .map(|(k, v)| (k.clone(), serde_json::json!(v)))
+        .collect();
+    let json = serde_json::to_string_pretty(&pmap).map_err(|e| FlyError::Io {
+        what: "params.json".into(),
+        source: std::io::Error::other(e),
+    })?;
+    std::fs::write(dir.join("params.json"), json + "\n").map_err(io("write params.json".into()))?;
+    if rows.len() >= 2 {
+        let run = report::RunData::load(dir).map_err(|e| FlyError::Report(e.to_string()))?;
+        report::write_report(&run, &dir.join("report.html"))
+            .map_err(|e| FlyError::Report(e.to_string()))?;
+    }
+    Ok((metrics, rows.len(), t_last))
+}

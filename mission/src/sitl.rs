@@ -1,0 +1,538 @@
+//! # The SITL stack: start `sim_bridge` and `autopilot`, watch them, stop them
+//!
+//! Inputs: a [`StackSpec`] (where the binaries are, speed, scenario, controller, model,
+//! parameters, ports, where their output goes). Outputs: two running child processes, an
+//! [`Exited`] report when one of them ends, and a clean stop (SIGINT first — both binaries
+//! log their counters and flush their files on Ctrl-C — then SIGKILL after a grace period).
+//!
+//! The binaries are found in `$SLUNG_BIN_DIR` when it is set, else next to the running
+//! executable (`target/release/mission` sits beside `target/release/sim_bridge`), and for
+//! tests and benches (`target/<profile>/deps/…`) one directory up.
+//!
+//! Nothing is restarted silently: a child that exits is reported to the caller, who stops
+//! the other one and says so. SIGINT is sent with the system's `kill -INT` (the workspace
+//! forbids `unsafe`, so no direct `libc::kill`). [`StopSignal`] turns Ctrl-C and SIGTERM
+//! into a flag (a tokio signal listener on its own thread), so the caller can stop the
+//! stack in order and keep partial outputs.
+//!
+//! Ports (all configurable, so stacks can run side by side): the simulator's HIL port
+//! (`sim_bridge --bind`, `autopilot --sim`) and the autopilot's ground-station endpoints,
+//! passed as extra autopilot arguments ([`StackSpec::autopilot_args`]).
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use crate::scenario::{Controller, Model};
+
+/// The two binaries' file names.
+pub const SIM_BIN: &str = "sim_bridge";
+/// The autopilot binary's file name.
+pub const AUTOPILOT_BIN: &str = "autopilot";
+
+/// A stack that cannot be started.
+#[derive(Debug, thiserror::Error)]
+pub enum SitlError {
+    /// A binary is missing.
+    #[error("{name} not found in {} (build with `cargo build --release --bins`, or set SLUNG_BIN_DIR to the directory holding sim_bridge and autopilot)", .dir.display())]
+    BinaryMissing {
+        /// Binary name.
+        name: &'static str,
+        /// Directory searched.
+        dir: PathBuf,
+    },
+    /// A process could not be started.
+    #[error("cannot start {name}: {source}")]
+    Spawn {
+        /// Binary name.
+        name: &'static str,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A log file could not be created.
+    #[error("cannot create {}: {source}", .path.display())]
+    Log {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// The directory holding `sim_bridge` and `autopilot`: `$SLUNG_BIN_DIR`, else the running
+/// executable's directory (or its parent for `deps/` test executables).
+pub fn bin_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("SLUNG_BIN_DIR") {
+        return PathBuf::from(d);
+    }
+    let exe = std::env::current_exe().unwrap_or_default();
+    let dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
+    if dir.join(SIM_BIN).is_file() {
+        return dir;
+    }
+    match dir.parent() {
+        Some(up) if dir.file_name().is_some_and(|n| n == "deps") => up.to_path_buf(),
+        _ => dir,
+    }
+}
+
+/// What to start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StackSpec {
+    /// Directory of the binaries. Default [`bin_dir`].
+    pub bin_dir: PathBuf,
+    /// `sim_bridge --speed`: 0 = lockstep as fast as possible, N = N × real time. Default 1.
+    pub speed: f64,
+    /// The simulator's HIL address (`sim_bridge --bind`, `autopilot --sim`). Default
+    /// 127.0.0.1:4560.
+    pub sim_addr: SocketAddr,
+    /// Scenario file for the simulator (plant, initial conditions, disturbances).
+    pub sim_scenario: Option<PathBuf>,
+    /// Model override.
+    pub model: Option<Model>,
+    /// `sim_bridge --duration`, simulated s (None = until stopped).
+    pub sim_duration_s: Option<f64>,
+    /// `sim_bridge --trace FILE`: the true state at every exchange.
+    pub sim_trace: Option<PathBuf>,
+    /// `sim_bridge --seed`.
+    pub seed: Option<u64>,
+    /// Scenario file for the autopilot (`--scenario`: arms and flies its profile itself).
+    pub autopilot_scenario: Option<PathBuf>,
+    /// `autopilot --controller`.
+    pub controller: Option<Controller>,
+    /// `autopilot --param NAME=VALUE`, in order.
+    pub params: Vec<(String, f64)>,
+    /// Further autopilot arguments (ground-station ports, …).
+    pub autopilot_args: Vec<String>,
+    /// Directory for `sim_bridge.log` and `autopilot.log` (None = inherit our stdout/stderr).
+    pub log_dir: Option<PathBuf>,
+    /// Working directory of both processes (None = ours).
+    pub work_dir: Option<PathBuf>,
+    /// Extra environment of both processes (e.g. HOME for the autopilot's parameter file).
+    pub env: Vec<(String, PathBuf)>,
+    /// `RUST_LOG` of both processes (None = inherit).
+    pub rust_log: Option<String>,
+}
+
+impl Default for StackSpec {
+    fn default() -> Self {
+        Self {
+            bin_dir: bin_dir(),
+            speed: 1.0,
+            sim_addr: SocketAddr::from(([127, 0, 0, 1], 4560)),
+            sim_scenario: None,
+            model: None,
+            sim_duration_s: None,
+            sim_trace: None,
+            seed: None,
+            autopilot_scenario: None,
+            controller: None,
+            params: Vec::new(),
+            autopilot_args: Vec::new(),
+            log_dir: None,
+            work_dir: None,
+            env: Vec::new(),
+            rust_log: None,
+        }
+    }
+}
+
+impl StackSpec {
+    /// The simulator's command line (arguments after the program).
+    pub fn sim_args(&self) -> Vec<String> {
+        let mut a = vec![
+            "--speed".to_string(),
+            self.speed.to_string(),
+            "--bind".to_string(),
+            self.sim_addr.to_string(),
+        ];
+        if let Some(s) = &self.sim_scenario {
+            a.push("--scenario".into());
+            a.push(s.display().to_string());
+        }
+        if let Some(m) = self.model {
+            a.push("--model".into());
+            a.push(m.name().into());
+        }
+        if let Some(d) = self.sim_duration_s {
+            a.push("--duration".into());
+            a.push(d.to_string());
+        }
+        if let Some(t) = &self.sim_trace {
+            a.push("--trace".into());
+            a.push(t.display().to_string());
+        }
+        if let Some(s) = self.seed {
+            a.push("--seed".into());
+            a.push(s.to_string());
+        }
+        a
+    }
+
+    /// The autopilot's command line (arguments after the program).
+    pub fn autopilot_args(&self) -> Vec<String> {
+        let mut a = vec!["--sim".to_string(), self.sim_addr.to_string()];
+        if let Some(s) = &self.autopilot_scenario {
+            a.push("--scenario".into());
+            a.push(s.display().to_string());
+        }
+        if let Some(c) = self.controller {
+            a.push("--controller".into());
+            a.push(c.name().into());
+        }
+        for (k, v) in &self.params {
+            a.push("--param".into());
+            a.push(format!("{k}={v}"));
+        }
+        a.extend(self.autopilot_args.iter().cloned());
+        a
+    }
+}
+
+/// One child process.
+#[derive(Debug)]
+struct Proc {
+    name: &'static str,
+    child: Child,
+    status: Option<ExitStatus>,
+    log: Option<PathBuf>,
+}
+
+/// A child that ended on its own.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Exited {
+    /// `sim_bridge` or `autopilot`.
+    pub name: &'static str,
+    /// How it ended.
+    pub status: ExitStatus,
+    /// Its log file, if it had one.
+    pub log: Option<PathBuf>,
+}
+
+impl std::fmt::Display for Exited {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} exited ({})", self.name, self.status)?;
+        if let Some(l) = &self.log {
+            write!(f, "; its log: {}", l.display())?;
+            if let Some(tail) = log_tail(l, 5) {
+                write!(f, "\n{tail}")?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The last `n` lines of a log file, indented.
+pub fn log_tail(path: &Path, n: usize) -> Option<String> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let lines: Vec<&str> = text.lines().collect();
+    let from = lines.len().saturating_sub(n);
+    Some(
+        lines[from..]
+            .iter()
+            .map(|l| format!("    {l}"))
+            .collect::<Vec<_>>()
+            .join("\n"),
+    )
+}
+
+/// The running simulator and autopilot.
+#[derive(Debug)]
+pub struct Stack {
+    procs: Vec<Proc>,
+}
+
+impl Stack {
+    /// Starts the simulator, then the autopilot.
+    pub fn start(spec: &StackSpec) -> Result<Self, SitlError> {
+        let mut stack = Stack { procs: Vec::new() };
+        for name in [SIM_BIN, AUTOPILOT_BIN] {
+            if let Err(e) = stack.start_more(spec, name) {
+                stack.stop(Duration::from_secs(2));
+                return Err(e);
+            }
+        }
+        Ok(stack)
+    }
+
+    /// Starts only `name` ([`SIM_BIN`] or [`AUTOPILOT_BIN`]); add the other with
+    /// [`Stack::start_more`].
+    pub fn start_only(spec: &StackSpec, name: &'static str) -> Result<Self, SitlError> {
+        let mut stack = Stack { procs: Vec::new() };
+        stack.start_more(spec, name)?;
+        Ok(stack)
+    }
+
+    /// Starts `name` ([`SIM_BIN`] or [`AUTOPILOT_BIN`]) with its arguments from `spec`.
+    pub fn start_more(&mut self, spec: &StackSpec, name: &'static str) -> Result<(), SitlError> {
+        let (name, args) = if name == SIM_BIN {
+            (SIM_BIN, spec.sim_args())
+        } else {
+            (AUTOPILOT_BIN, spec.autopilot_args())
+        };
+        let exe = spec.bin_dir.join(name);
+        if !exe.is_file() {
+            return Err(SitlError::BinaryMissing {
+                name,
+                dir: spec.bin_dir.clone(),
+            });
+        }
+        let mut cmd = Command::new(&exe);
+        cmd.args(&args).stdin(Stdio::null());
+        if let Some(d) = &spec.work_dir {
+            cmd.current_dir(d);
+        }
+        for (k, v) in &spec.env {
+            cmd.env(k, v);
+        }
+        if let Some(l) = &spec.rust_log {
+            cmd.env("RUST_LOG", l);
+        }
+        let log = match &spec.log_dir {
+            Some(dir) => {
+                let path = dir.join(format!("{name}.log"));
+                let f = std::fs::File::create(&path).map_err(|source| SitlError::Log {
+                    path: path.clone(),
+                    source,
+                })?;
+                let f2 = f.try_clone().map_err(|source| SitlError::Log {
+                    path: path.clone(),
+                    source,
+                })?;
+                cmd.stdout(f).stderr(f2);
+                Some(path)
+            }
+            None => None,
+        };
+        let child = cmd
+            .spawn()
+            .map_err(|source| SitlError::Spawn { name, source })?;
+        self.procs.push(Proc {
+            name,
+            child,
+            status: None,
+            log,
+        });
+        Ok(())
+    }
+
+    /// The first child found to have ended since the last call, if any.
+    pub fn poll(&mut self) -> Option<Exited> {
+        for p in &mut self.procs {
+            if p.status.is_none() {
+                if let Ok(Some(s)) = p.child.try_wait() {
+                    p.status = Some(s);
+                    return Some(Exited {
+                        name: p.name,
+                        status: s,
+                        log: p.log.clone(),
+                    });
+                }
+            }
+        }
+        None
+    }
+
+    /// Waits up to `timeout` for `name` to end by itself.
+    pub fn wait_exit(&mut self, name: &str, timeout: Duration) -> Option<ExitStatus> {
+        let end = Instant::now() + timeout;
+        let p = self.procs.iter_mut().find(|p| p.name == name)?;
+        loop {
+            if let Some(s) = p.status {
+                return Some(s);
+            }
+            if let Ok(Some(s)) = p.child.try_wait() {
+                p.status = Some(s);
+                return Some(s);
+            }
+            if Instant::now() >= end {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    /// Process id of `name`, while it runs.
+    pub fn pid(&self, name: &str) -> Option<u32> {
+        self.procs
+            .iter()
+            .find(|p| p.name == name && p.status.is_none())
+            .map(|p| p.child.id())
+    }
+
+    /// Log file of `name`.
+    pub fn log(&self, name: &str) -> Option<&Path> {
+        self.procs
+            .iter()
+            .find(|p| p.name == name)
+            .and_then(|p| p.log.as_deref())
+    }
+
+    /// Stops one child: SIGINT, then SIGKILL after `grace`. Returns its exit status.
+    pub fn stop_one(&mut self, name: &str, grace: Duration) -> Option<ExitStatus> {
+        let p = self.procs.iter_mut().find(|p| p.name == name)?;
+        stop_proc(p, grace)
+    }
+
+    /// Stops every child still running (autopilot first, then the simulator).
+    pub fn stop(&mut self, grace: Duration) {
+        for p in self.procs.iter_mut().rev() {
+            stop_proc(p, grace);
+        }
+    }
+}
+
+fn stop_proc(p: &mut Proc, grace: Duration) -> Option<ExitStatus> {
+    if let Some(s) = p.status {
+        return Some(s);
+    }
+    if let Ok(Some(s)) = p.child.try_wait() {
+        p.status = Some(s);
+        return Some(s);
+    }
+    let _ = Command::new("kill")
+        .args(["-INT", &p.child.id().to_string()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status();
+    let end = Instant::now() + grace;
+    while Instant::now() < end {
+        if let Ok(Some(s)) = p.child.try_wait() {
+            p.status = Some(s);
+            return Some(s);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let _ = p.child.kill();
+    let s = p.child.wait().ok();
+    p.status = s;
+    s
+}
+
+impl Drop for Stack {
+    fn drop(&mut self) {
+        self.stop(Duration::from_secs(3));
+    }
+}
+
+/// Ctrl-C (SIGINT) and SIGTERM as a flag.
+#[derive(Debug, Clone)]
+pub struct StopSignal {
+    flag: Arc<AtomicBool>,
+}
+
+impl StopSignal {
+    /// Starts listening (a thread with a small tokio runtime). If signals cannot be
+    /// listened to, the flag simply never rises (the default action then ends the process).
+    pub fn install() -> Self {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        let _ = std::thread::Builder::new()
+            .name("signals".into())
+            .spawn(move || {
+                let Ok(rt) = tokio::runtime::Builder::new_current_thread()
+                    .enable_all()
+                    .build()
+                else {
+                    return;
+                };
+                rt.block_on(async move {
+                    #[cfg(unix)]
+                    {
+                        use tokio::signal::unix::{signal, SignalKind};
+                        let (Ok(mut int), Ok(mut term)) = (
+                            signal(SignalKind::interrupt()),
+                            signal(SignalKind::terminate()),
+                        ) else {
+                            return;
+                        };
+                        loop {
+                            tokio::select! {
+                                _ = int.recv() => {}
+                                _ = term.recv() => {}
+                            }
+                            f.store(true, Ordering::SeqCst);
+                        }
+                    }
+                    #[cfg(not(unix))]
+                    loop {
+                        if tokio::signal::ctrl_c().await.is_err() {
+                            return;
+                        }
+                        f.store(true, Ordering::SeqCst);
+                    }
+                });
+            });
+        Self { flag }
+    }
+
+    /// A flag that only rises when [`StopSignal::raise`] is called (tests, embedding).
+    pub fn manual() -> Self {
+        Self {
+            flag: Arc::new(AtomicBool::new(false)),
+        }
+    }
+
+    /// True once Ctrl-C or SIGTERM arrived.
+    pub fn raised(&self) -> bool {
+        self.flag.load(Ordering::SeqCst)
+    }
+
+    /// Raises the flag.
+    pub fn raise(&self) {
+        self.flag.store(true, Ordering::SeqCst);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn command_lines_carry_every_choice() {
+        // Given a spec with a scenario, model, duration, trace and parameters, When the
+        // command lines are built, Then each flag appears with its value.
+        let spec = StackSpec {
+            bin_dir: PathBuf::from("/nonexistent"),
+            speed: 0.0,
+            sim_addr: "127.0.0.1:4999".parse().unwrap(),
+            sim_scenario: Some(PathBuf::from("case1.toml")),
+            model: Some(Model::Longitudinal),
+            sim_duration_s: Some(60.0),
+            sim_trace: Some(PathBuf::from("t.csv")),
+            autopilot_scenario: Some(PathBuf::from("case1.toml")),
+            controller: Some(Controller::Pbc),
+            params: vec![("ESO_METHOD".into(), 2.0)],
+            autopilot_args: vec!["--x".into()],
+            ..StackSpec::default()
+        };
+        let s = spec.sim_args().join(" ");
+        assert_eq!(
+            s,
+            "--speed 0 --bind 127.0.0.1:4999 --scenario case1.toml --model longitudinal \
+             --duration 60 --trace t.csv"
+        );
+        let a = spec.autopilot_args().join(" ");
+        assert_eq!(
+            a,
+            "--sim 127.0.0.1:4999 --scenario case1.toml --controller pbc --param ESO_METHOD=2 --x"
+        );
+    }
+
+    #[test]
+    fn a_missing_binary_is_a_clear_error() {
+        let spec = StackSpec {
+            bin_dir: PathBuf::from("/nonexistent-slung-bin"),
+            ..StackSpec::default()
+        };
+        let e = Stack::start(&spec).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("sim_bridge not found"), "{msg}");
+        assert!(msg.contains("SLUNG_BIN_DIR"), "{msg}");
+    }
+}
