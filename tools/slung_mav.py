@@ -143,6 +143,12 @@ class Vehicle:
     def __exit__(self, *exc):
         self.close()
 
+    def udp_senders(self) -> set:
+        """Addresses that sent datagrams to our ``udpin`` socket (empty for other links).
+        pymavlink's udpin sends to every one of them; more than one means another vehicle
+        (e.g. a second SITL) also sends to this port."""
+        return set(getattr(self.conn, "clients", ()) or ())
+
     def send_gcs_heartbeat(self) -> None:
         self.conn.mav.heartbeat_send(
             mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE
@@ -198,6 +204,12 @@ class Vehicle:
             self.statustexts.append((time.monotonic(), msg.severity, text))
             if self.verbose:
                 print(f"STATUSTEXT [{msg.severity}] {text}", flush=True)
+
+    def drain(self, seconds: float = 0.6) -> None:
+        """Read and drop whatever arrives for ``seconds`` (state is still tracked): e.g. a
+        repeated MISSION_ACK after a transfer whose last request the vehicle re-sent, so
+        that the next exchange reads only its own replies."""
+        self.recv("__NONE__", seconds)
 
     def wait(self, types, timeout: float, cond: Optional[Callable] = None, what: str = ""):
         """Like :meth:`recv` but raises :class:`MavTimeout` on timeout."""
@@ -453,6 +465,7 @@ class Vehicle:
         self.conn.mav.mission_count_send(VEHICLE_SYSTEM, VEHICLE_COMPONENT, count, mission_type)
         deadline = time.monotonic() + timeout
         last = time.monotonic()
+        sent_last = False
         while time.monotonic() < deadline:
             msg = self.recv(["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"], 0.3,
                             cond=lambda m: getattr(m, "mission_type", 0) == mission_type)
@@ -465,10 +478,13 @@ class Vehicle:
                 continue
             last = time.monotonic()
             if msg.get_type() == "MISSION_ACK":
+                if msg.type == mavlink.MAV_MISSION_ACCEPTED and count > 0 and not sent_last:
+                    continue  # a repeated ACK of an earlier transfer, not ours
                 return msg.type
             if not 0 <= msg.seq < count:
                 raise MavError(f"vehicle requested item {msg.seq} of {count}")
             items[msg.seq].send(self.conn, msg.seq, mission_type)
+            sent_last = sent_last or msg.seq == count - 1
         raise MavTimeout(f"mission upload of {count} items did not finish in {timeout:.0f} s")
 
     def mission_download(self, mission_type: int = 0, timeout: float = 30.0) -> list:
@@ -480,7 +496,10 @@ class Vehicle:
                 raise MavTimeout("no MISSION_COUNT for MISSION_REQUEST_LIST")
             self.conn.mav.mission_request_list_send(VEHICLE_SYSTEM, VEHICLE_COMPONENT,
                                                     mission_type)
-            count_msg = self.recv(["MISSION_COUNT", "MISSION_ACK"], 1.5)
+            # (an ACCEPTED MISSION_ACK here is a repeat from an earlier upload: ignored)
+            count_msg = self.recv(["MISSION_COUNT", "MISSION_ACK"], 1.5,
+                                  cond=lambda m: m.get_type() == "MISSION_COUNT"
+                                  or m.type != mavlink.MAV_MISSION_ACCEPTED)
             if count_msg is not None and count_msg.get_type() == "MISSION_ACK":
                 raise MavError(f"download refused: MISSION_ACK {count_msg.type}")
         items = []
@@ -613,7 +632,8 @@ def _load_wpl(path: str, text: str) -> list:
         if len(f) != 12:
             raise PlanError(f"{path}:{n}: expected 12 fields, got {len(f)}")
         try:
-            _seq, cur, frame, cmd = int(f[0]), int(f[1]), int(f[2]), int(f[3])
+            int(f[0])  # the index column must be an integer; its value is not used
+            cur, frame, cmd = int(f[1]), int(f[2]), int(f[3])
             p = [float(v) for v in f[4:11]]
             auto = int(f[11])
         except ValueError as e:

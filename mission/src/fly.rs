@@ -9,15 +9,18 @@
 //! `report.html`, and the two processes' logs `sim_bridge.log`, `autopilot.log`.
 //!
 //! Sequence (both kinds): start the autopilot (ground-station UDP endpoint sending to our
-//! client's port; its HIL link aimed at a free simulator port; a private `HOME` so
-//! persisted parameters never leak between flights) → connect the client, wait for its
+//! client's port; its HIL link aimed at a free simulator port; a private parameter directory so
+//! persisted parameters never leak between flights: `--data-dir`) → connect the client, wait for its
 //! HEARTBEAT → raise the slung-load telemetry rates (DEBUG_VECT `TD_NED`/`SWING_E` every
 //! control tick, NAMED_VALUE_FLOAT at 25 Hz, simulated time) → then:
 //! - **scenario** (case1, case2: airborne starts): the autopilot runs with `--scenario FILE`,
 //!   arming on the first frame and flying the profile itself; the client checks
 //!   `CTRL_OUTER` and records. The simulator runs with `--duration` = the scenario's and
 //!   ends the flight; scheduled payload kicks are the simulator's (`[plant.disturbance]`).
-//! - **plan**: the client sets the scenario's `[params]` and `CTRL_OUTER` (PARAM_SET, echo
+//! - **plan** (a plan file flown in a plant scenario, or a scenario with a `[mission] plan`
+//!   whose `[plant]` — payload, swing kicks at simulated times, wind — and `[params]` apply;
+//!   the kicks are the simulator's, timed from the start of simulated time, i.e. from the
+//!   ground before takeoff): the client sets the scenario's `[params]` and `CTRL_OUTER` (PARAM_SET, echo
 //!   checked), starts the simulator, waits for the simulator link, uploads the plan
 //!   (MISSION_COUNT → MISSION_ITEM_INT per request → MISSION_ACK), arms, starts the mission
 //!   (MISSION_START, else DO_SET_MODE AUTO.MISSION) and waits until the vehicle has flown,
@@ -25,7 +28,10 @@
 //!
 //! The autopilot starts before the simulator so that the client is connected and the
 //! telemetry rates are set before simulated time starts (at `--speed 0` a 60 s case takes
-//! well under a second of wall time). Both processes are stopped (SIGINT, then SIGKILL) at
+//! well under a second of wall time). At `--speed 0` the GCS-loss failsafe is switched off
+//! (`--param FS_GCS_ACTION=0`, unless the scenario sets it): heartbeats go out every 0.5 s
+//! of simulated time, but a loaded machine can starve the client for longer than the
+//! longest `FS_GCS_TIMEOUT` (60 s simulated ≈ 0.2–0.5 s of wall time there). Both processes are stopped (SIGINT, then SIGKILL) at
 //! the end, on Ctrl-C / SIGTERM ([`StopSignal`]) and when either dies; the outputs written
 //! from what was recorded are kept in every case, and the error says what happened.
 
@@ -63,7 +69,7 @@ pub enum FlyTarget {
     /// A mission plan flown from the ground in `scenario`'s plant.
     Plan {
         /// The plan.
-        plan: Plan,
+        plan: Box<Plan>,
         /// Its file.
         plan_path: PathBuf,
         /// The plant set-up (initial conditions, disturbances, params).
@@ -74,10 +80,22 @@ pub enum FlyTarget {
 }
 
 impl FlyTarget {
-    /// A short name for directories and labels.
+    /// A short name for directories and labels: the scenario's, or for a plan flown in a
+    /// plan-less scenario (e.g. `ground`) the plan file's stem.
     pub fn name(&self) -> String {
         match self {
             FlyTarget::Scenario { scenario, .. } => scenario.meta.name.clone(),
+            FlyTarget::Plan {
+                scenario,
+                plan_path,
+                ..
+            } if scenario
+                .plan
+                .as_ref()
+                .is_some_and(|p| p.path == *plan_path) =>
+            {
+                scenario.meta.name.clone()
+            }
             FlyTarget::Plan { plan_path, .. } => plan_path
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -113,7 +131,9 @@ pub fn looks_like_plan(arg: &str) -> bool {
 }
 
 /// Resolves the command line's target: a plan file (flown in `scenario`, default
-/// [`GROUND_SCENARIO`]) or a scenario name/file.
+/// [`GROUND_SCENARIO`]; a plan given here replaces the scenario's own `[mission] plan`), a
+/// scenario with a `[mission] plan` (its plan flown in its plant), or a scenario name/file
+/// (`scenario` must then be None).
 pub fn resolve_target(arg: &str, scenario: Option<&str>) -> Result<FlyTarget, FlyError> {
     if looks_like_plan(arg) {
         let plan_path = PathBuf::from(arg);
@@ -129,7 +149,7 @@ pub fn resolve_target(arg: &str, scenario: Option<&str>) -> Result<FlyTarget, Fl
         let scenario_path = crate::scenario::resolve(name)?;
         let scenario = Scenario::load(&scenario_path)?;
         Ok(FlyTarget::Plan {
-            plan,
+            plan: Box::new(plan),
             plan_path,
             scenario,
             scenario_path,
@@ -137,7 +157,15 @@ pub fn resolve_target(arg: &str, scenario: Option<&str>) -> Result<FlyTarget, Fl
     } else {
         let path = crate::scenario::resolve(arg)?;
         let scenario = Scenario::load(&path)?;
-        Ok(FlyTarget::Scenario { scenario, path })
+        match scenario.plan.clone() {
+            Some(p) => Ok(FlyTarget::Plan {
+                plan: Box::new(p.plan),
+                plan_path: p.path,
+                scenario,
+                scenario_path: path,
+            }),
+            None => Ok(FlyTarget::Scenario { scenario, path }),
+        }
     }
 }
 
@@ -156,7 +184,8 @@ pub struct FlyOptions {
     pub sim_port: Option<u16>,
     /// Our client's UDP port (the autopilot's ground-station remote); None = a free one.
     pub gcs_port: Option<u16>,
-    /// Plans: give up after this much simulated time, s. Default 900.
+    /// Plans: give up after this much simulated time, s. Default 900. A scenario with a
+    /// `[mission] plan` also limits it to its `duration_s` (the smaller one applies).
     pub max_sim_s: f64,
     /// Give up after this much wall time (covers a hung stack). Default 600 s.
     pub wall_timeout: Duration,
@@ -262,17 +291,19 @@ pub fn free_udp_port() -> std::io::Result<u16> {
     Ok(UdpSocket::bind("127.0.0.1:0")?.local_addr()?.port())
 }
 
-/// The autopilot arguments that aim its ground-station links at our client on `gcs_port`
-/// and keep every other endpoint off the default ports (so flights can run in parallel
-/// with another stack).
-pub fn autopilot_gcs_args(gcs_port: u16) -> Vec<String> {
+/// The autopilot arguments that aim its one ground-station UDP endpoint at our client on
+/// `gcs_port` (bound on an ephemeral port), switch the TCP server off, and keep its
+/// parameter file in `data_dir` — so a flight uses no default port (it runs beside another
+/// stack) and never touches the user's persisted parameters.
+pub fn autopilot_gcs_args(gcs_port: u16, data_dir: &Path) -> Vec<String> {
     vec![
+        "--gcs-udp".into(),
+        format!("127.0.0.1:{gcs_port}"),
         "--gcs-bind".into(),
         "127.0.0.1:0".into(),
-        "--gcs-remote".into(),
-        format!("127.0.0.1:{gcs_port}"),
-        "--no-offboard-link".into(),
         "--no-tcp".into(),
+        "--data-dir".into(),
+        data_dir.display().to_string(),
     ]
 }
 
@@ -347,7 +378,7 @@ fn flight_params(scn: &Scenario, controller: Controller) -> Result<Vec<(String, 
 }
 
 /// Local targets (paper frame) of the plan's items, about `origin` (the vehicle's home).
-fn mission_targets(plan: &Plan, origin: &GeoOrigin) -> Vec<Option<[f64; 3]>> {
+pub(crate) fn mission_targets(plan: &Plan, origin: &GeoOrigin) -> Vec<Option<[f64; 3]>> {
     plan.items
         .iter()
         .map(|it| {
@@ -361,12 +392,12 @@ fn mission_targets(plan: &Plan, origin: &GeoOrigin) -> Vec<Option<[f64; 3]>> {
             if !nav {
                 return None;
             }
-            let xy = if plan::is_global_frame(it.frame) && (it.x_lat_deg, it.y_lon_deg) != (0.0, 0.0)
-            {
-                origin.to_local_xy(it.x_lat_deg, it.y_lon_deg)
-            } else {
-                None
-            };
+            let xy =
+                if plan::is_global_frame(it.frame) && (it.x_lat_deg, it.y_lon_deg) != (0.0, 0.0) {
+                    origin.to_local_xy(it.x_lat_deg, it.y_lon_deg)
+                } else {
+                    None
+                };
             let [x, y] = xy.unwrap_or([f64::NAN, f64::NAN]);
             let z = if it.command == plan::MAV_CMD_NAV_LAND {
                 0.0
@@ -385,7 +416,20 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
     let scn = target.scenario();
     let controller = opt.controller.unwrap_or(scn.meta.controller);
     let model = opt.model.unwrap_or(scn.meta.model);
-    let params = flight_params(scn, controller)?;
+    // At --speed 0 a simulated second lasts a few wall milliseconds: no ground station can
+    // promise a heartbeat every FS_GCS_TIMEOUT (≤ 60 s simulated, a fraction of a wall
+    // second) on a loaded machine, and a spurious link loss would put the vehicle in hold.
+    // So lockstep flights switch the GCS-loss failsafe off unless the scenario sets it.
+    let mut cli_params: Vec<(String, f64)> = Vec::new();
+    if opt.speed == 0.0 && !scn.params.iter().any(|(k, _)| k == "FS_GCS_ACTION") {
+        cli_params.push(("FS_GCS_ACTION".into(), 0.0));
+    }
+    let mut params = flight_params(scn, controller)?;
+    for (k, v) in &cli_params {
+        if let Some(p) = params.iter_mut().find(|(n, _)| n == k) {
+            p.1 = *v;
+        }
+    }
     let dir = opt.out.clone();
     let io = |what: String| move |source| FlyError::Io { what, source };
     std::fs::create_dir_all(&dir).map_err(io(format!("create {}", dir.display())))?;
@@ -403,6 +447,7 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
     let client = GcsClient::connect(&GcsClientConfig {
         bind: gcs_bind,
         tlog: Some(tlog.clone()),
+        heartbeat_sim_period_s: 0.5,
         ..GcsClientConfig::default()
     })?;
     let gcs_port = client.local_addr().port();
@@ -411,7 +456,7 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
         FlyTarget::Scenario { path, .. } => (path.clone(), false),
         FlyTarget::Plan { scenario_path, .. } => (scenario_path.clone(), true),
     };
-    let mut spec = StackSpec {
+    let spec = StackSpec {
         bin_dir: opt.bin_dir.clone(),
         speed: opt.speed,
         sim_addr: SocketAddr::from(([127, 0, 0, 1], sim_port)),
@@ -421,25 +466,26 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
         sim_trace: Some(sim_trace.clone()),
         autopilot_scenario: (!is_plan).then(|| scenario_path.clone()),
         controller: Some(controller),
-        params: Vec::new(),
-        autopilot_args: autopilot_gcs_args(gcs_port),
+        params: cli_params.clone(),
+        autopilot_args: autopilot_gcs_args(gcs_port, &home),
         log_dir: Some(dir.clone()),
         work_dir: None,
-        env: vec![
-            ("HOME".into(), home.clone()),
-            ("XDG_CONFIG_HOME".into(), home.join(".config")),
-            ("XDG_DATA_HOME".into(), home.join(".local")),
-        ],
         rust_log: Some(std::env::var("RUST_LOG").unwrap_or_else(|_| "info".into())),
         ..StackSpec::default()
     };
     // The autopilot only: the simulator starts once the client is set up.
     let sim_spec = spec.clone();
-    spec.sim_scenario = None;
     let mut stack = Stack::start_only(&spec, AUTOPILOT_BIN)?;
 
     let wall0 = Instant::now();
     let mut notes = Vec::new();
+    if !cli_params.is_empty() {
+        notes.push(
+            "--speed 0: GCS-loss failsafe off (FS_GCS_ACTION = 0); heartbeats still go out \
+             every 0.5 s of simulated time"
+                .into(),
+        );
+    }
     let mut progress = Progress::new(opt.progress);
     let flown = run_flight(
         target,
@@ -477,9 +523,13 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
         (Err(e), _) => Err(e),
         (Ok(_), Err(e)) => Err(e),
         (Ok(_), Ok((metrics, rows, sim_t))) => {
+            // Telemetry coverage: TD_NED is asked for every control tick.
             let td = telemetry.vects.get("TD_NED").map_or(0, Vec::len);
-            if rows > 0 && td == 0 && controller == Controller::Adrc {
-                notes.push("no TD_NED telemetry received (TD columns empty)".into());
+            if rows > 0 && (td as f64) < 0.99 * rows as f64 {
+                notes.push(format!(
+                    "TD_NED telemetry for {td} of {rows} control ticks (lost datagrams or a \
+                     refused rate; gaps are held from the previous sample)"
+                ));
             }
             Ok(FlyOutput {
                 dir,
@@ -607,13 +657,21 @@ fn run_flight(
             for (k, v) in &set {
                 client_params.set(k, *v)?;
             }
+            // Upload before simulated time runs: the vehicle's mission-protocol timeouts
+            // (250 ms per item) count on the simulation clock once it runs, which at
+            // `--speed 0` leaves a loaded client a millisecond or two per answer; before the
+            // first frame the vehicle's clock follows the wall clock.
+            client.upload_mission(&plan.items, Duration::from_secs(20))?;
+            let pre = client.view();
             stack.start_more(sim_spec, SIM_BIN)?;
-            // Simulator link up: telemetry carries simulated time and a landed state.
+            // Simulator link up: telemetry on the simulation clock (a clock reset after
+            // pre-simulation telemetry), with a landed state.
             let end = Instant::now() + T_CONNECT;
             loop {
                 check_stack(stack, opt, wall0)?;
                 let v = client.view();
-                if v.sim_time_s > 0.5 && v.landed_state.is_some() {
+                let sim_clock = pre.stamped == 0 || v.clock_resets > pre.clock_resets;
+                if sim_clock && v.sim_time_s > 0.5 && v.landed_state.is_some() {
                     break;
                 }
                 if Instant::now() >= end {
@@ -623,15 +681,27 @@ fn run_flight(
                 }
                 std::thread::sleep(Duration::from_millis(5));
             }
-            client.upload_mission(&plan.items, Duration::from_secs(20))?;
-            client.arm(true, T_CMD)?;
-            if let Err(e) = client.mission_start(T_CMD) {
-                notes.push(format!("MISSION_START refused ({e}); used DO_SET_MODE AUTO.MISSION"));
-                client.set_px4_mode(4, 4, T_CMD)?;
-            }
+            let start = |notes: &mut Vec<String>| -> Result<(), FlyError> {
+                client.arm(true, T_CMD)?;
+                if let Err(e) = client.mission_start(T_CMD) {
+                    notes.push(format!(
+                        "MISSION_START refused ({e}); used DO_SET_MODE AUTO.MISSION"
+                    ));
+                    client.set_px4_mode(4, 4, T_CMD)?;
+                }
+                Ok(())
+            };
+            start(client_params.notes)?;
+            let mut starts = 1;
+            let mut started_at = Instant::now();
             let n = u16::try_from(plan.items.len()).unwrap_or(u16::MAX);
             let last = n.saturating_sub(1);
             let t_start = client.view().sim_time_s;
+            let max_sim_s = if scenario.plan.is_some() {
+                opt.max_sim_s.min(scenario.meta.duration_s)
+            } else {
+                opt.max_sim_s
+            };
             let mut disarm_sent = false;
             loop {
                 check_stack(stack, opt, wall0)?;
@@ -647,17 +717,35 @@ fn run_flight(
                 if v.has_flown && landed && !v.armed {
                     return Ok(v.sim_time_s);
                 }
+                if !v.has_flown && !v.armed && started_at.elapsed() > Duration::from_secs(1) {
+                    // Disarmed before taking off (COM_DISARM_PRFLT ran out between the arm
+                    // and the start on a slow client): arm and start again, a few times.
+                    if starts >= 3 {
+                        return Err(FlyError::Timeout(format!(
+                            "the vehicle disarmed before taking off {starts} times ({})",
+                            state_text(&v)
+                        )));
+                    }
+                    client_params
+                        .notes
+                        .push("disarmed before takeoff: armed and started again".into());
+                    start(client_params.notes)?;
+                    starts += 1;
+                    started_at = Instant::now();
+                }
                 if v.has_flown && landed && v.items_reached.contains(&last) && !disarm_sent {
                     // Landed after the last item and still armed: disarm as a pilot would.
                     disarm_sent = true;
                     if let Err(e) = client.arm(false, T_CMD) {
-                        notes.push(format!("disarm after landing refused: {e}"));
+                        client_params
+                            .notes
+                            .push(format!("disarm after landing refused: {e}"));
                     }
                 }
-                if v.sim_time_s - t_start > opt.max_sim_s {
+                if v.sim_time_s - t_start > max_sim_s {
                     return Err(FlyError::Timeout(format!(
                         "mission not finished after {:.0} s of simulated time ({})",
-                        opt.max_sim_s,
+                        max_sim_s,
                         state_text(&v)
                     )));
                 }
@@ -688,6 +776,26 @@ impl ParamsClient<'_> {
             Err(e) => self.notes.push(format!("could not read {name}: {e}")),
         }
     }
+}
+
+/// Height above the ground at which the payload counts as lifted, m.
+pub const PAYLOAD_LIFTED_M: f64 = 0.05;
+
+/// The `airborne` window of a flight from the ground: from the first to the last sample
+/// with the payload lifted (z_l = z − l·cos θ_l·cos φ_l > [`PAYLOAD_LIFTED_M`], eq. 2), so
+/// that swing metrics are not those of a payload lying on the ground beside a slack cable.
+pub fn airborne_window(sim: &[sitl_trace::SimRow], cable_m: f64) -> Option<Window> {
+    let lifted = |r: &sitl_trace::SimRow| {
+        r.position_m[2] - cable_m * r.swing_rad[0].cos() * r.swing_rad[1].cos() > PAYLOAD_LIFTED_M
+    };
+    let first = sim.iter().position(lifted)?;
+    let last = sim.iter().rposition(lifted)?;
+    let end = sim.get(last + 1).map_or(sim[last].time_s, |r| r.time_s);
+    (end > sim[first].time_s).then(|| Window {
+        name: "airborne".into(),
+        start_s: sim[first].time_s,
+        end_s: end,
+    })
 }
 
 /// Builds and writes trace.csv, metrics.json, params.json and report.html.
@@ -723,15 +831,21 @@ fn write_outputs(
         FlyTarget::Plan { plan, .. } => {
             let origin = GeoOrigin::default();
             let t_end = sim.last().map_or(0.0, |r| r.time_s);
-            let w = if t_end > 0.0 {
-                vec![Window {
+            let mut w = Vec::new();
+            if t_end > 0.0 {
+                w.push(Window {
                     name: "flight".into(),
                     start_s: 0.0,
                     end_s: t_end,
-                }]
-            } else {
-                Vec::new()
-            };
+                });
+            }
+            if let Some(a) = airborne_window(&sim, scn.plant.config.physical.cable_length_m) {
+                w.push(a);
+            }
+            // A plan scenario's own [[metrics.window]] tables (none by default).
+            if scn.plan.is_some() {
+                w.extend(scn.windows.iter().cloned());
+            }
             (
                 SetpointSource::Mission {
                     targets: mission_targets(plan, &origin),
@@ -759,7 +873,11 @@ fn write_outputs(
     };
     let mut metrics = metrics::compute(&rows, &windows, &label, &mopt);
     let t_last = rows.last().map_or(0.0, |r| r.time_s);
-    for w in metrics.windows.iter_mut().filter(|w| w.end_s > t_last + 1e-9) {
+    for w in metrics
+        .windows
+        .iter_mut()
+        .filter(|w| w.end_s > t_last + 1e-9)
+    {
         // The flight stopped inside this window (interrupted or a process died).
         w.mark_incomplete();
     }
@@ -767,7 +885,8 @@ fn write_outputs(
         what: "metrics.json".into(),
         source: std::io::Error::other(e),
     })?;
-    std::fs::write(dir.join("metrics.json"), json + "\n").map_err(io("write metrics.json".into()))?;
+    std::fs::write(dir.join("metrics.json"), json + "\n")
+        .map_err(io("write metrics.json".into()))?;
     let pmap: serde_json::Map<String, serde_json::Value> = params
         .iter()
         .map(|(k, v)| (k.clone(), serde_json::json!(v)))

@@ -19,6 +19,11 @@
 //! channel to the calling thread, which runs the request/answer exchanges with wall-clock
 //! timeouts and retries.
 //!
+//! Clock: the newest `time_boot_ms`/`time_usec` of the telemetry is the simulated time. A
+//! stamp that jumps back (the simulator started or restarted: before its first frame the
+//! vehicle stamps telemetry with a clock following the wall clock) clears the telemetry
+//! series, so they hold one simulation run.
+//!
 //! Heartbeat: 1 Hz of *simulated* time (the vehicle's GCS-loss failsafe `FS_GCS_TIMEOUT`
 //! counts simulated seconds, and at `--speed 0` a simulated second lasts a few wall
 //! milliseconds), and at least 1 Hz of wall time (a paused or slow simulation). The
@@ -212,6 +217,29 @@ pub struct VehicleView {
     pub status_texts: Vec<String>,
     /// True once the vehicle has reported `IN_AIR` (or later airborne states).
     pub has_flown: bool,
+    /// Time-stamped telemetry messages seen (the clock below).
+    pub stamped: u64,
+    /// Times the telemetry clock went back (a simulator (re)start; before the first frame
+    /// the vehicle stamps telemetry with a wall-clock-driven clock). Each one clears the
+    /// [`Telemetry`] series, which then hold one simulation run only.
+    pub clock_resets: u32,
+}
+
+/// How far back a telemetry stamp must jump to count as a new clock, s (stamps of one tick
+/// differ by the ms truncation of `time_boot_ms`).
+pub const CLOCK_RESET_S: f64 = 3e-3;
+
+/// Advances the view's simulated time to `t`, or starts a new run when `t` jumps back.
+fn stamp(st: &mut SharedState, t: f64) -> f64 {
+    st.view.stamped += 1;
+    if t + CLOCK_RESET_S < st.view.sim_time_s {
+        st.view.clock_resets += 1;
+        st.view.sim_time_s = t;
+        st.telemetry = Telemetry::default();
+    } else if t > st.view.sim_time_s {
+        st.view.sim_time_s = t;
+    }
+    t
 }
 
 /// The slung-load telemetry (NAMED_VALUE_FLOAT, DEBUG_VECT, MISSION_CURRENT) keyed by
@@ -248,23 +276,10 @@ pub struct GcsStats {
 /// A protocol reply forwarded to the calling thread.
 #[derive(Debug, Clone, PartialEq)]
 enum Reply {
-    ParamValue {
-        name: String,
-        value: f32,
-        ptype: u8,
-    },
-    CommandAck {
-        command: u16,
-        result: u8,
-    },
-    MissionRequest {
-        seq: u16,
-        mission_type: u8,
-    },
-    MissionAck {
-        result: u8,
-        mission_type: u8,
-    },
+    ParamValue { name: String, value: f32, ptype: u8 },
+    CommandAck { command: u16, result: u8 },
+    MissionRequest { seq: u16, mission_type: u8 },
+    MissionAck { result: u8, mission_type: u8 },
 }
 
 /// The MAVLink 2 frame encoder (sequence numbers shared by both threads).
@@ -433,13 +448,7 @@ fn on_message(
     payload: &[u8],
     from_target: bool,
 ) -> Option<Reply> {
-    let sim_ms = |st: &mut SharedState, ms: u32| {
-        let t = f64::from(ms) * 1e-3;
-        if t > st.view.sim_time_s {
-            st.view.sim_time_s = t;
-        }
-        t
-    };
+    let sim_ms = |st: &mut SharedState, ms: u32| stamp(st, f64::from(ms) * 1e-3);
     match msg {
         MavMessage::HEARTBEAT(h) if from_target => {
             let v = &mut st.view;
@@ -482,10 +491,7 @@ fn on_message(
             None
         }
         MavMessage::DEBUG_VECT(d) => {
-            let t = d.time_usec as f64 * 1e-6;
-            if t > st.view.sim_time_s {
-                st.view.sim_time_s = t;
-            }
+            let t = stamp(st, d.time_usec as f64 * 1e-6);
             st.telemetry
                 .vects
                 .entry(name_of(&d.name[..]))
@@ -660,7 +666,10 @@ pub fn decode_param(wire: f32, ptype: u8) -> f64 {
 /// target_system, target_component, frame, current, autocontinue, mission_type).
 fn mission_item_payload(seq: u16, it: &PlanItem, target: (u8, u8)) -> [u8; 38] {
     let mut p = [0u8; 38];
-    for (i, v) in [it.param1, it.param2, it.param3, it.param4].iter().enumerate() {
+    for (i, v) in [it.param1, it.param2, it.param3, it.param4]
+        .iter()
+        .enumerate()
+    {
         p[4 * i..4 * i + 4].copy_from_slice(&v.to_le_bytes());
     }
     let (x, y) = if crate::plan::is_global_frame(it.frame) {
@@ -818,7 +827,10 @@ impl GcsClient {
                     timeout_s: timeout.as_secs_f64(),
                 });
             }
-            match self.replies.recv_timeout(next.min(end).saturating_duration_since(now)) {
+            match self
+                .replies
+                .recv_timeout(next.min(end).saturating_duration_since(now))
+            {
                 Ok(r) => {
                     if let Some(v) = pick(&r) {
                         return Ok(v);
@@ -858,7 +870,11 @@ impl GcsClient {
                 shared.send(id::PARAM_REQUEST_READ, &p);
             },
             |r| match r {
-                Reply::ParamValue { name: n, value, ptype } if n == name => Some((*value, *ptype)),
+                Reply::ParamValue {
+                    name: n,
+                    value,
+                    ptype,
+                } if n == name => Some((*value, *ptype)),
                 _ => None,
             },
         )?;
@@ -891,7 +907,11 @@ impl GcsClient {
                 shared.send(id::PARAM_SET, &p);
             },
             |r| match r {
-                Reply::ParamValue { name: n, value, ptype } if n == name => Some((*value, *ptype)),
+                Reply::ParamValue {
+                    name: n,
+                    value,
+                    ptype,
+                } if n == name => Some((*value, *ptype)),
                 _ => None,
             },
         )?;
@@ -952,7 +972,11 @@ impl GcsClient {
     /// Arms (`true`) or disarms the vehicle.
     pub fn arm(&self, arm: bool, timeout: Duration) -> Result<(), GcsError> {
         let p1 = if arm { 1.0 } else { 0.0 };
-        self.command_long(cmd::COMPONENT_ARM_DISARM, [p1, 0., 0., 0., 0., 0., 0.], timeout)
+        self.command_long(
+            cmd::COMPONENT_ARM_DISARM,
+            [p1, 0., 0., 0., 0., 0., 0.],
+            timeout,
+        )
     }
 
     /// DO_SET_MODE to a PX4 (main, sub) mode.
@@ -985,7 +1009,8 @@ impl GcsClient {
 
     /// Uploads `items` (MISSION_COUNT → MISSION_ITEM_INT per request → MISSION_ACK).
     pub fn upload_mission(&self, items: &[PlanItem], timeout: Duration) -> Result<(), GcsError> {
-        let count = u16::try_from(items.len()).map_err(|_| GcsError::MissionTooLong(items.len()))?;
+        let count =
+            u16::try_from(items.len()).map_err(|_| GcsError::MissionTooLong(items.len()))?;
         let target = self.target;
         let mut count_p = [0u8; 5];
         count_p[0..2].copy_from_slice(&count.to_le_bytes());
@@ -1009,8 +1034,12 @@ impl GcsClient {
                     }
                 },
                 |r| match r {
-                    Reply::MissionRequest { mission_type: 0, .. }
-                    | Reply::MissionAck { mission_type: 0, .. } => Some(r.clone()),
+                    Reply::MissionRequest {
+                        mission_type: 0, ..
+                    }
+                    | Reply::MissionAck {
+                        mission_type: 0, ..
+                    } => Some(r.clone()),
                     _ => None,
                 },
             )?;
@@ -1096,10 +1125,17 @@ mod tests {
             buf: Vec::new(),
         };
         let item = PlanItem::global_rel(16, 47.3979219, 8.5458597, 15.0);
-        let frame = enc.frame(id::MISSION_ITEM_INT, &mission_item_payload(3, &item, (1, 1)));
+        let frame = enc.frame(
+            id::MISSION_ITEM_INT,
+            &mission_item_payload(3, &item, (1, 1)),
+        );
         let mut got = Vec::new();
         let mut garbage = 0;
-        frames(frame, |f, v, s, m| got.push((f.to_vec(), v, s, m)), &mut garbage);
+        frames(
+            frame,
+            |f, v, s, m| got.push((f.to_vec(), v, s, m)),
+            &mut garbage,
+        );
         assert_eq!(garbage, 0);
         assert_eq!(got.len(), 1);
         let (f, v, s, m) = &got[0];
@@ -1129,6 +1165,94 @@ mod tests {
         assert_eq!(c.command as u32, 400);
         assert_eq!(c.param1, 1.0);
         assert_eq!(frame[4], 8, "sequence numbers advance");
+    }
+
+    #[test]
+    fn the_autopilot_decodes_what_we_send() {
+        // Given every request this client sends, When fed to the autopilot's own GCS
+        // decoder, Then it reads the same fields (a cross-check of the hand-built payloads).
+        use autopilot::gcs::messages::GcsInbound;
+        use autopilot::link::gcs_codec::GcsCodec;
+        use autopilot::mission::MissionMsg;
+        let mut enc = Encoder {
+            system: 255,
+            component: 190,
+            seq: 0,
+            buf: Vec::new(),
+        };
+        let decode = |frame: Vec<u8>| {
+            let mut codec = GcsCodec::new(1, 1);
+            let mut got = Vec::new();
+            codec.decode_datagram(&frame, |r| got.push(r.expect("decodes")));
+            assert_eq!(got.len(), 1);
+            assert_eq!(got[0].system, 255);
+            got.remove(0)
+        };
+        // PARAM_SET of an INT32 parameter: the value travels bytewise.
+        let mut p = [0u8; 23];
+        p[0..4].copy_from_slice(&encode_param(2.0, PARAM_TYPE_INT32).to_le_bytes());
+        p[4] = 1;
+        p[5] = 1;
+        p[6..22].copy_from_slice(&param_id("ESO_METHOD").unwrap());
+        p[22] = PARAM_TYPE_INT32;
+        let d = decode(enc.frame(id::PARAM_SET, &p).to_vec());
+        let GcsInbound::ParamSet {
+            name,
+            value,
+            param_type,
+        } = d.msg
+        else {
+            panic!("{:?}", d.msg)
+        };
+        assert_eq!(name.as_str(), "ESO_METHOD");
+        assert_eq!(value.to_bits(), 2);
+        assert_eq!(param_type, PARAM_TYPE_INT32);
+        assert_eq!(d.target, Some((1, 1)));
+        // MISSION_COUNT and MISSION_ITEM_INT.
+        let d = decode(enc.frame(id::MISSION_COUNT, &[7, 0, 1, 1, 0]).to_vec());
+        assert!(
+            matches!(
+                d.msg,
+                GcsInbound::Mission(MissionMsg::Count {
+                    count: 7,
+                    mission_type: 0
+                })
+            ),
+            "{:?}",
+            d.msg
+        );
+        let item = PlanItem::global_rel(22, 47.397742, 8.545594, 15.0);
+        let d = decode(
+            enc.frame(
+                id::MISSION_ITEM_INT,
+                &mission_item_payload(0, &item, (1, 1)),
+            )
+            .to_vec(),
+        );
+        let GcsInbound::Mission(MissionMsg::Item(it)) = d.msg else {
+            panic!("{:?}", d.msg)
+        };
+        assert_eq!((it.seq, it.command, it.frame), (0, 22, 3));
+        assert_eq!((it.x, it.y, it.z), (473977420, 85455940, 15.0));
+        // COMMAND_LONG arm.
+        let mut p = [0u8; 33];
+        p[0..4].copy_from_slice(&1.0f32.to_le_bytes());
+        p[28..30].copy_from_slice(&cmd::COMPONENT_ARM_DISARM.to_le_bytes());
+        p[30] = 1;
+        p[31] = 1;
+        let d = decode(enc.frame(id::COMMAND_LONG, &p).to_vec());
+        let GcsInbound::Command(c) = d.msg else {
+            panic!("{:?}", d.msg)
+        };
+        assert_eq!(c.command, 400);
+        assert_eq!(c.params[0], 1.0);
+        // Our HEARTBEAT: a ground station.
+        let d = decode(enc.frame(id::HEARTBEAT, &heartbeat_payload()).to_vec());
+        assert!(
+            matches!(d.msg, GcsInbound::Heartbeat { mav_type: 6, .. }),
+            "{:?}",
+            d.msg
+        );
     }
 
     #[test]

@@ -16,6 +16,9 @@
 //! The ratio physics/control must be an integer (else [`RunError::RateRatio`]).
 //! Deterministic: same scenario and options → bit-identical trace. No allocation in the
 //! loop except the trace `Vec`, reserved for the whole run up front.
+//! A scenario with a `[mission] plan` is flown by [`run`] through `crate::plan_run` (the
+//! whole vehicle: commander, navigator, mission store, flight control); [`Runner`] itself
+//! refuses it ([`RunError::PlanScenario`]).
 //! The vehicle starts as the scenario's `[initial]` says; for airborne starts the flight
 //! control is simply ticked from t = 0 (armed and flying, as in the paper's cases).
 //!
@@ -86,6 +89,13 @@ pub enum RunError {
     /// The plant refused the initial conditions or configuration.
     #[error("{origin}: plant: {reason}")]
     Plant { origin: String, reason: String },
+    /// [`Runner`] flies setpoint profiles; a scenario with a `[mission] plan` needs the
+    /// commander, navigator and mission store: [`run`] flies it with `crate::plan_run`.
+    #[error("{origin}: a plan scenario (plan {plan}) is flown by `inprocess::run` / `plan_run::run`, not by `Runner`")]
+    PlanScenario { origin: String, plan: String },
+    /// A plan flight could not be set up or started (upload or arming refused).
+    #[error("{origin}: plan flight: {reason}")]
+    Plan { origin: String, reason: String },
 }
 
 /// The resolved choices of a run.
@@ -140,7 +150,7 @@ pub struct Runner {
 
 /// The autopilot parameter registry for a run: defaults, then `[params]`, then the
 /// controller and the control rate.
-fn registry_for(
+pub(crate) fn registry_for(
     scn: &Scenario,
     controller: Controller,
     rate_hz: f64,
@@ -191,6 +201,12 @@ pub fn substeps(physics_hz: f64, control_hz: f64) -> Option<u32> {
 impl Runner {
     /// Sets up the loop of `scn` with the overrides in `opt`.
     pub fn new(scn: &Scenario, opt: &RunOptions) -> Result<Self, RunError> {
+        if let Some(p) = &scn.plan {
+            return Err(RunError::PlanScenario {
+                origin: scn.origin.clone(),
+                plan: p.path.display().to_string(),
+            });
+        }
         let controller = opt.controller.unwrap_or(scn.meta.controller);
         let model = opt.model.unwrap_or(scn.meta.model);
         let rate_hz = opt.rate_hz.unwrap_or(DEFAULT_RATE_HZ);
@@ -355,7 +371,7 @@ impl Runner {
     }
 }
 
-fn truth_is_finite(t: &sim_bridge::truth::Truth) -> bool {
+pub(crate) fn truth_is_finite(t: &sim_bridge::truth::Truth) -> bool {
     let v = &t.vehicle;
     let p = &t.payload;
     v.position_m
@@ -370,6 +386,10 @@ fn truth_is_finite(t: &sim_bridge::truth::Truth) -> bool {
 
 /// Runs `scn` with `opt` to the end and evaluates its windows.
 pub fn run(scn: &Scenario, opt: &RunOptions) -> Result<RunOutput, RunError> {
+    if scn.plan.is_some() {
+        // A plan: commander, navigator and mission store fly it (`crate::plan_run`).
+        return crate::plan_run::run(scn, opt);
+    }
     let mut runner = Runner::new(scn, opt)?;
     let mut trace = Vec::with_capacity(runner.spec().ticks as usize);
     runner.run_into(&mut trace);

@@ -11,6 +11,25 @@
 //! `DIR/pbc` (default DIR `out/<scenario>-<model>`) and writes `DIR/report.html` comparing
 //! them. Every run directory also gets its own `report.html`.
 //!
+//! `mission sitl [--speed N] [--controller adrc|pbc] [--scenario NAME|FILE] [--model M]
+//! [--sim-port P] [--log-dir DIR] [-- AUTOPILOT_ARGS...]` starts `sim_bridge` and
+//! `autopilot` (from `$SLUNG_BIN_DIR`, else next to this executable) and keeps them running
+//! until Ctrl-C, printing where ground stations connect (default scenario `ground`: disarmed
+//! on the ground at home, payload on the ground; default speed 1 = real time). If either
+//! process dies, the other is stopped and the exit code is 1 (nothing restarts silently).
+//!
+//! `mission fly <scenario | plan file> [--controller] [--model] [--speed N] [--out DIR]
+//! [--scenario NAME] [--sim-port P] [--gcs-port P] [--max-sim-time S] [--no-progress]` flies
+//! it over MAVLink against both binaries as a ground station (see `mission::fly`) and
+//! writes `flight.tlog`, `trace.csv`, `metrics.json`, `params.json`, `report.html` (default
+//! DIR `out/fly-<name>-<controller>-<model>`). Exit 130 on Ctrl-C (partial outputs kept).
+//! A scenario with a `[mission] plan` flies its plan from the ground in its plant (payload,
+//! swing kicks, wind) with its parameters, over MAVLink with `mission fly` or in-process
+//! with `mission run` (the whole vehicle core: commander, navigator, mission store; see
+//! `mission::plan_run`). With `--controller both` it flies once per controller into `DIR/adrc` and
+//! `DIR/pbc` (default DIR `out/fly-<name>-<model>`) and writes `DIR/report.html` comparing
+//! them, as `mission run --controller both` does.
+//!
 //! `mission compare DIR... [--out FILE]` overlays several run directories (each with
 //! `trace.csv` and `metrics.json`) in one report (default `report.html` in the current
 //! directory).
@@ -31,6 +50,7 @@ use clap::{Parser, Subcommand};
 use mission::inprocess::{self, RunOptions, RunOutput};
 use mission::report;
 use mission::scenario::{Controller, Model, Scenario};
+use mission::sitl::{Stack, StackSpec, StopSignal, SIM_BIN};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -65,6 +85,85 @@ enum Command {
         /// Switch the sensor noise models on.
         #[arg(long)]
         noise: bool,
+    },
+    /// Start sim_bridge + autopilot and keep them running until Ctrl-C, for ground
+    /// stations (QGroundControl, MAVProxy, MAVSDK, pymavlink) to connect to.
+    Sitl {
+        /// Simulation speed: 1 = real time, N = N × real time, 0 = lockstep as fast as
+        /// possible.
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Outer-loop controller (default: the scenario's).
+        #[arg(long, value_enum)]
+        controller: Option<Controller>,
+        /// Scenario name or file: plant, initial conditions, disturbances, parameters.
+        /// Default `ground`: disarmed on the ground at home, payload resting on the ground.
+        /// An airborne scenario (case1, case2) is flown by the autopilot itself.
+        #[arg(long, default_value = mission::fly::GROUND_SCENARIO)]
+        scenario: String,
+        /// Plant model (default: the scenario's).
+        #[arg(long, value_enum)]
+        model: Option<Model>,
+        /// The simulator's HIL UDP port on 127.0.0.1.
+        #[arg(long, default_value_t = 4560)]
+        sim_port: u16,
+        /// Ground-station UDP targets the autopilot sends to (and answers on),
+        /// comma-separated (autopilot `--gcs-udp`).
+        #[arg(
+            long,
+            value_name = "ADDR,ADDR",
+            default_value = "127.0.0.1:14550,127.0.0.1:14540"
+        )]
+        gcs_udp: String,
+        /// The autopilot's TCP server for MAVProxy / pymavlink (autopilot `--tcp`).
+        #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:5760")]
+        tcp: std::net::SocketAddr,
+        /// No TCP server.
+        #[arg(long)]
+        no_tcp: bool,
+        /// Write the processes' output to DIR/sim_bridge.log and DIR/autopilot.log instead
+        /// of this terminal.
+        #[arg(long, value_name = "DIR")]
+        log_dir: Option<PathBuf>,
+        /// Further autopilot arguments, after `--` (e.g. `-- --param FS_GCS_ACTION=0`).
+        #[arg(last = true, value_name = "AUTOPILOT_ARGS")]
+        autopilot_args: Vec<String>,
+    },
+    /// Fly a scenario or a mission plan over MAVLink against sim_bridge + autopilot and
+    /// write flight.tlog, trace.csv, metrics.json and report.html.
+    Fly {
+        /// A scenario (name or .toml file: case1, case2, …) or a plan file (QGroundControl
+        /// `.plan`, or `QGC WPL 110` `.waypoints`).
+        target: String,
+        /// Outer-loop controller (default: the scenario's); `both` flies ADRC and PBC and
+        /// writes a comparison report.
+        #[arg(long, value_enum)]
+        controller: Option<ControllerChoice>,
+        /// Plant model (default: the scenario's).
+        #[arg(long, value_enum)]
+        model: Option<Model>,
+        /// Simulation speed: 0 = lockstep as fast as possible (default), N = N × real time.
+        #[arg(long, default_value_t = 0.0)]
+        speed: f64,
+        /// Output directory (default out/fly-<name>-<controller>-<model>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// For plans: the scenario that sets up the plant (default `ground`).
+        #[arg(long)]
+        scenario: Option<String>,
+        /// The simulator's HIL UDP port (default: a free one).
+        #[arg(long)]
+        sim_port: Option<u16>,
+        /// Our ground-station UDP port, the autopilot's GCS remote (default: a free one).
+        #[arg(long)]
+        gcs_port: Option<u16>,
+        /// For plans: give up after this much simulated time, s (a scenario with a plan
+        /// also limits it to its duration_s).
+        #[arg(long, default_value_t = 900.0)]
+        max_sim_time: f64,
+        /// No progress line.
+        #[arg(long)]
+        no_progress: bool,
     },
     /// Overlay several run directories in one report.html.
     Compare {
@@ -119,11 +218,21 @@ fn main() -> ExitCode {
                     noise: noise.then_some(true),
                     duration_s: None,
                 };
-                let output = match inprocess::run(&scn, &opt) {
-                    Ok(o) => o,
-                    Err(e) => {
-                        eprintln!("error: {e}");
-                        return ExitCode::from(2);
+                let (output, plan_end) = if scn.plan.is_some() {
+                    match mission::plan_run::run_plan(&scn, &opt) {
+                        Ok(r) => (r.output, Some((r.completed, r.items_reached))),
+                        Err(e) => {
+                            eprintln!("error: {e}");
+                            return ExitCode::from(2);
+                        }
+                    }
+                } else {
+                    match inprocess::run(&scn, &opt) {
+                        Ok(o) => (o, None),
+                        Err(e) => {
+                            eprintln!("error: {e}");
+                            return ExitCode::from(2);
+                        }
                     }
                 };
                 let s = &output.spec;
@@ -145,6 +254,19 @@ fn main() -> ExitCode {
                     return ExitCode::from(1);
                 }
                 print_summary(&dir, &output);
+                if let Some((completed, reached)) = plan_end {
+                    let t = output.trace.last().map_or(0.0, |r| r.time_s);
+                    if completed {
+                        println!(
+                            "plan flown in-process: landed and disarmed at t = {t:.1} s, mission items reached {reached:?}"
+                        );
+                    } else {
+                        println!(
+                            "plan NOT finished within {:.0} s of simulated time (items reached {reached:?})",
+                            scn.meta.duration_s
+                        );
+                    }
+                }
                 run_dirs.push(dir);
             }
             if comparing {
@@ -159,11 +281,177 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
+        Command::Sitl {
+            speed,
+            controller,
+            scenario,
+            model,
+            sim_port,
+            gcs_udp,
+            tcp,
+            no_tcp,
+            log_dir,
+            autopilot_args,
+        } => sitl(SitlArgs {
+            speed,
+            controller,
+            scenario,
+            model,
+            sim_port,
+            gcs_udp,
+            tcp: (!no_tcp).then_some(tcp),
+            log_dir,
+            autopilot_args,
+        }),
+        Command::Fly {
+            target,
+            controller,
+            model,
+            speed,
+            out,
+            scenario,
+            sim_port,
+            gcs_port,
+            max_sim_time,
+            no_progress,
+        } => fly_cmd(FlyArgs {
+            target,
+            controller,
+            model,
+            speed,
+            out,
+            scenario,
+            sim_port,
+            gcs_port,
+            max_sim_time,
+            no_progress,
+        }),
         Command::Compare { dirs, out } => match compare(&dirs, &out) {
             Ok(()) => ExitCode::SUCCESS,
             Err(code) => code,
         },
     }
+}
+
+/// `mission fly`'s choices.
+struct FlyArgs {
+    target: String,
+    controller: Option<ControllerChoice>,
+    model: Option<Model>,
+    speed: f64,
+    out: Option<PathBuf>,
+    scenario: Option<String>,
+    sim_port: Option<u16>,
+    gcs_port: Option<u16>,
+    max_sim_time: f64,
+    no_progress: bool,
+}
+
+/// `mission fly`: one flight, or one per controller plus a comparison report.
+fn fly_cmd(a: FlyArgs) -> ExitCode {
+    let tgt = match mission::fly::resolve_target(&a.target, a.scenario.as_deref()) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let scn = tgt.scenario();
+    let mdl = a.model.unwrap_or(scn.meta.model);
+    let controllers: Vec<Controller> = match a.controller {
+        None => vec![scn.meta.controller],
+        Some(ControllerChoice::Adrc) => vec![Controller::Adrc],
+        Some(ControllerChoice::Pbc) => vec![Controller::Pbc],
+        Some(ControllerChoice::Both) => vec![Controller::Adrc, Controller::Pbc],
+    };
+    let comparing = controllers.len() > 1;
+    let stop = mission::sitl::StopSignal::install();
+    let mut run_dirs = Vec::new();
+    for ctrl in controllers {
+        let out = match (&a.out, comparing) {
+            (Some(d), false) => d.clone(),
+            (Some(d), true) => d.join(ctrl.name()),
+            (None, false) => PathBuf::from("out").join(format!(
+                "fly-{}-{}-{}",
+                tgt.name(),
+                ctrl.name(),
+                mdl.name()
+            )),
+            (None, true) => PathBuf::from("out")
+                .join(format!("fly-{}-{}", tgt.name(), mdl.name()))
+                .join(ctrl.name()),
+        };
+        let opt = mission::fly::FlyOptions {
+            controller: Some(ctrl),
+            model: Some(mdl),
+            speed: a.speed,
+            out: out.clone(),
+            sim_port: a.sim_port,
+            gcs_port: a.gcs_port,
+            max_sim_s: a.max_sim_time,
+            progress: !a.no_progress,
+            stop: stop.clone(),
+            ..Default::default()
+        };
+        println!(
+            "flying {} over MAVLink: {} on the {} model, speed {}",
+            tgt.name(),
+            ctrl.name(),
+            mdl.name(),
+            if a.speed == 0.0 {
+                "as fast as possible (lockstep)".to_string()
+            } else {
+                format!("{}× real time", a.speed)
+            }
+        );
+        match mission::fly::fly(&tgt, &opt) {
+            Ok(o) => {
+                println!(
+                    "flew {:.1} s of simulated time in {:.2} s ({} telemetry frames logged{})",
+                    o.sim_time_s,
+                    o.wall_s,
+                    o.tlog_frames,
+                    if o.items_reached.is_empty() {
+                        String::new()
+                    } else {
+                        format!(", mission items reached {:?}", o.items_reached)
+                    }
+                );
+                for n in &o.notes {
+                    println!("note: {n}");
+                }
+                print_metrics_table(&o.metrics);
+                println!(
+                    "wrote {} (flight.tlog, trace.csv, metrics.json, params.json, report.html, sim_trace.csv, sim_bridge.log, autopilot.log)",
+                    o.dir.display()
+                );
+                run_dirs.push(o.dir);
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                if !matches!(e, mission::fly::FlyError::Interrupted(_)) {
+                    eprintln!("outputs so far kept in {}", out.display());
+                }
+                return match e {
+                    mission::fly::FlyError::Interrupted(_) => ExitCode::from(130),
+                    mission::fly::FlyError::Scenario(_)
+                    | mission::fly::FlyError::Plan { .. }
+                    | mission::fly::FlyError::Param(_) => ExitCode::from(2),
+                    _ => ExitCode::from(1),
+                };
+            }
+        }
+    }
+    if comparing {
+        let parent = run_dirs[0]
+            .parent()
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from("."));
+        if let Err(code) = compare(&run_dirs, &parent.join("report.html")) {
+            return code;
+        }
+    }
+    ExitCode::SUCCESS
 }
 
 /// Loads each run directory and writes one comparison report.
@@ -229,6 +517,18 @@ fn print_summary(dir: &std::path::Path, o: &RunOutput) {
     if let Some(t) = o.stopped_at_s {
         println!("plant stopped at t = {t:.3} s (non-finite or singular state)");
     }
+    print_metrics_table(&o.metrics);
+    println!(
+        "wrote {}, {}, {} and {}",
+        dir.join("trace.csv").display(),
+        dir.join("metrics.json").display(),
+        dir.join("params.json").display(),
+        dir.join("report.html").display()
+    );
+}
+
+/// The per-window metrics as a table.
+fn print_metrics_table(m: &mission::metrics::Metrics) {
     println!(
         "{:<8} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
         "window",
@@ -242,7 +542,7 @@ fn print_summary(dir: &std::path::Path, o: &RunOutput) {
         "pitch pk°",
         "TD_z"
     );
-    for w in &o.metrics.windows {
+    for w in &m.windows {
         println!(
             "{:<8} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
             w.name,
@@ -257,11 +557,162 @@ fn print_summary(dir: &std::path::Path, o: &RunOutput) {
             fmt(w.td_z_final, 3),
         );
     }
+}
+
+/// `mission sitl`'s choices.
+struct SitlArgs {
+    speed: f64,
+    controller: Option<Controller>,
+    scenario: String,
+    model: Option<Model>,
+    sim_port: u16,
+    gcs_udp: String,
+    tcp: Option<std::net::SocketAddr>,
+    log_dir: Option<PathBuf>,
+    autopilot_args: Vec<String>,
+}
+
+/// `mission sitl`: start both binaries, print where ground stations connect, run until
+/// Ctrl-C; a process that dies stops the other and exits non-zero.
+fn sitl(a: SitlArgs) -> ExitCode {
+    let path = match mission::scenario::resolve(&a.scenario) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let scn = match Scenario::load(&path) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if !(a.speed.is_finite() && a.speed >= 0.0) {
+        eprintln!("error: --speed must be >= 0, got {}", a.speed);
+        return ExitCode::from(2);
+    }
+    let airborne = !scn.plant.initial.on_ground;
+    let controller = a.controller.unwrap_or(scn.meta.controller);
+    let model = a.model.unwrap_or(scn.meta.model);
+    if let Some(d) = &a.log_dir {
+        if let Err(e) = std::fs::create_dir_all(d) {
+            eprintln!("error: {}: {e}", d.display());
+            return ExitCode::from(1);
+        }
+    }
+    let spec = StackSpec {
+        speed: a.speed,
+        sim_addr: std::net::SocketAddr::from(([127, 0, 0, 1], a.sim_port)),
+        sim_scenario: Some(path.clone()),
+        model: Some(model),
+        // An airborne start needs a controller from t = 0: the autopilot flies the
+        // scenario's profile itself.
+        autopilot_scenario: airborne.then(|| path.clone()),
+        controller: Some(controller),
+        params: if airborne {
+            Vec::new()
+        } else {
+            scn.params.clone()
+        },
+        autopilot_args: {
+            let mut v = vec!["--gcs-udp".to_string(), a.gcs_udp.clone()];
+            match a.tcp {
+                Some(t) => v.extend(["--tcp".to_string(), t.to_string()]),
+                None => v.push("--no-tcp".to_string()),
+            }
+            v.extend(a.autopilot_args.iter().cloned());
+            v
+        },
+        log_dir: a.log_dir.clone(),
+        ..StackSpec::default()
+    };
+    let stop = StopSignal::install();
+    let mut stack = match Stack::start(&spec) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let speed = if a.speed == 0.0 {
+        "lockstep, as fast as possible".to_string()
+    } else {
+        format!("{}x real time", a.speed)
+    };
     println!(
-        "wrote {}, {}, {} and {}",
-        dir.join("trace.csv").display(),
-        dir.join("metrics.json").display(),
-        dir.join("params.json").display(),
-        dir.join("report.html").display()
+        "SITL running: sim_bridge (HIL on udp 127.0.0.1:{}, {speed}) + autopilot ({} controller, {} model)",
+        a.sim_port,
+        controller.name(),
+        model.name()
     );
+    println!("scenario {}: {}", scn.meta.name, scn.meta.description);
+    if airborne {
+        println!(
+            "  airborne start: the autopilot arms and flies the scenario's setpoint profile itself"
+        );
+    } else {
+        println!(
+            "  the vehicle is disarmed on the ground at home, the payload resting on the ground"
+        );
+    }
+    if let Some(p) = &scn.plan {
+        println!(
+            "  its plan {} is not uploaded here: upload it from the ground station, or use `mission fly`",
+            p.path.display()
+        );
+    }
+    println!("connect a ground station (the autopilot speaks MAVLink 2 as PX4, system 1):");
+    let udp: Vec<&str> = a
+        .gcs_udp
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .collect();
+    let port_of = |addr: &str| addr.rsplit(':').next().unwrap_or(addr).to_string();
+    for (i, addr) in udp.iter().enumerate() {
+        let p = port_of(addr);
+        if i == 0 {
+            println!("  QGroundControl  listens on UDP {p}; the vehicle sends to {addr} and appears by itself");
+            println!("  pymavlink       mavutil.mavlink_connection(\"udpin:{addr}\")");
+            println!("  MAVProxy        mavproxy.py --master=udpin:{addr}");
+        } else {
+            println!(
+                "  MAVSDK          udp://:{p}   (Python: await System().connect(\"udp://:{p}\"))"
+            );
+        }
+    }
+    if let Some(t) = a.tcp {
+        println!("  over TCP        mavproxy.py --master=tcp:{t}   /   mavutil.mavlink_connection(\"tcp:{t}\")");
+    }
+    println!(
+        "  scripts         tools/fly_mission.py, tools/record_telemetry.py, tools/tune_live.py"
+    );
+    println!("press Ctrl-C to stop");
+    let _ = std::io::Write::flush(&mut std::io::stdout());
+    loop {
+        if stop.raised() {
+            println!("stopping sim_bridge and autopilot");
+            stack.stop(std::time::Duration::from_secs(5));
+            return ExitCode::SUCCESS;
+        }
+        if let Some(x) = stack.poll() {
+            // A terminal Ctrl-C reaches the children too; that is a stop, not a death.
+            std::thread::sleep(std::time::Duration::from_millis(300));
+            if stop.raised() {
+                continue;
+            }
+            eprintln!("error: {x}");
+            let other = if x.name == SIM_BIN {
+                "autopilot"
+            } else {
+                "sim_bridge"
+            };
+            eprintln!("stopping {other}; nothing is restarted");
+            stack.stop(std::time::Duration::from_secs(5));
+            return ExitCode::from(1);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
 }

@@ -16,6 +16,20 @@
 //! | `[setpoint]` | `autopilot::profile` | the reference: `kind = "hold"` (`position_m`, `yaw_deg`) or `kind = "ramp"` (`start_m`, `velocity_m_s`, `until_s`, `yaw_deg`; then hold) |
 //! | `[params]` | the autopilot's parameter registry | overrides by MAVLink name, e.g. `ESO_METHOD = 2` (checked against name, min, max, integer-ness) |
 //! | `[[metrics.window]]` | [`crate::metrics`] | `name`, `start_s`, `end_s` (s, 0 ≤ start < end ≤ duration_s); default one window `all` = [0, duration_s) |
+//! | `[mission]` | this module, `mission fly` | `plan`: a mission plan file (QGroundControl `.plan` or `QGC WPL 110`), path relative to the scenario file's directory |
+//!
+//! ## Scenarios with a plan
+//! With `[mission] plan = "../plans/delivery_lower.plan"` the plan is the reference: the
+//! scenario adds the plant and payload (`[plant]`), disturbances (`[plant.disturbance]`
+//! swing kicks at given simulated times, wind), the controller, model and noise
+//! (`[scenario]`) and parameters (`[params]`); `duration_s` is then the longest flight
+//! `mission fly` waits for (s, simulated). Such a scenario must start on the ground
+//! (`[initial] on_ground = true`: the plan takes off and lands), must not have a
+//! `[setpoint]` (the plan replaces it; [`Scenario::setpoint`] then holds the initial
+//! position and is not flown), and its `[[metrics.window]]` tables are optional (none by
+//! default: `mission fly` adds its `flight` and `airborne` windows). The plan is read and
+//! validated here; a missing file or a bad plan is an error naming the scenario, the field
+//! and the plan file (with the plan reader's own line or field).
 //!
 //! Units SI (the unit is part of every key name), degrees only where the key says `_deg`.
 
@@ -28,6 +42,7 @@ use autopilot::profile::SetpointProfile;
 use sim_bridge::scenario::PlantSetup;
 
 use crate::metrics::Window;
+use crate::plan::{Plan, PlanError};
 
 /// The outer-loop controller to fly.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
@@ -123,11 +138,22 @@ struct MetricsSpec {
     window: Vec<Window>,
 }
 
+/// The `[mission]` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MissionSpec {
+    /// Plan file, relative to the scenario file's directory (or absolute).
+    plan: String,
+}
+
 /// The tables this module reads; the simulator's tables are ignored here.
 #[derive(Debug, Deserialize)]
 struct MissionView {
     scenario: ScenarioMeta,
-    setpoint: SetpointProfile,
+    #[serde(default)]
+    setpoint: Option<SetpointProfile>,
+    #[serde(default)]
+    mission: Option<MissionSpec>,
     #[serde(default)]
     params: toml::Table,
     #[serde(default)]
@@ -135,8 +161,8 @@ struct MissionView {
 }
 
 /// The top-level tables a scenario may have.
-pub const TABLES: [&str; 6] = [
-    "scenario", "initial", "plant", "setpoint", "params", "metrics",
+pub const TABLES: [&str; 7] = [
+    "scenario", "initial", "plant", "setpoint", "params", "metrics", "mission",
 ];
 
 /// A scenario file that cannot be used.
@@ -177,6 +203,17 @@ pub enum ScenarioError {
         /// What is wrong.
         reason: String,
     },
+    /// The plan named by `[mission] plan` cannot be read or is invalid.
+    #[error("{file}: `mission.plan` = {plan}: {source}")]
+    Plan {
+        /// The scenario file.
+        file: String,
+        /// The plan file (resolved path).
+        plan: String,
+        /// The plan reader's error (names the line or field).
+        #[source]
+        source: PlanError,
+    },
     /// The simulator's tables (`[initial]`, `[plant]`, `[scenario] model`) are wrong.
     #[error(transparent)]
     Plant(#[from] sim_bridge::scenario::ScenarioError),
@@ -191,17 +228,46 @@ pub struct Scenario {
     pub meta: ScenarioMeta,
     /// `[initial]`, `[plant]` and the model, as the simulator reads them.
     pub plant: PlantSetup,
-    /// `[setpoint]`.
+    /// `[setpoint]`; for a scenario with a plan (no `[setpoint]`), a hold at the initial
+    /// position that is not flown.
     pub setpoint: SetpointProfile,
     /// `[params]`: (MAVLink name, value), in name order; each accepted by the registry.
     pub params: Vec<(String, f64)>,
-    /// `[[metrics.window]]`, file order (at least one).
+    /// `[[metrics.window]]`, file order (at least one, except for a scenario with a plan:
+    /// only those given).
     pub windows: Vec<Window>,
+    /// `[mission] plan`: the plan to fly from the ground, read and validated.
+    pub plan: Option<ScenarioPlan>,
+}
+
+/// A plan referenced by a scenario.
+#[derive(Debug, Clone)]
+pub struct ScenarioPlan {
+    /// The plan file, resolved against the scenario file's directory.
+    pub path: PathBuf,
+    /// The plan as read (validated).
+    pub plan: Plan,
 }
 
 impl Scenario {
-    /// Parses and validates scenario `text`; `origin` is quoted in errors.
+    /// Parses and validates scenario `text`; `origin` is quoted in errors. A relative
+    /// `[mission] plan` path is resolved against `origin`'s directory (the current
+    /// directory when `origin` has none); see [`Scenario::from_toml_str_in`].
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ScenarioError> {
+        let base = Path::new(origin)
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
+        Self::from_toml_str_in(text, origin, &base)
+    }
+
+    /// Parses and validates scenario `text`; `origin` is quoted in errors, a relative
+    /// `[mission] plan` path is resolved against `base_dir`.
+    pub fn from_toml_str_in(
+        text: &str,
+        origin: &str,
+        base_dir: &Path,
+    ) -> Result<Self, ScenarioError> {
         let parse = |e: toml::de::Error| ScenarioError::Parse {
             file: origin.to_string(),
             message: e.to_string().trim_end().to_string(),
@@ -247,7 +313,48 @@ impl Scenario {
             ));
         }
 
-        view.setpoint
+        // [mission] plan: the plan is the reference, flown from the ground.
+        let plan = match &view.mission {
+            None => None,
+            Some(m) => Some(load_plan(&m.plan, origin, base_dir)?),
+        };
+        let setpoint = match (&plan, view.setpoint) {
+            (None, Some(sp)) => sp,
+            (None, None) => {
+                return Err(ScenarioError::Parse {
+                    file: origin.to_string(),
+                    message: "missing table `[setpoint]` (or `[mission] plan`): the \
+                              scenario needs a reference to fly"
+                        .into(),
+                })
+            }
+            (Some(p), Some(_)) => {
+                return Err(invalid(
+                    "setpoint".into(),
+                    format!(
+                        "a scenario with `[mission] plan` ({}) flies the plan; remove `[setpoint]`",
+                        p.path.display()
+                    ),
+                ))
+            }
+            (Some(_), None) => SetpointProfile::Hold {
+                position_m: plant.initial.position_m,
+                yaw_rad: plant.initial.yaw_rad,
+            },
+        };
+        if let Some(p) = &plan {
+            if !plant.initial.on_ground {
+                return Err(invalid(
+                    "initial.on_ground".into(),
+                    format!(
+                        "a scenario with `[mission] plan` ({}) starts on the ground (the plan \
+                         takes off and lands): set `on_ground = true`",
+                        p.path.display()
+                    ),
+                ));
+            }
+        }
+        setpoint
             .validate()
             .map_err(|e| invalid("setpoint".into(), e.to_string()))?;
 
@@ -273,7 +380,7 @@ impl Scenario {
         }
 
         let mut windows = view.metrics.window;
-        if windows.is_empty() {
+        if windows.is_empty() && plan.is_none() {
             windows.push(Window {
                 name: "all".into(),
                 start_s: 0.0,
@@ -307,26 +414,69 @@ impl Scenario {
             origin: origin.to_string(),
             meta,
             plant,
-            setpoint: view.setpoint,
+            setpoint,
             params,
             windows,
+            plan,
         })
     }
 
-    /// Reads and validates the scenario file at `path`.
+    /// Reads and validates the scenario file at `path` (a relative plan path is resolved
+    /// against the file's directory).
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let origin = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
             file: origin.clone(),
             source,
         })?;
-        Self::from_toml_str(&text, &origin)
+        let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self::from_toml_str_in(&text, &origin, &base)
     }
 
     /// Resolves `arg` (see [`resolve`]) and loads it.
     pub fn find_and_load(arg: &str) -> Result<Self, ScenarioError> {
         Self::load(&resolve(arg)?)
     }
+}
+
+/// Reads and validates the plan `rel` of scenario `origin`, relative to `base_dir`.
+fn load_plan(rel: &str, origin: &str, base_dir: &Path) -> Result<ScenarioPlan, ScenarioError> {
+    let invalid = |reason: String| ScenarioError::Invalid {
+        file: origin.to_string(),
+        field: "mission.plan".into(),
+        reason,
+    };
+    if rel.trim().is_empty() {
+        return Err(invalid("must name a plan file, got an empty string".into()));
+    }
+    let p = Path::new(rel);
+    let path = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        base_dir.join(p)
+    };
+    if !path.is_file() {
+        return Err(invalid(format!(
+            "plan file {} not found ({rel:?} is resolved against the scenario file's directory{})",
+            path.display(),
+            if base_dir.as_os_str().is_empty() {
+                String::new()
+            } else {
+                format!(" {}", base_dir.display())
+            }
+        )));
+    }
+    let plan_err = |source: PlanError| ScenarioError::Plan {
+        file: origin.to_string(),
+        plan: path.display().to_string(),
+        source,
+    };
+    let plan = Plan::read_file(&path).map_err(plan_err)?;
+    plan.validate().map_err(plan_err)?;
+    if plan.items.is_empty() {
+        return Err(invalid(format!("plan file {} has no mission items", path.display())));
+    }
+    Ok(ScenarioPlan { path, plan })
 }
 
 /// The directories searched for a bare scenario name, in order:

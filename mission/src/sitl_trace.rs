@@ -3,8 +3,9 @@
 //! Inputs: the simulator's `--trace` CSV (one row per HIL exchange: the plant's true state
 //! when frame k is sampled, paper frames, SI, rad, f64 — and the rotor commands the
 //! autopilot sent, f32 on the wire), the ground-station [`Telemetry`] (CDKF swing estimates
-//! and rates from NAMED_VALUE_FLOAT `SW_TH_E`/`SW_PH_E`/`SW_THD_E`/`SW_PHD_E`, ESO total
-//! disturbances from DEBUG_VECT `TD_NED`, the current mission item), the setpoint source,
+//! from DEBUG_VECT `SWING_E` — else NAMED_VALUE_FLOAT `SW_TH_E`/`SW_PH_E` — and rates from
+//! `SW_THD_E`/`SW_PHD_E`, ESO total disturbances from DEBUG_VECT `TD_NED`, the current
+//! mission item), the setpoint source,
 //! and the autopilot's mixer geometry. Output: [`TraceRow`]s with the columns of
 //! `mission run` (`trace.csv`), so metrics and reports are computed the same way.
 //!
@@ -13,7 +14,8 @@
 //!   rows, exact (f64).
 //! - swing rates (truth): the simulator's `theta_l_rate_rad_s`/`phi_l_rate_rad_s` columns if
 //!   it writes them, else central differences of the true angles (second order in the
-//!   exchange period, 4 ms: error ≈ dt²/6·θ⃛, far below the plots' resolution).
+//!   exchange period, 4 ms: error ≈ dt²/6·θ⃛, far below the plots' resolution) while the
+//!   cable is taut; unknown (NaN) where it is slack.
 //! - body rates: the simulator's `p_rad_s`/`q_rad_s`/`r_rad_s` columns if present, else
 //!   unknown (NaN).
 //! - setpoint: the scenario's profile sampled at the row's time (exact: the autopilot flies
@@ -147,12 +149,14 @@ pub fn parse_sim_trace(text: &str, file: &str) -> Result<Vec<SimRow>, SimTraceEr
         }
         let num = |i: usize| -> Result<f64, SimTraceError> {
             let s = f.get(i).copied().unwrap_or("");
-            s.trim().parse::<f64>().map_err(|_| SimTraceError::BadNumber {
-                file: file.to_string(),
-                line: n + 2,
-                column: header.get(i).unwrap_or(&"?").to_string(),
-                value: s.to_string(),
-            })
+            s.trim()
+                .parse::<f64>()
+                .map_err(|_| SimTraceError::BadNumber {
+                    file: file.to_string(),
+                    line: n + 2,
+                    column: header.get(i).unwrap_or(&"?").to_string(),
+                    value: s.to_string(),
+                })
         };
         let v = |k: usize| num(idx[k]);
         let o = |k: usize| -> Result<f64, SimTraceError> {
@@ -237,8 +241,20 @@ pub fn build_trace(
     setpoint: &SetpointSource,
     mixer: &MixerConfig,
 ) -> Vec<TraceRow> {
-    let th_e = sorted(tel.named.get("SW_TH_E"));
-    let ph_e = sorted(tel.named.get("SW_PH_E"));
+    // Swing-angle estimates from DEBUG_VECT `SWING_E` (θ̂_l, φ̂_l, |rate|; streamed every
+    // control tick by `mission fly`) when present, else NAMED_VALUE_FLOAT.
+    let swing_e = sorted(tel.vects.get("SWING_E"));
+    let (th_e, ph_e) = if swing_e.is_empty() {
+        (
+            sorted(tel.named.get("SW_TH_E")),
+            sorted(tel.named.get("SW_PH_E")),
+        )
+    } else {
+        (
+            swing_e.iter().map(|&(t, v)| (t, v[0])).collect(),
+            swing_e.iter().map(|&(t, v)| (t, v[1])).collect(),
+        )
+    };
     let thd_e = sorted(tel.named.get("SW_THD_E"));
     let phd_e = sorted(tel.named.get("SW_PHD_E"));
     let td = sorted(tel.vects.get("TD_NED"));
@@ -269,9 +285,11 @@ pub fn build_trace(
             r.swing_rate_rad_s
         } else if n >= 2 {
             // Central differences inside, one-sided at the ends.
+            // Only along a taut cable: a slack cable's angle jumps (the payload lands beside
+            // the vehicle), and a difference across the jump is no rate.
             let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
             let dt = sim[b].time_s - sim[a].time_s;
-            if dt > 0.0 {
+            if dt > 0.0 && sim[a].taut && r.taut && sim[b].taut {
                 [
                     (sim[b].swing_rad[0] - sim[a].swing_rad[0]) / dt,
                     (sim[b].swing_rad[1] - sim[a].swing_rad[1]) / dt,
@@ -389,10 +407,9 @@ mod tests {
             "TD_NED".into(),
             vec![(0.0, [0.1, 0.2, 9.0]), (0.004, [0.3, 0.4, 9.5])],
         );
-        let profile: SetpointProfile = toml::from_str(
-            "kind = \"hold\"\nposition_m = [0.0, 0.0, 10.0]\nyaw_deg = 0.0\n",
-        )
-        .unwrap();
+        let profile: SetpointProfile =
+            toml::from_str("kind = \"hold\"\nposition_m = [0.0, 0.0, 10.0]\nyaw_deg = 0.0\n")
+                .unwrap();
         let mixer = MixerConfig::default();
         let tr = build_trace(&rows, &tel, &SetpointSource::Profile(profile), &mixer);
         assert_eq!(tr.len(), 4);
@@ -400,7 +417,10 @@ mod tests {
             assert!((r.swing_rate_rad_s[1] - 0.5).abs() < 1e-9, "{r:?}");
             assert_eq!(r.setpoint_m, [0.0, 0.0, 10.0]);
         }
-        assert_eq!(tr[0].total_disturbance_m_s2, [0.1f32 as f64, -(0.2f32 as f64), -9.0]);
+        assert_eq!(
+            tr[0].total_disturbance_m_s2,
+            [0.1f32 as f64, -(0.2f32 as f64), -9.0]
+        );
         assert_eq!(tr[3].total_disturbance_m_s2[2], -9.5);
         let fmax = mixer.max_thrust_n;
         assert!((tr[0].rotor_thrust_n[0] - 0.3 * fmax).abs() < 1e-12);
@@ -416,8 +436,10 @@ mod tests {
     #[test]
     fn mission_setpoint_follows_the_current_item() {
         let rows = parse_sim_trace(&text(4), "t.csv").unwrap();
-        let mut tel = Telemetry::default();
-        tel.mission_seq = vec![(0.004, 0), (0.008, 1)];
+        let tel = Telemetry {
+            mission_seq: vec![(0.004, 0), (0.008, 1)],
+            ..Telemetry::default()
+        };
         let sp = SetpointSource::Mission {
             targets: vec![Some([f64::NAN, f64::NAN, 15.0]), Some([20.0, 0.0, 15.0])],
             start_m: [0.0, 0.0, 0.0],

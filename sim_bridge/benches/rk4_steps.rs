@@ -5,7 +5,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use sim_bridge::integrator::rk4_step;
-use sim_bridge::model::full::{self, FullState};
+use sim_bridge::model::full::{self, FullState, FullTrig};
 use sim_bridge::model::hybrid::HybridModel;
 use sim_bridge::model::longitudinal::{self, LongitudinalState};
 use sim_bridge::model::{BodyInput, ModelError, PhysicalParams};
@@ -41,6 +41,20 @@ fn bench(c: &mut Criterion) {
             let mut s = black_box(full_start());
             for _ in 0..STEPS {
                 s = rk4_step(&s, DT, |x| full::derivative(&p, x, &u)).unwrap();
+            }
+            s
+        })
+    });
+
+    // The same steps with the trig shared: exact sin_cos at each step start only, the
+    // RK4 stages' by angle addition (what the hybrid plant does, up to its anchor reuse).
+    g.bench_function("full_8dof_shared_trig", |b| {
+        b.iter(|| {
+            let mut s = black_box(full_start());
+            for _ in 0..STEPS {
+                let t = FullTrig::of(&s);
+                let k1 = full::evaluate_with_trig(&p, &s, &t, &u).unwrap().derivative;
+                s = full::rk4_step_shared_trig(&p, &s, &k1, (&s, &t), DT, &u).unwrap();
             }
             s
         })

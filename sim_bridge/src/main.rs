@@ -19,8 +19,18 @@
 //! time factor). `--trace FILE` writes the true state at every exchange as CSV (what the
 //! end-to-end tests check). `RUST_LOG` selects the log level (default `info`; the counters
 //! every 5 s at `debug`).
+//!
+//! Speed: the exchange loop is plain blocking `std::net` I/O (one `sendto` and one
+//! `recvfrom` per exchange, [`sim_bridge::link::socket`]), nothing allocated per exchange,
+//! nothing logged per exchange. `--cpu` (default `auto`) pins the process to one CPU
+//! ([`sim_bridge::link::affinity`]): in lockstep `auto` puts it on the same CPU as the
+//! autopilot (both pick it from the HIL port), since a hand-over between two CPUs costs far
+//! more than the exchange in this VM; `--cpu none` leaves placement to the scheduler. With
+//! `--speed N > 0`, `auto` does not pin. Ctrl-C is caught by a tokio signal listener on a
+//! thread of its own, which sets a flag the loop checks between exchanges.
 
 use clap::{Parser, ValueEnum};
+use sim_bridge::link::affinity::{self, CpuChoice};
 use sim_bridge::link::hil::{AutopilotMessage, ImuData, SensorEncoder, SensorFrame, StateData};
 use sim_bridge::link::socket::SimSocket;
 use sim_bridge::lockstep::{Action, LinkState, Lockstep, LockstepConfig, Pacing, ReplyOutcome};
@@ -91,6 +101,10 @@ struct Cli {
     /// Write the true state at every exchange to this CSV file (see `TRACE_HEADER`).
     #[arg(long, value_name = "FILE")]
     trace: Option<PathBuf>,
+    /// Pin to a CPU: `auto` = in lockstep (`--speed 0`) the CPU the autopilot picks too
+    /// (chosen from the HIL port), not pinned otherwise; `none` = never; N = CPU N.
+    #[arg(long, value_name = "auto|none|N", default_value_t = CpuChoice::Auto)]
+    cpu: CpuChoice,
 }
 
 /// Columns of `--trace`: the plant's truth when frame k is sampled (paper frames, SI,
@@ -245,17 +259,35 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let runtime = match tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-    {
-        Ok(r) => r,
+    let socket = match SimSocket::bind(cli.bind) {
+        Ok(s) => s,
         Err(e) => {
-            error!("cannot start the runtime: {e}");
+            error!("cannot bind {}: {e}", cli.bind);
             return ExitCode::FAILURE;
         }
     };
-    match runtime.block_on(run(cli, setup)) {
+    // Pin before any other thread starts (they inherit the affinity).
+    let port = socket.local_addr().map_or(cli.bind.port(), |a| a.port());
+    let choice = match cli.cpu {
+        CpuChoice::Auto if cli.speed > 0.0 => CpuChoice::None,
+        c => c,
+    };
+    match affinity::pin(choice, port) {
+        Ok(Some(cpu)) => info!("pinned to CPU {cpu} (--cpu {})", cli.cpu),
+        Ok(None) => {}
+        Err(e) => {
+            error!("--cpu {}: {e}", cli.cpu);
+            return ExitCode::from(2);
+        }
+    }
+    let stop = match watch_ctrl_c() {
+        Ok(s) => s,
+        Err(e) => {
+            error!("cannot watch for Ctrl-C: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match run(cli, setup, socket, &stop) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             error!("{e}");
@@ -264,7 +296,33 @@ fn main() -> ExitCode {
     }
 }
 
-async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
+/// Install the SIGINT listener now (so a Ctrl-C from here on is never fatal) and serve it
+/// on a thread of its own with a one-thread tokio runtime; the flag it sets is checked by
+/// the exchange loop, which never touches the runtime.
+fn watch_ctrl_c() -> std::io::Result<Arc<AtomicBool>> {
+    use tokio::signal::unix::{signal, SignalKind};
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
+    let mut sigint = {
+        let _guard = runtime.enter();
+        signal(SignalKind::interrupt())?
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    std::thread::Builder::new()
+        .name("ctrl-c".into())
+        .spawn(move || {
+            runtime.block_on(async {
+                if sigint.recv().await.is_some() {
+                    flag.store(true, Ordering::Relaxed);
+                }
+            });
+        })?;
+    Ok(stop)
+}
+
+fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Result<(), String> {
     let Setup {
         config,
         model,
@@ -273,9 +331,6 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
     } = setup;
     let mut plant = Plant::new(&config, model, &initial).map_err(|e| e.to_string())?;
     let mut sensors = config.sensor_suite();
-    let mut socket = SimSocket::bind(cli.bind)
-        .await
-        .map_err(|e| format!("cannot bind {}: {e}", cli.bind))?;
     let pacing = if cli.speed > 0.0 {
         Pacing::RealTime { speed: cli.speed }
     } else {
@@ -304,16 +359,6 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
     );
     info!("waiting for the autopilot's HEARTBEAT");
 
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        tokio::spawn(async move {
-            if tokio::signal::ctrl_c().await.is_ok() {
-                stop.store(true, Ordering::Relaxed);
-            }
-        });
-    }
-
     let end_frame = cli
         .duration
         .map(|d| (d * 1e6 / period_us as f64).round() as u64);
@@ -337,7 +382,6 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
     let now_us = |origin: Instant| origin.elapsed().as_micros() as u64;
     let mut first_frame_wall: Option<Instant> = None;
     let mut next_stats = Instant::now() + Duration::from_secs(5);
-    let mut next_yield = Instant::now() + Duration::from_millis(50);
 
     loop {
         if stop.load(Ordering::Relaxed) {
@@ -384,34 +428,32 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                 let frame_data = sensor_frame(time_usec, frame == 0, &readings);
                 datagram.clear();
                 datagram.extend_from_slice(encoder.encode(&frame_data));
-                socket.send(&datagram).await;
+                socket.send(&datagram);
                 if frame == 0 {
                     first_frame_wall = Some(Instant::now());
                 }
             }
             Action::Resend { .. } => {
-                socket.send(&datagram).await;
+                socket.send(&datagram);
             }
             Action::Wait { until_us } => {
                 let deadline = origin + Duration::from_micros(until_us);
                 let deadline = deadline.min(Instant::now() + Duration::from_millis(100));
                 let mut heard = false;
                 let precise = matches!(pacing, Pacing::RealTime { .. });
-                socket
-                    .recv_until(deadline, spin, precise, &mut |msg, _src| match msg {
-                        AutopilotMessage::Actuator(a) => {
-                            heard = true;
-                            match lockstep.on_reply(a.time_usec, now_us(origin)) {
-                                ReplyOutcome::Accepted | ReplyOutcome::AcceptedLate => {
-                                    command = a.rotor_command;
-                                    autopilot_armed = a.armed;
-                                }
-                                ReplyOutcome::Duplicate | ReplyOutcome::Unexpected => {}
+                socket.recv_until(deadline, spin, precise, &mut |msg, _src| match msg {
+                    AutopilotMessage::Actuator(a) => {
+                        heard = true;
+                        match lockstep.on_reply(a.time_usec, now_us(origin)) {
+                            ReplyOutcome::Accepted | ReplyOutcome::AcceptedLate => {
+                                command = a.rotor_command;
+                                autopilot_armed = a.armed;
                             }
+                            ReplyOutcome::Duplicate | ReplyOutcome::Unexpected => {}
                         }
-                        AutopilotMessage::Heartbeat { .. } => heard = true,
-                    })
-                    .await;
+                    }
+                    AutopilotMessage::Heartbeat { .. } => heard = true,
+                });
                 if heard {
                     lockstep.on_autopilot_heard(now_us(origin));
                 }
@@ -440,11 +482,6 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                 "{}",
                 stats_line(&lockstep, &socket, &plant, first_frame_wall)
             );
-        }
-        if wall >= next_yield {
-            // Let the runtime poll its drivers (Ctrl-C) even when replies never make us wait.
-            next_yield = wall + Duration::from_millis(50);
-            tokio::task::yield_now().await;
         }
     }
     info!(

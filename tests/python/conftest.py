@@ -2,16 +2,22 @@
 
 The stack comes from ``$SLUNG_BIN_DIR`` (``tools/test.sh`` sets it to ``target/release``;
 default ``<repo>/target/release``). It is started as ``mission sitl --speed 1`` when the
-``mission`` binary has that subcommand, else as ``sim_bridge --speed 1`` plus
-``autopilot`` (``SLUNG_STACK=mission|direct`` forces one). Real time (``--speed 1``): the
-clients (MAVSDK, MAVProxy) keep wall-clock timeouts, as against a real vehicle.
+``mission`` binary has that subcommand, else as ``sim_bridge --speed 1 --on-ground`` plus
+``autopilot`` (``SLUNG_STACK=mission|direct`` forces one; ``SLUNG_SITL_SPEED`` changes the
+speed, ``SLUNG_SITL_ARGS`` adds `mission sitl` options). Real time by default: the clients
+(MAVSDK, MAVProxy) keep wall-clock timeouts, as against a real vehicle; stream rates are
+checked on the vehicle's clock.
+
+Ports are the defaults users get (simulator 4560, ground stations UDP 14550 and 14540, TCP
+5760), all on 127.0.0.1; ``SLUNG_E2E_PORT_OFFSET=N`` moves all four by N to run beside
+another stack or ground station. A port already taken fails the start-up with a clear error.
 
 Each test module gets its own freshly started stack (so a failed flight cannot leave the
 next module a vehicle in the air), in its own temporary working and home directory (the
 autopilot's persisted parameters land there, never in the user's files), with its output in
 ``stack-*.log`` files whose tails are attached to every failure report. Everything is
-stopped at teardown: SIGINT (Ctrl-C, what `mission sitl` expects), then SIGTERM, then
-SIGKILL, each bounded. Only 127.0.0.1 is used.
+stopped at teardown: SIGINT (Ctrl-C, what `mission sitl` expects) to the process group we
+started, then SIGTERM, then SIGKILL, each bounded.
 """
 
 from __future__ import annotations
@@ -33,7 +39,14 @@ sys.path.insert(0, str(TOOLS))
 
 import slung_mav as sm  # noqa: E402
 
-GCS_URL = os.environ.get("SLUNG_GCS_URL", "udpin:127.0.0.1:14550")
+#: The default ports (DESIGN.md "Ports"); SLUNG_E2E_PORT_OFFSET=N moves them all by N so the
+#: suite can run beside another SITL or ground station on the same machine.
+PORT_OFFSET = int(os.environ.get("SLUNG_E2E_PORT_OFFSET", "0"))
+SIM_PORT = 4560 + PORT_OFFSET
+GCS_PORT = 14550 + PORT_OFFSET
+OFFBOARD_PORT = 14540 + PORT_OFFSET
+TCP_PORT = 5760 + PORT_OFFSET
+GCS_URL = f"udpin:127.0.0.1:{GCS_PORT}"
 #: Wall-clock budget for the stack to come up (cold start on a loaded 2-core CI machine).
 STARTUP_TIMEOUT_S = 45.0
 SPEED = os.environ.get("SLUNG_SITL_SPEED", "1")
@@ -74,26 +87,36 @@ class Stack:
         d = bin_dir()
         mission, sim, ap = d / "mission", d / "sim_bridge", d / "autopilot"
         extra = shlex.split(os.environ.get("SLUNG_SITL_ARGS", ""))
+        gcs_ports = []  # the autopilot's defaults unless moved
+        if PORT_OFFSET:
+            gcs_ports = ["--gcs-udp", f"127.0.0.1:{GCS_PORT},127.0.0.1:{OFFBOARD_PORT}",
+                         "--tcp", f"127.0.0.1:{TCP_PORT}"]
         choice = os.environ.get("SLUNG_STACK", "auto")
         if choice not in ("auto", "mission", "direct"):
             raise pytest.UsageError(f"SLUNG_STACK={choice!r}: use auto, mission or direct")
         if choice in ("auto", "mission") and mission.exists() and "--speed" in _help(mission,
                                                                                     "sitl"):
-            return [("mission-sitl", [str(mission), "sitl", "--speed", SPEED, *extra])]
+            cmd = [str(mission), "sitl", "--speed", SPEED]
+            if PORT_OFFSET:
+                cmd += ["--sim-port", str(SIM_PORT), *gcs_ports]
+            cmd += extra
+            return [("mission-sitl", cmd)]
         if choice == "mission":
             raise RuntimeError(f"{mission} has no working `sitl` subcommand")
         for exe in (sim, ap):
             if not exe.exists():
                 raise RuntimeError(f"{exe} not found: build with `cargo build --release --bins` "
                                    "or set SLUNG_BIN_DIR")
-        sim_cmd = [str(sim), "--speed", SPEED]
+        sim_cmd = [str(sim), "--speed", SPEED, "--bind", f"127.0.0.1:{SIM_PORT}"]
         if "--on-ground" in _help(sim):
             sim_cmd.append("--on-ground")  # as `mission sitl`: landed, payload on the ground
-        return [("sim_bridge", sim_cmd), ("autopilot", [str(ap), *extra])]
+        return [("sim_bridge", sim_cmd), ("autopilot", [str(ap), "--sim", f"127.0.0.1:{SIM_PORT}",
+                                                    *gcs_ports, *extra])]
 
     def start(self) -> None:
-        busy = [p for p, k in ((4560, socket.SOCK_DGRAM), (14550, socket.SOCK_DGRAM),
-                               (5760, socket.SOCK_STREAM)) if not _port_free(p, k)]
+        busy = [p for p, k in ((SIM_PORT, socket.SOCK_DGRAM), (GCS_PORT, socket.SOCK_DGRAM),
+                               (OFFBOARD_PORT, socket.SOCK_DGRAM), (TCP_PORT, socket.SOCK_STREAM))
+                if not _port_free(p, k)]
         if busy:
             raise RuntimeError(f"127.0.0.1 port(s) {busy} already in use: is another SITL "
                                "or ground station running?")
@@ -131,6 +154,13 @@ class Stack:
             try:
                 v.wait("LOCAL_POSITION_NED", max(1.0, deadline - time.monotonic()),
                        what="LOCAL_POSITION_NED (simulator link up)")
+                # Two heartbeats' worth: is ours the only vehicle sending to this port?
+                v.drain(2.2)
+                if len(v.udp_senders()) > 1:
+                    raise RuntimeError(
+                        f"{sorted(v.udp_senders())} all send to {GCS_URL}: another vehicle "
+                        "is running (stop it, or set SLUNG_E2E_PORT_OFFSET to move the "
+                        "suite's ports)")
                 return
             finally:
                 v.close()
@@ -206,6 +236,9 @@ def vehicle(stack):
         pass  # test_identity checks AUTOPILOT_VERSION itself
     yield v
     v.close()
+    if len(v.udp_senders()) > 1:
+        pytest.fail(f"{sorted(v.udp_senders())} all sent to {GCS_URL} during the test: "
+                    "another vehicle is running (set SLUNG_E2E_PORT_OFFSET to move the suite)")
     dead = stack.dead()
     if dead:
         pytest.fail(f"the stack died during the test: {dead}\n{stack.tails()}")
@@ -220,9 +253,10 @@ def pytest_runtest_makereport(item, call):
 
 
 def run_tool(script: str, *args: str, timeout: float) -> subprocess.CompletedProcess:
-    """Run ``tools/<script>`` with this interpreter, bounded by ``timeout`` seconds."""
-    return subprocess.run([sys.executable, str(TOOLS / script), *args], capture_output=True,
-                          text=True, timeout=timeout, cwd=REPO)
+    """Run ``tools/<script> --connect GCS_URL ARGS`` with this interpreter, bounded by
+    ``timeout`` seconds."""
+    return subprocess.run([sys.executable, str(TOOLS / script), "--connect", GCS_URL, *args],
+                          capture_output=True, text=True, timeout=timeout, cwd=REPO)
 
 
 @pytest.fixture

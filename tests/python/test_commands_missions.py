@@ -62,6 +62,7 @@ def stored(vehicle):
     """A known mission in the vehicle; cleared afterwards."""
     items = sample_mission(vehicle)
     assert vehicle.mission_upload(items) == mavlink.MAV_MISSION_ACCEPTED
+    vehicle.drain()  # a repeated ACK (the vehicle re-requested the last item) goes here
     yield items
     vehicle.mission_clear()
 

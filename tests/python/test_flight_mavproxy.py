@@ -26,6 +26,7 @@ from pathlib import Path
 import pytest
 
 import slung_mav as sm
+from conftest import GCS_PORT, OFFBOARD_PORT
 from slung_mav import mavlink
 
 NORTH_M = 4.0
@@ -45,7 +46,7 @@ def mavproxy_exe() -> list[str]:
 class MavProxy:
     def __init__(self, workdir: Path):
         cmd = mavproxy_exe() + [
-            "--master=udpin:127.0.0.1:14550", "--source-system=254", "--no-state",
+            f"--master=udpin:127.0.0.1:{GCS_PORT}", "--source-system=254", "--no-state",
             "--default-modules=cmdlong,arm,wp,param,mode,link", "--nowait",
         ]
         self.proc = subprocess.Popen(cmd, cwd=workdir, stdin=subprocess.PIPE,
@@ -110,7 +111,7 @@ def write_wpl(path: Path, lat_e7: int, lon_e7: int) -> None:
 
 
 def test_mavproxy_mission_flight(stack, tmp_path):
-    obs = sm.Vehicle.connect("udpin:127.0.0.1:14540", timeout=15.0)
+    obs = sm.Vehicle.connect(f"udpin:127.0.0.1:{OFFBOARD_PORT}", timeout=15.0)
     mp = None
     try:
         pos = obs.wait("GLOBAL_POSITION_INT", 3.0)

@@ -11,14 +11,17 @@ import subprocess
 import sys
 from pathlib import Path
 
+from conftest import OFFBOARD_PORT
+
 CLIENT = Path(__file__).parent / "clients" / "mavsdk_flight.py"
 STEPS = ["connect", "health", "params", "mission_raw", "arm", "takeoff", "goto", "land_disarm"]
 
 
 def test_mavsdk_flight(stack):
     try:
-        r = subprocess.run([sys.executable, str(CLIENT)], capture_output=True, text=True,
-                           timeout=240)
+        r = subprocess.run(
+            [sys.executable, str(CLIENT), "--connect", f"udpin://127.0.0.1:{OFFBOARD_PORT}"],
+            capture_output=True, text=True, timeout=240)
     except subprocess.TimeoutExpired as e:
         out = (e.stdout or b"").decode(errors="replace") if isinstance(e.stdout, bytes) \
             else (e.stdout or "")

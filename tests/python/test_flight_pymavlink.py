@@ -76,19 +76,27 @@ def test_arm_takeoff_fly_land_disarm(vehicle):
     vehicle.wait_until(at_waypoint, 60.0, f"hover {WAYPOINT_NORTH_M} m north")
     assert vehicle.height() == pytest.approx(alt, abs=0.5)
     # When the outer loop is switched to PBC in flight (CTRL_OUTER 0 -> 1), Then either it
-    # is taken bumplessly (the hover stays within 0.5 m for 5 s) or refused with the old
-    # value echoed and a STATUSTEXT (the two documented behaviours); then back to ADRC.
+    # is taken bumplessly or refused with the old value echoed and a STATUSTEXT (the two
+    # documented behaviours); then back to ADRC. Bumpless: the largest distance from the
+    # waypoint in the 5 s after the switch is no more than in the 3 s before it (ADRC's
+    # lightly damped hover, ζ = k_d / (2 √k_p) ≈ 0.35, still swings there) plus 0.2 m.
+    def worst_deviation(seconds: float) -> float:
+        worst = 0.0
+        t_end = time.monotonic() + seconds
+        while time.monotonic() < t_end:
+            m = vehicle.recv("LOCAL_POSITION_NED", 0.5)
+            if m is not None:
+                worst = max(worst, math.dist((m.x - lp0.x, m.y - lp0.y, m.z),
+                                             (WAYPOINT_NORTH_M, 0.0, lp0.z - alt)))
+        return worst
+
+    before = worst_deviation(3.0)
     t0 = time.monotonic()
     echo = vehicle.param_set("CTRL_OUTER", 1)
     if echo.value == 1:
-        worst = 0.0
-        t_end = time.monotonic() + 5.0
-        while time.monotonic() < t_end:
-            vehicle.recv("LOCAL_POSITION_NED", 0.5)
-            lp = vehicle.local_position
-            worst = max(worst, math.dist((lp.x - lp0.x, lp.y - lp0.y, lp.z),
-                                         (WAYPOINT_NORTH_M, 0.0, lp0.z - alt)))
-        assert worst < 0.5, f"the hover moved {worst:.2f} m after switching to PBC"
+        after = worst_deviation(5.0)
+        assert after <= before + 0.2 and after < 1.0, \
+            f"switching to PBC moved the hover: {before:.2f} m before, {after:.2f} m after"
         assert vehicle.param_set("CTRL_OUTER", 0).value == 0
     else:
         assert echo.value == 0

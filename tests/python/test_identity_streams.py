@@ -15,6 +15,7 @@ import pytest
 from pymavlink import mavutil
 
 import slung_mav as sm
+from conftest import OFFBOARD_PORT, TCP_PORT
 from slung_mav import mavlink
 
 # Default stream rates, Hz (README / gcs::streams::StreamRates::default()).
@@ -43,9 +44,10 @@ WINDOW_S = 8.0
 
 
 def within(count: int, rate_hz: float, span_s: float) -> bool:
-    """Count within ±20 % (at least ±2 messages) of rate × span."""
+    """Count within ±10 % (at least ±2 messages) of rate × span. On the vehicle's clock the
+    schedule is exact; the margin is for the window's ends and a rare lost datagram."""
     expected = rate_hz * span_s
-    return abs(count - expected) <= max(2.0, 0.2 * expected)
+    return abs(count - expected) <= max(2.0, 0.1 * expected)
 
 
 def name_of(msg) -> str:
@@ -103,7 +105,7 @@ def test_health_and_home(vehicle):
 
 
 def test_streams_at_documented_rates(vehicle):
-    # When listening for WINDOW_S, Then every stream arrives at its default rate (±20 %)
+    # When listening for WINDOW_S, Then every stream arrives at its default rate (±10 %)
     # measured on the vehicle's clock (ATTITUDE.time_boot_ms spans the window).
     counts: Counter = Counter()
     slung: Counter = Counter()
@@ -177,7 +179,7 @@ def test_set_message_interval(vehicle):
 def test_every_peer_answered(vehicle):
     # Given a second ground station on UDP 14540 (MAVSDK's port) and one on TCP 5760,
     # When each asks for a parameter, Then each gets its own answer.
-    for url in ("udpin:127.0.0.1:14540", "tcp:127.0.0.1:5760"):
+    for url in (f"udpin:127.0.0.1:{OFFBOARD_PORT}", f"tcp:127.0.0.1:{TCP_PORT}"):
         other = sm.Vehicle.connect(url, timeout=10.0)
         try:
             p = other.param_read("CTRL_OUTER")

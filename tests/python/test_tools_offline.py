@@ -98,3 +98,13 @@ def test_bytewise_int_encoding_round_trip():
         wire = sm._bytewise_float_from_int(value)
         assert sm._bytewise_int_from_float(wire) == value
     assert sm._bytewise_float_from_int(1) != 1.0  # bytewise, not a cast
+
+
+@pytest.mark.parametrize("name", ["square_survey", "delivery_lower"])
+def test_shipped_plan_same_in_both_formats(name):
+    # The project's shipped plans exist as QGC .plan and as QGC WPL 110: both read the same.
+    plan = sm.load_plan(str(REPO / "mission" / "plans" / f"{name}.plan"))
+    wpl = sm.load_plan(str(REPO / "mission" / "plans" / f"{name}.waypoints"))
+    assert len(plan) == len(wpl) > 2
+    for i, (a, b) in enumerate(zip(plan, wpl)):
+        assert a.same_as(b, tol=1e-6), f"item {i}: {a} != {b}"

@@ -32,14 +32,22 @@ use crate::types::{AttitudeSetpoint, ConfigError, PositionSetpoint, VehicleState
 /// Horizontal small-angle thrust acceleration per unit g produced by roll φ and pitch θ at
 /// heading ψ (inertial x, y): [cψ θ + sψ φ, sψ θ − cψ φ]. From R = Rz(ψ)Ry(θ)Rx(φ).
 pub fn horizontal_from_tilt(roll: f64, pitch: f64, yaw: f64) -> [f64; 2] {
-    let (s, c) = yaw.sin_cos();
+    horizontal_from_tilt_trig(roll, pitch, yaw.sin_cos())
+}
+
+#[inline]
+fn horizontal_from_tilt_trig(roll: f64, pitch: f64, (s, c): (f64, f64)) -> [f64; 2] {
     [c * pitch + s * roll, s * pitch - c * roll]
 }
 
 /// Inverse of [`horizontal_from_tilt`]: (roll φ, pitch θ) giving the horizontal acceleration
 /// per unit g `h` (inertial x, y) at heading ψ.
 pub fn tilt_from_horizontal(h: [f64; 2], yaw: f64) -> (f64, f64) {
-    let (s, c) = yaw.sin_cos();
+    tilt_from_horizontal_trig(h, yaw.sin_cos())
+}
+
+#[inline]
+fn tilt_from_horizontal_trig(h: [f64; 2], (s, c): (f64, f64)) -> (f64, f64) {
     (s * h[0] - c * h[1], c * h[0] + s * h[1])
 }
 
@@ -159,6 +167,9 @@ pub struct Adrc {
     eso: [Eso; 3],
     /// Last command (held when an input is non-finite).
     last: AttitudeSetpoint,
+    /// (ψ, (sin ψ, cos ψ)) of the last heading used: `step` and `commit` of one tick see
+    /// the same measured ψ, so its sine and cosine are computed once.
+    yaw_trig: (f64, (f64, f64)),
 }
 
 fn finite_state(s: &VehicleState) -> bool {
@@ -199,6 +210,7 @@ impl Adrc {
             cfg,
             eso: [mk(), mk(), mk()],
             last: AttitudeSetpoint::default(),
+            yaw_trig: (0.0, (0.0, 1.0)),
         };
         adrc.reset(&VehicleState::default());
         adrc
@@ -225,6 +237,15 @@ impl Adrc {
     /// The configuration in use.
     pub fn config(&self) -> &AdrcConfig {
         &self.cfg
+    }
+
+    /// (sin ψ, cos ψ), reusing the last one for a bit-identical ψ.
+    #[inline]
+    fn yaw_sin_cos(&mut self, yaw: f64) -> (f64, f64) {
+        if yaw.to_bits() != self.yaw_trig.0.to_bits() {
+            self.yaw_trig = (yaw, yaw.sin_cos());
+        }
+        self.yaw_trig.1
     }
 
     /// Restart the observers at the measured position and velocity, with the hover
@@ -268,7 +289,8 @@ impl Adrc {
         let thrust = ((u0[2] - td[2]) * m).clamp(0.0, self.cfg.max_thrust_n);
         // 3.2.2 and its lateral twin, rotated into the heading frame.
         let h = [(u0[0] - td[0]) / g, (u0[1] - td[1]) / g];
-        let (roll, pitch) = tilt_from_horizontal(h, state.euler_rad[2]);
+        let yaw = self.yaw_sin_cos(state.euler_rad[2]);
+        let (roll, pitch) = tilt_from_horizontal_trig(h, yaw);
         let (roll, pitch) = limit_tilt(roll, pitch, self.cfg.tilt_limit_rad);
         let out = AttitudeSetpoint {
             thrust_n: thrust,
@@ -295,7 +317,8 @@ impl Adrc {
             XInput::MeasuredPitch => (state.euler_rad[0], state.euler_rad[1]),
             XInput::DesiredPitch => (self.last.euler_rad[0], self.last.euler_rad[1]),
         };
-        let h = horizontal_from_tilt(roll, pitch, state.euler_rad[2]);
+        let yaw = self.yaw_sin_cos(state.euler_rad[2]);
+        let h = horizontal_from_tilt_trig(roll, pitch, yaw);
         let thrust = if applied_thrust_n.is_finite() {
             applied_thrust_n
         } else {

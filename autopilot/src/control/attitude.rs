@@ -50,8 +50,16 @@ pub fn wrap_pi(angle_rad: f64) -> f64 {
 
 /// The Euler-rate → body-rate matrix J2(φ, θ) of eq. 8: ω = J2·η̇.
 pub fn euler_rate_to_body(roll_rad: f64, pitch_rad: f64, euler_rate: [f64; 3]) -> [f64; 3] {
-    let (sp, cp) = roll_rad.sin_cos();
-    let (st, ct) = pitch_rad.sin_cos();
+    euler_rate_to_body_trig(roll_rad.sin_cos(), pitch_rad.sin_cos(), euler_rate)
+}
+
+/// [`euler_rate_to_body`] from (sin φ, cos φ) and (sin θ, cos θ) already computed.
+#[inline]
+fn euler_rate_to_body_trig(
+    (sp, cp): (f64, f64),
+    (st, ct): (f64, f64),
+    euler_rate: [f64; 3],
+) -> [f64; 3] {
     let [dphi, dtheta, dpsi] = euler_rate;
     [
         dphi - st * dpsi,
@@ -268,16 +276,18 @@ impl AttitudeController {
             -lam * error[1] + eta_dot_ff[1],
             -lam * error[2] + eta_dot_ff[2],
         ];
-        let (roll, pitch) = (euler_rad[0], euler_rad[1]);
+        // J2 at the measured attitude (its sines and cosines computed once).
+        let (roll, pitch) = (euler_rad[0].sin_cos(), euler_rad[1].sin_cos());
+        let j2 = |rate: [f64; 3]| euler_rate_to_body_trig(roll, pitch, rate);
         // eq. 7: ω_d = J2·η̇_d.
-        let rate_sp = euler_rate_to_body(roll, pitch, eta_dot_d);
+        let rate_sp = j2(eta_dot_d);
         let rate_sp_dot = match c.feed_forward {
             // ERRATA: ω̇_d = d/dt(−λθ e) with θ̇_d = 0 → −λθ ω.
             FeedForward::Kinematic => body_rate_rad_s.map(|w| -lam * w),
             FeedForward::None => [0.0; 3],
             FeedForward::CommandFilter => {
-                let ff_rate = euler_rate_to_body(roll, pitch, eta_dot_ff);
-                let ff_acc = euler_rate_to_body(roll, pitch, eta_ddot_ff);
+                let ff_rate = j2(eta_dot_ff);
+                let ff_acc = j2(eta_ddot_ff);
                 [
                     -lam * (body_rate_rad_s[0] - ff_rate[0]) + ff_acc[0],
                     -lam * (body_rate_rad_s[1] - ff_rate[1]) + ff_acc[1],

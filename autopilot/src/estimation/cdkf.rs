@@ -9,7 +9,8 @@
 //!   [[0, 1], [−ω₀², 0]], G = [0, 1]ᵀ: Φ = e^{A dt} = [[c, s/ω₀], [−ω₀ s, c]] with
 //!   c = cos ω₀dt, s = sin ω₀dt, and Q_d = ∫₀^dt Φ(τ) G q_c Gᵀ Φ(τ)ᵀ dτ in closed form.
 //!   Call it at any rate (e.g. every control tick); the result does not depend on how the
-//!   interval is split.
+//!   interval is split. Φ and Q_d are cached and reused while dt stays the same up to a
+//!   relative 1e-9 (a fixed-rate caller's dt jitters by round-off only).
 //! - `update(φ̃)`: discrete Kalman update at each measurement (100 Hz by default), Joseph
 //!   form so that P stays symmetric positive definite.
 //! - Outputs: `angle()` rad, `rate()` rad/s, `covariance()`.
@@ -144,7 +145,23 @@ pub struct Cdkf {
     w0: f64,
     x: [f64; 2],
     p: [[f64; 2]; 2],
+    /// Transition Φ and process noise Q_d of the last `propagate`, and the dt they are for
+    /// (NaN: none yet). A fixed-rate caller passes the same dt up to round-off every tick.
+    disc: Discretisation,
 }
+
+/// Φ(dt) and Q_d(dt) of the pendulum model.
+#[derive(Debug, Clone, Copy)]
+struct Discretisation {
+    dt_s: f64,
+    phi: [[f64; 2]; 2],
+    qd: [[f64; 2]; 2],
+}
+
+/// Relative dt change below which `propagate` reuses the cached Φ and Q_d (the jitter of
+/// t_k − t_{k−1} on a fixed-rate clock is ~1e-12 relative: the model is then the same up
+/// to round-off).
+const DT_REUSE_REL_TOL: f64 = 1e-9;
 
 impl Cdkf {
     /// Filter with `p`; invalid fields are replaced by their defaults (use
@@ -160,6 +177,11 @@ impl Cdkf {
             params,
             x: [0.0; 2],
             p: [[0.0; 2]; 2],
+            disc: Discretisation {
+                dt_s: f64::NAN,
+                phi: [[0.0; 2]; 2],
+                qd: [[0.0; 2]; 2],
+            },
         };
         f.reset(0.0);
         f
@@ -186,6 +208,23 @@ impl Cdkf {
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return;
         }
+        // False while no dt is cached yet (NaN).
+        let reuse = (dt_s - self.disc.dt_s).abs() <= DT_REUSE_REL_TOL * self.disc.dt_s;
+        if !reuse {
+            self.disc = self.discretise(dt_s);
+        }
+        let Discretisation { phi, qd, .. } = self.disc;
+        self.x = [
+            phi[0][0] * self.x[0] + phi[0][1] * self.x[1],
+            phi[1][0] * self.x[0] + phi[1][1] * self.x[1],
+        ];
+        // P ← Φ P Φᵀ + Q_d
+        let np = add2(&mul_abt(&mul2(&phi, &self.p), &phi), &qd);
+        self.set_p_symmetric(np);
+    }
+
+    /// Φ and Q_d for a step of `dt_s` (> 0).
+    fn discretise(&self, dt_s: f64) -> Discretisation {
         let w = self.w0;
         let x = w * dt_s;
         let (s, c) = x.sin_cos();
@@ -201,13 +240,7 @@ impl Cdkf {
             [q * sin2_int, q * s * s / (2.0 * w * w)],
             [q * s * s / (2.0 * w * w), q * (x + s * c) / (2.0 * w)],
         ];
-        self.x = [
-            phi[0][0] * self.x[0] + phi[0][1] * self.x[1],
-            phi[1][0] * self.x[0] + phi[1][1] * self.x[1],
-        ];
-        // P ← Φ P Φᵀ + Q_d
-        let np = add2(&mul_abt(&mul2(&phi, &self.p), &phi), &qd);
-        self.set_p_symmetric(np);
+        Discretisation { dt_s, phi, qd }
     }
 
     /// Kalman update with a measured angle (rad); a non-finite measurement is ignored.

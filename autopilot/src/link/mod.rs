@@ -5,9 +5,12 @@
 //!   [`crate::frames`]), [`hil::ActuatorFrame`] / heartbeat → bytes; typed errors, no panics.
 //! - [`hil_sync`]: following the simulator's clock: step once per new frame, answer repeats
 //!   without stepping, reset when time goes backwards (pure).
-//! - [`hil_session`]: sensor frame in → actuator frame out around the control core, with
-//!   the setpoint source (`--hold-at-start`, a scenario profile, or disarmed) (pure).
-//! - [`hil_socket`]: the tokio UDP socket (no rust-mavlink `udpin`, `DESIGN.md`).
+//! - [`hil_session`]: sensor frame in → actuator frame out around the bare control core, with
+//!   the setpoint source (`--hold-at-start`, a scenario profile, or disarmed) (pure). The
+//!   binary now drives [`crate::vehicle::Vehicle`] (commander, navigator, GCS services) with
+//!   [`hil_sync`] directly; this commander-less session stays for its tests.
+//! - [`hil_socket`]: the blocking UDP socket (no rust-mavlink `udpin`, `DESIGN.md`).
+//! - [`affinity`]: `--cpu`, pinning the process to the simulator's CPU (lockstep speed).
 //!
 //! ## HIL wire protocol (summary; the specification is `sim_bridge::link`)
 //! UDP, MAVLink 2, common dialect. Simulator = system 1 / component 51 on 127.0.0.1:4560;
@@ -24,6 +27,7 @@
 //!   frame, `controls[0..4]` rotor commands 0..1 (1 front, 2 right, 3 back, 4 left), `mode`
 //!   HIL_ENABLED | SAFETY_ARMED when armed, `flags` = LOCKSTEP.
 
+pub mod affinity;
 pub mod gcs_codec;
 pub mod gcs_socket;
 pub mod hil;

@@ -3,7 +3,8 @@
 //! - [`frames`]: the paper ↔ NED/FRD conversions (the simulator's only conversion point).
 //! - [`hil`]: the pure codec: typed [`hil::SensorFrame`] → MAVLink 2 bytes, bytes →
 //!   [`hil::AutopilotMessage`]; never panics on bad input ([`hil::HilDecodeError`]).
-//! - [`socket`]: the tokio UDP shell that owns the socket and the peer (no `udpin`).
+//! - [`socket`]: the UDP shell that owns the socket and the peer (no `udpin`).
+//! - [`affinity`]: `--cpu`, pinning the lockstep pair to one CPU.
 //!
 //! The pacing/resend logic is the pure state machine [`crate::lockstep`].
 //!
@@ -71,6 +72,7 @@
 //! the shells count them (`malformed`) and drop the datagram. Golden frames for every message:
 //! `tools/golden/make_golden_frames.py` (pymavlink), checked in `tests/hil_codec.rs`.
 
+pub mod affinity;
 pub mod frames;
 pub mod hil;
 pub mod socket;

@@ -1,4 +1,4 @@
-//! # UDP shell of the simulator's HIL link (tokio)
+//! # UDP shell of the simulator's HIL link (blocking `std::net`, no async runtime)
 //!
 //! Owns the UDP socket bound on `--bind` (default 127.0.0.1:4560) and the autopilot's address
 //! (learned from a valid HEARTBEAT from system 1 / component 1, moved by a HEARTBEAT from a
@@ -8,19 +8,35 @@
 //! the first packet, `DESIGN.md`). Datagrams are decoded by [`super::hil`]; malformed ones
 //! are counted and dropped here.
 //!
-//! Waiting: an optional short busy-poll (`spin`) with non-blocking `recv_from` syscalls on a
-//! duplicate of the socket before falling back to an awaited tokio `recv_from` with a
-//! deadline. In lockstep the reply usually arrives within tens of µs, so spinning saves the
-//! epoll/wake-up latency that otherwise dominates the exchange. (tokio's own `try_recv_from`
-//! consults its readiness cache, which only the reactor refreshes, so it cannot spin.)
-//! Spinning is off by default: on a loaded 2-core machine two spinning processes starve each
-//! other (measured 12× instead of 277× real time for Case 1).
+//! Waiting is the hot path of lockstep (one wait per exchange, ≤ 16 µs per exchange all-in
+//! for 250× real time), so it costs one system call: a blocking `recvfrom` on a socket whose
+//! read timeout (`SO_RCVTIMEO`, [`RECV_SLICE`]) bounds every call; the deadline is checked
+//! between calls. No reactor, no readiness cache, no `epoll_wait` + retry, no peek. The
+//! kernel rounds the read timeout up to whole scheduler ticks (4 ms at HZ = 250), so a
+//! lockstep deadline (resend after 20 ms) may pass up to ~8 ms late, which only delays a
+//! resend.
+//!
+//! Real-time pacing (`precise`) needs to wake within ~0.1 ms of the frame's due time, finer
+//! than ticks: there the socket is switched to non-blocking once and the wait is short
+//! `nanosleep`s (hrtimer-precise) between non-blocking reads: 1 ms naps, 0.2 ms in the last
+//! 1.5 ms. An optional busy-poll (`spin`, off by default: on a loaded 2-core machine two
+//! spinning processes starve each other, measured 12× instead of 277× real time for Case 1)
+//! also uses non-blocking reads. The O_NONBLOCK state is tracked so it is only switched when
+//! the waiting style changes.
 
 use super::hil::{decode_autopilot_datagram, AutopilotMessage, HilDecodeError};
 use std::io;
-use std::net::SocketAddr;
+use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
-use tokio::net::UdpSocket;
+
+/// Longest a single blocking read may take (`SO_RCVTIMEO`; the kernel rounds it up to
+/// whole ticks). Bounds how late a lockstep deadline (resend, Ctrl-C check) is noticed.
+pub const RECV_SLICE: Duration = Duration::from_millis(2);
+
+/// Real-time waits: nap length while the deadline is far, and near it.
+const NAP_FAR: Duration = Duration::from_millis(1);
+const NAP_NEAR: Duration = Duration::from_micros(200);
+const NEAR: Duration = Duration::from_micros(1500);
 
 /// Datagram counters of the socket.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -46,9 +62,10 @@ pub struct SocketCounters {
 #[derive(Debug)]
 pub struct SimSocket {
     socket: UdpSocket,
-    /// Non-blocking duplicate of `socket` for syscalls that bypass tokio's readiness cache.
-    raw: std::net::UdpSocket,
+    /// Current O_NONBLOCK state of `socket`.
+    nonblocking: bool,
     peer: Option<SocketAddr>,
+    /// Receive buffer, allocated once (the largest UDP payload).
     rx: Vec<u8>,
     counters: SocketCounters,
     last_error: Option<HilDecodeError>,
@@ -57,15 +74,13 @@ pub struct SimSocket {
 }
 
 impl SimSocket {
-    /// Bind the simulator's socket.
-    pub async fn bind(addr: SocketAddr) -> io::Result<Self> {
-        let std_socket = std::net::UdpSocket::bind(addr)?;
-        std_socket.set_nonblocking(true)?;
-        let raw = std_socket.try_clone()?;
-        let socket = UdpSocket::from_std(std_socket)?;
+    /// Bind the simulator's socket (blocking, read timeout [`RECV_SLICE`]).
+    pub fn bind(addr: SocketAddr) -> io::Result<Self> {
+        let socket = UdpSocket::bind(addr)?;
+        socket.set_read_timeout(Some(RECV_SLICE))?;
         Ok(Self {
             socket,
-            raw,
+            nonblocking: false,
             peer: None,
             rx: vec![0; 65_536],
             counters: SocketCounters::default(),
@@ -94,20 +109,14 @@ impl SimSocket {
         self.last_error
     }
 
-    /// Send one datagram to the autopilot; nothing (and `Ok(false)`) before it is known.
+    /// Send one datagram to the autopilot; nothing (and `false`) before it is known.
     /// Send errors are counted, not returned: a vanished autopilot is the lockstep's
-    /// business, not a reason to stop.
-    pub async fn send(&mut self, datagram: &[u8]) -> bool {
+    /// business, not a reason to stop. (A UDP send on loopback does not block.)
+    pub fn send(&mut self, datagram: &[u8]) -> bool {
         let Some(peer) = self.peer else {
             return false;
         };
-        let result = match self.raw.send_to(datagram, peer) {
-            Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
-                self.socket.send_to(datagram, peer).await
-            }
-            other => other,
-        };
-        match result {
+        match self.socket.send_to(datagram, peer) {
             Ok(_) => {
                 self.counters.sent += 1;
                 true
@@ -123,55 +132,43 @@ impl SimSocket {
     /// first one that arrives and hand each of its messages to `on_message`. Returns whether
     /// a datagram arrived (valid or not); `false` means the deadline passed.
     ///
-    /// `precise`: wake up within ~0.1 ms of `deadline` instead of tokio's 1 ms timer
-    /// granularity (real-time pacing): the last millisecond is waited in short `nanosleep`s
-    /// between non-blocking reads, which blocks the runtime thread for at most 0.2 ms at a time.
-    pub async fn recv_until(
+    /// `precise`: real-time pacing, return within ~0.1 ms after `deadline` (naps between
+    /// non-blocking reads, see the module docs); otherwise one blocking read per datagram,
+    /// and the deadline may be noticed up to a few scheduler ticks late.
+    pub fn recv_until(
         &mut self,
         deadline: Instant,
         spin: Duration,
         precise: bool,
         on_message: &mut impl FnMut(AutopilotMessage, SocketAddr),
     ) -> bool {
-        let spin_end = Instant::now() + spin;
-        loop {
-            if self.try_recv(on_message) {
-                return true;
-            }
-            if Instant::now() >= spin_end {
-                break;
-            }
-            std::hint::spin_loop();
+        if precise {
+            return self.recv_napping(deadline, on_message);
         }
-        loop {
-            let now = Instant::now();
-            if now >= deadline {
-                return false;
-            }
-            let remaining = deadline - now;
-            if precise && remaining <= Duration::from_micros(1500) {
-                std::thread::sleep(remaining.min(Duration::from_micros(200)));
+        if !spin.is_zero() {
+            self.set_nonblocking(true);
+            let spin_end = Instant::now() + spin;
+            loop {
                 if self.try_recv(on_message) {
                     return true;
                 }
-                continue;
+                if Instant::now() >= spin_end {
+                    break;
+                }
+                std::hint::spin_loop();
             }
-            // tokio rounds timers up to whole milliseconds: stop 1 ms early when precise.
-            let wake = if precise {
-                deadline - Duration::from_millis(1)
-            } else {
-                deadline
-            };
-            let wake = tokio::time::Instant::from_std(wake);
-            match tokio::time::timeout_at(wake, self.socket.recv_from(&mut self.rx)).await {
-                Ok(Ok((n, src))) => {
+        }
+        self.set_nonblocking(false);
+        loop {
+            match self.socket.recv_from(&mut self.rx) {
+                Ok((n, src)) => {
                     self.handle(n, src, on_message);
                     return true;
                 }
-                // Connection-refused style errors: keep waiting.
-                Ok(Err(_)) => {}
+                // Read timeout (WouldBlock / TimedOut), or an ICMP error from an earlier
+                // send (the autopilot is gone): keep waiting until the deadline.
                 Err(_) => {
-                    if !precise {
+                    if Instant::now() >= deadline {
                         return false;
                     }
                 }
@@ -179,9 +176,43 @@ impl SimSocket {
         }
     }
 
-    /// One non-blocking read; true if a datagram was handled.
+    /// Real-time wait: non-blocking reads between hrtimer naps, up to `deadline`.
+    fn recv_napping(
+        &mut self,
+        deadline: Instant,
+        on_message: &mut impl FnMut(AutopilotMessage, SocketAddr),
+    ) -> bool {
+        self.set_nonblocking(true);
+        loop {
+            if self.try_recv(on_message) {
+                return true;
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return false;
+            }
+            let remaining = deadline - now;
+            let nap = if remaining > NEAR {
+                (remaining - NEAR).clamp(NAP_NEAR, NAP_FAR)
+            } else {
+                remaining.min(NAP_NEAR)
+            };
+            std::thread::sleep(nap);
+        }
+    }
+
+    /// Switch O_NONBLOCK only when it changes (one `ioctl`). A failure leaves the socket
+    /// as it was: blocking reads still end at the read timeout, non-blocking ones at once.
+    fn set_nonblocking(&mut self, on: bool) {
+        if self.nonblocking != on && self.socket.set_nonblocking(on).is_ok() {
+            self.nonblocking = on;
+        }
+    }
+
+    /// One read without waiting (socket in non-blocking mode); true if a datagram was
+    /// handled.
     fn try_recv(&mut self, on_message: &mut impl FnMut(AutopilotMessage, SocketAddr)) -> bool {
-        match self.raw.recv_from(&mut self.rx) {
+        match self.socket.recv_from(&mut self.rx) {
             Ok((n, src)) => {
                 self.handle(n, src, on_message);
                 true
@@ -242,4 +273,88 @@ fn count_seq(next: &mut Option<u8>, gaps: &mut u64, seq: u8) {
         *gaps += u64::from(seq.wrapping_sub(expected));
     }
     *next = Some(seq.wrapping_add(1));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mavlink::dialects::common::{MavMessage, HEARTBEAT_DATA};
+    use mavlink::MavHeader;
+
+    fn heartbeat_from_autopilot() -> Vec<u8> {
+        let mut buf = Vec::new();
+        let header = MavHeader {
+            system_id: 1,
+            component_id: 1,
+            sequence: 0,
+        };
+        mavlink::write_v2_msg(
+            &mut buf,
+            header,
+            &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()),
+        )
+        .expect("encode");
+        buf
+    }
+
+    fn local() -> SocketAddr {
+        "127.0.0.1:0".parse().unwrap()
+    }
+
+    #[test]
+    fn a_wait_with_nothing_sent_ends_at_its_deadline_in_both_styles() {
+        // Given a bound socket nobody talks to
+        let mut s = SimSocket::bind(local()).expect("bind");
+        let mut calls = 0;
+        for precise in [false, true] {
+            // When waiting a few ms (blocking reads, then real-time naps)
+            let deadline = Instant::now() + Duration::from_millis(3);
+            let got = s.recv_until(deadline, Duration::ZERO, precise, &mut |_, _| calls += 1);
+            // Then the wait reports no datagram and has not returned early
+            assert!(!got);
+            assert!(Instant::now() >= deadline);
+        }
+        assert_eq!(calls, 0);
+        assert_eq!(s.counters().received, 0);
+    }
+
+    #[test]
+    fn a_heartbeat_makes_the_sender_the_peer_and_frames_reach_it() {
+        // Given the simulator's socket and an autopilot-side socket
+        let mut s = SimSocket::bind(local()).expect("bind");
+        let ap = UdpSocket::bind(local()).expect("bind autopilot");
+        ap.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        // Nothing is sent before the autopilot is known
+        assert!(!s.send(b"early"));
+        // When the autopilot sends a HEARTBEAT (also with a spin phase first)
+        ap.send_to(&heartbeat_from_autopilot(), s.local_addr().unwrap())
+            .unwrap();
+        let mut heard = Vec::new();
+        let deadline = Instant::now() + Duration::from_secs(5);
+        let got = s.recv_until(deadline, Duration::from_micros(50), false, &mut |m, src| {
+            heard.push((m, src))
+        });
+        // Then it is the peer, and a frame sent now arrives at the autopilot's socket
+        assert!(got);
+        let ap_addr = ap.local_addr().unwrap();
+        assert!(matches!(
+            heard.as_slice(),
+            [(AutopilotMessage::Heartbeat { .. }, src)] if *src == ap_addr
+        ));
+        assert_eq!(s.peer(), Some(ap_addr));
+        assert!(s.send(b"frame"));
+        let mut buf = [0u8; 16];
+        let (n, from) = ap.recv_from(&mut buf).expect("frame arrives");
+        assert_eq!(&buf[..n], b"frame");
+        assert_eq!(from, s.local_addr().unwrap());
+        // And a datagram of garbage is counted as malformed, not handed on
+        ap.send_to(&[0x55; 7], s.local_addr().unwrap()).unwrap();
+        let mut calls = 0;
+        let deadline = Instant::now() + Duration::from_secs(5);
+        assert!(s.recv_until(deadline, Duration::ZERO, false, &mut |_, _| calls += 1));
+        assert_eq!(calls, 0);
+        assert_eq!(s.counters().malformed, 1);
+        assert_eq!(s.counters().received, 2);
+        assert_eq!(s.counters().sent, 1);
+    }
 }

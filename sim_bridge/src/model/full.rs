@@ -312,7 +312,7 @@ fn shift_sin_cos(s0: f64, c0: f64, a: f64, b: f64) -> (f64, f64) {
     if d == 0.0 {
         return (s0, c0);
     }
-    if !(d.abs() <= SHIFT_MAX_RAD) {
+    if d.abs() > SHIFT_MAX_RAD || d.is_nan() {
         return b.sin_cos();
     }
     // sin d and cos d − 1 by Taylor series to d⁹ and d⁸: for |d| ≤ 1/16 the first omitted
@@ -325,23 +325,29 @@ fn shift_sin_cos(s0: f64, c0: f64, a: f64, b: f64) -> (f64, f64) {
     (s0 + (s0 * cm + c0 * sd), c0 + (c0 * cm - s0 * sd))
 }
 
-/// One RK4 step of the 8-DOF model of `dt` s from `s`, input `u` held, given
-/// `trig` = [`FullTrig::of`]`(s)` and the first stage `k1` = [`derivative`]`(s)` (both of
-/// which the caller has anyway). The three later stages get their sines and cosines from
-/// `trig` by [`FullTrig::shifted`]; otherwise this is [`crate::integrator::rk4_step`]
-/// with [`derivative`], equal to it up to round-off.
+/// One RK4 step of the 8-DOF model of `dt` s from `s`, input `u` held, given the first
+/// stage `k1` = [`derivative`]`(s)` (which the caller has anyway) and a nearby state with its
+/// exact trig, `base` = (b, [`FullTrig::of`]`(b)`) (b = s is fine). The three later stages
+/// get their sines and cosines from `base` by [`FullTrig::shifted`]; otherwise this is
+/// [`crate::integrator::rk4_step`] with [`derivative`], equal to it up to round-off.
 #[inline]
 pub fn rk4_step_shared_trig(
     p: &PhysicalParams,
     s: &FullState,
-    trig: &FullTrig,
     k1: &FullState,
+    base: (&FullState, &FullTrig),
     dt: f64,
     u: &BodyInput,
 ) -> Result<FullState, ModelError> {
-    crate::integrator::rk4_step_with_k1(s, dt, k1, |x| {
-        evaluate_with_trig(p, x, &trig.shifted(s, x), u).map(|e| e.derivative)
-    })
+    let (b, tb) = base;
+    // Inlined into one body so the parameter-only reciprocals are computed once per step.
+    crate::integrator::rk4_step_with_k1(
+        s,
+        dt,
+        k1,
+        #[inline(always)]
+        |x| evaluate_with_trig(p, x, &tb.shifted(b, x), u).map(|e| e.derivative),
+    )
 }
 
 /// Evaluates the equations of motion: derivative, cable tension and payload acceleration.

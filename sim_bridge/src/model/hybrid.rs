@@ -39,7 +39,7 @@
 //! uses the free-body code while slack, which then stays exactly in the plane.
 
 use super::free::{self, norm3, Contacts, FreeState};
-use super::full::{self, CableFrame, FullState, FullTrig};
+use super::full::{self, CableFrame, FullEval, FullState, FullTrig};
 use super::longitudinal::{self, lidx, LongitudinalState};
 use super::{BodyInput, ModelError, ModelKind, PhysicalParams};
 use crate::integrator::rk4_step;
@@ -92,8 +92,31 @@ pub struct HybridModel {
     /// Sines and cosines of the angles of the taut 8-DOF state (meaningful while `body` is
     /// `Full`; default otherwise). Kept with `body` so each state's trig is computed once.
     trig: FullTrig,
+    /// A recent 8-DOF state and its exact (libm) trig: every other state's trig, including
+    /// the RK4 stages', is [`FullTrig::shifted`] from it, one addition-formula step from an
+    /// exact value, so the round-off does not accumulate. Renewed when an angle has moved
+    /// more than [`full::SHIFT_MAX_RAD`] from it.
+    anchor: (FullState, FullTrig),
     /// The two bodies in Cartesian form, `free_of(&body)`, kept with `body`.
     free: FreeState,
+    /// The last 8-DOF evaluation at the current state and the input it was for: the next
+    /// step's k1 and tension when the input is bit-identical (a command held over several
+    /// physics substeps). `None` when not taut-`Full` or after the state was changed.
+    last_eval: Option<(BodyInput, FullEval)>,
+}
+
+/// Bitwise equality of two inputs (so a reused evaluation is bit-identical).
+#[inline]
+fn same_input(a: &BodyInput, b: &BodyInput) -> bool {
+    let eq3 = |x: &[f64; 3], y: &[f64; 3]| {
+        (x[0].to_bits() == y[0].to_bits())
+            & (x[1].to_bits() == y[1].to_bits())
+            & (x[2].to_bits() == y[2].to_bits())
+    };
+    (a.thrust_n.to_bits() == b.thrust_n.to_bits())
+        & eq3(&a.torque_body_nm, &b.torque_body_nm)
+        & eq3(&a.force_vehicle_n, &b.force_vehicle_n)
+        & eq3(&a.force_payload_n, &b.force_payload_n)
 }
 
 #[inline]
@@ -142,10 +165,13 @@ impl HybridModel {
             events: CableEvents::default(),
             out: HybridOutputs::default(),
             trig: FullTrig::default(),
+            anchor: (FullState::default(), FullTrig::of(&FullState::default())),
             free: FreeState::default(),
+            last_eval: None,
         };
-        (m.trig, m.free) = m.caches_of(&m.body);
-        m.out = m.outputs_for(&m.body, &m.trig, m.contacts, &BodyInput::default())?;
+        let body = m.body;
+        (m.trig, m.free) = m.caches_of(&body);
+        m.refresh_outputs(&BodyInput::default())?;
         Ok(m)
     }
 
@@ -273,18 +299,43 @@ impl HybridModel {
                 add_along(&mut f.payload_velocity_m_s, b, &cf.e_phi);
             }
         }
-        (self.trig, self.free) = self.caches_of(&self.body);
+        let body = self.body;
+        (self.trig, self.free) = self.caches_of(&body);
+        self.last_eval = None;
     }
 
-    /// The cached trig and Cartesian form of `body`.
+    /// The cached trig and Cartesian form of `body` (may renew the anchor).
     #[inline]
-    fn caches_of(&self, body: &Body) -> (FullTrig, FreeState) {
+    fn caches_of(&mut self, body: &Body) -> (FullTrig, FreeState) {
         match body {
             Body::Full(s) => {
-                let t = FullTrig::of(s);
+                let t = self.trig_of(s);
                 (t, FreeState::from_full_trig(&self.p, s, &t))
             }
             _ => (FullTrig::default(), self.free_of(body)),
+        }
+    }
+
+    /// Trig of `s`: shifted from the anchor if every angle is near it, else exact (and `s`
+    /// becomes the anchor).
+    #[inline]
+    fn trig_of(&mut self, s: &FullState) -> FullTrig {
+        let (a, ta) = &self.anchor;
+        let near = [
+            full::idx::THETA_L,
+            full::idx::PHI_L,
+            full::idx::ROLL,
+            full::idx::PITCH,
+            full::idx::YAW,
+        ]
+        .iter()
+        .all(|&i| (s.q[i] - a.q[i]).abs() <= full::SHIFT_MAX_RAD);
+        if near {
+            ta.shifted(a, s)
+        } else {
+            let t = FullTrig::of(s);
+            self.anchor = (*s, t);
+            t
         }
     }
 
@@ -320,13 +371,20 @@ impl HybridModel {
     /// the initial rotor wrench before the first step).
     pub fn refresh_outputs(&mut self, u: &BodyInput) -> Result<(), ModelError> {
         let u = self.restrict(u);
-        self.out = self.outputs_for(&self.body, &self.trig, self.contacts, &u)?;
+        let (out, eval) = self.outputs_for(&self.body, &self.trig, self.contacts, &u)?;
+        self.out = out;
+        self.last_eval = eval.map(|e| (u, e));
         Ok(())
     }
 
     /// Advances one step of `dt_s` from time `t0_s` with input `u` held over the step. On
     /// a [`ModelError`] the state is left unchanged.
     pub fn step(&mut self, u: &BodyInput, dt_s: f64, t0_s: f64) -> Result<(), ModelError> {
+        if let (Body::Full(s), ModelKind::Full) = (self.body, self.kind) {
+            if let Some(r) = self.step_taut_full(&s, u, dt_s) {
+                return r;
+            }
+        }
         let p = self.p;
         let u = self.restrict(u);
         let t1 = t0_s + dt_s;
@@ -339,7 +397,10 @@ impl HybridModel {
         let mut k1_full = FullState::default();
         let tension_now = match &body {
             Body::Full(s) => {
-                let e = full::evaluate_with_trig(&p, s, &self.trig, &u)?;
+                let e = match &self.last_eval {
+                    Some((u_last, e)) if same_input(u_last, &u) => *e,
+                    _ => full::evaluate_with_trig(&p, s, &self.trig, &u)?,
+                };
                 k1_full = e.derivative;
                 Some(e.tension_n)
             }
@@ -365,7 +426,12 @@ impl HybridModel {
         // 2. Integrate (RK4, input held).
         body = match body {
             Body::Full(s) => Body::Full(full::rk4_step_shared_trig(
-                &p, &s, &self.trig, &k1_full, dt_s, &u,
+                &p,
+                &s,
+                &k1_full,
+                (&self.anchor.0, &self.anchor.1),
+                dt_s,
+                &u,
             )?),
             Body::Longitudinal(s) => Body::Longitudinal(rk4_step(&s, dt_s, |x| {
                 Ok::<_, ModelError>(longitudinal::derivative(&p, x, &u))
@@ -430,51 +496,112 @@ impl HybridModel {
         }
 
         // 5. Outputs at the end of the step, then commit.
-        let out = self.outputs_for(&body, &caches.0, contacts, &u)?;
+        let (out, eval) = self.outputs_for(&body, &caches.0, contacts, &u)?;
         self.body = body;
         self.contacts = contacts;
         self.events = ev;
         self.out = out;
         (self.trig, self.free) = caches;
+        self.last_eval = eval.map(|e| (u, e));
         Ok(())
     }
 
-    /// Accelerations and tension of `body` (`trig` = its cached trig when `Full`).
+    /// The common step, taut 8-DOF staying taut and in the air: the same computation as
+    /// [`HybridModel::step`]'s general path for that case, without its bookkeeping. Returns
+    /// `None`, having committed nothing, when the step needs the general path (the cable
+    /// goes slack or a body reaches the ground).
+    #[inline]
+    fn step_taut_full(
+        &mut self,
+        s: &FullState,
+        u: &BodyInput,
+        dt_s: f64,
+    ) -> Option<Result<(), ModelError>> {
+        let p = self.p;
+        // 1. Tension at the step start with this step's input; the same evaluation is k1.
+        let e = match &self.last_eval {
+            Some((u_last, e)) if same_input(u_last, u) => *e,
+            _ => match full::evaluate_with_trig(&p, s, &self.trig, u) {
+                Ok(e) => e,
+                Err(err) => return Some(Err(err)),
+            },
+        };
+        if e.tension_n < 0.0 {
+            return None;
+        }
+        // 2. RK4.
+        let anchor = (&self.anchor.0, &self.anchor.1);
+        let s1 = match full::rk4_step_shared_trig(&p, s, &e.derivative, anchor, dt_s, u) {
+            Ok(s1) => s1,
+            Err(err) => return Some(Err(err)),
+        };
+        if !s1.is_finite() {
+            return Some(Err(ModelError::NonFinite));
+        }
+        // 3. Still in the air?
+        let trig = self.trig_of(&s1);
+        let free = FreeState::from_full_trig(&p, &s1, &trig);
+        if free.payload_position_m[2] < 0.0 || free.vehicle_position_m[2] < 0.0 {
+            return None;
+        }
+        // 5. Outputs at the end of the step, then commit.
+        let e1 = match full::evaluate_with_trig(&p, &s1, &trig, u) {
+            Ok(e1) => e1,
+            Err(err) => return Some(Err(err)),
+        };
+        let a = &e1.derivative.qd;
+        self.out = HybridOutputs {
+            vehicle_acceleration_m_s2: [a[0], a[1], a[2]],
+            payload_acceleration_m_s2: e1.payload_acceleration_m_s2,
+            tension_n: e1.tension_n.max(0.0),
+        };
+        self.body = Body::Full(s1);
+        self.trig = trig;
+        self.free = free;
+        self.last_eval = Some((*u, e1));
+        Some(Ok(()))
+    }
+
+    /// Accelerations and tension of `body` (`trig` = its cached trig when `Full`), and for
+    /// the 8-DOF model the whole evaluation.
     fn outputs_for(
         &self,
         body: &Body,
         trig: &FullTrig,
         contacts: Contacts,
         u: &BodyInput,
-    ) -> Result<HybridOutputs, ModelError> {
+    ) -> Result<(HybridOutputs, Option<FullEval>), ModelError> {
         let p = &self.p;
         Ok(match body {
             Body::Full(s) => {
                 let e = full::evaluate_with_trig(p, s, trig, u)?;
                 let a = &e.derivative.qd;
-                HybridOutputs {
+                let out = HybridOutputs {
                     vehicle_acceleration_m_s2: [a[0], a[1], a[2]],
                     payload_acceleration_m_s2: e.payload_acceleration_m_s2,
                     tension_n: e.tension_n.max(0.0),
-                }
+                };
+                (out, Some(e))
             }
             Body::Longitudinal(s) => {
                 let e = longitudinal::evaluate(p, s, u);
                 let a = &e.derivative.qd;
                 let al = e.payload_acceleration_m_s2;
-                HybridOutputs {
+                let out = HybridOutputs {
                     vehicle_acceleration_m_s2: [a[lidx::X], 0.0, a[lidx::Z]],
                     payload_acceleration_m_s2: [al[0], 0.0, al[1]],
                     tension_n: e.tension_n.max(0.0),
-                }
+                };
+                (out, None)
             }
             Body::Slack(f) => {
                 let d = free::derivative(p, f, u, contacts)?;
-                HybridOutputs {
+                let out = HybridOutputs {
                     vehicle_acceleration_m_s2: d.vehicle_velocity_m_s,
                     payload_acceleration_m_s2: d.payload_velocity_m_s,
                     tension_n: 0.0,
-                }
+                };
+                (out, None)
             }
         })
     }
