@@ -4,16 +4,15 @@
 The kick is an impulsive change of the payload's swing rates, Δθ̇_l and Δφ̇_l (rad/s, the
 paper's eq. 1–2 angles; the same disturbance as a scenario's `[[disturbance.swing_kicks]]`).
 
-Wire protocol (PROPOSED, see PERTURB_COMMAND below; a one-line change if the simulator
-picks another id):
+Wire protocol (specified in sim_bridge/src/link/mod.rs, "Commands"):
 
     COMMAND_LONG  target_system 1, target_component 51 (the simulator, sim_bridge)
                   command = MAV_CMD_USER_1 (31010)
                   param1 = Δθ̇_l, rad/s (lateral swing rate)
                   param2 = Δφ̇_l, rad/s (longitudinal swing rate)
                   param3..7 = 0 (reserved)
-    -> COMMAND_ACK from 1/51: ACCEPTED, or DENIED (payload not hanging), FAILED (non-finite
-       or out-of-range value).
+    -> COMMAND_ACK for 31010 from system 1 (relayed by the autopilot, so component 1):
+       ACCEPTED, or DENIED (payload not hanging), FAILED (non-finite or |value| > 10 rad/s).
 
 It is sent to the autopilot's ground-station link (the default --connect), which routes a
 message addressed to another component of system 1 to the link where that component lives
@@ -38,7 +37,7 @@ import time
 import slung_mav as sm
 from slung_mav import mavlink
 
-#: The command the simulator accepts for a payload kick (proposal: MAV_CMD_USER_1).
+#: The command the simulator accepts for a payload kick (MAV_CMD_USER_1).
 PERTURB_COMMAND = 31010
 #: The simulator's MAVLink component id (sim_bridge's SIM_COMPONENT_ID).
 SIM_COMPONENT = 51

@@ -35,10 +35,13 @@
 //! cleanly, logging the counters (also every few seconds at `debug`). `RUST_LOG` selects the
 //! log level (default `info`).
 
+use autopilot::gcs::forward::{self, PendingForwards};
 use autopilot::gcs::messages::GcsOutbound;
 use autopilot::gcs::{persist, GcsConfig};
 use autopilot::link::gcs_socket::{GcsLink, GcsLinkConfig, UdpEndpoint};
-use autopilot::link::hil::{ActuatorEncoder, ActuatorFrame};
+use autopilot::link::hil::{
+    ActuatorEncoder, ActuatorFrame, AUTOPILOT_SYSTEM_ID, SIM_COMPONENT_ID, SIM_SYSTEM_ID,
+};
 use autopilot::link::hil_socket::HilSocket;
 use autopilot::link::hil_sync::{FrameAction, FrameSync};
 use autopilot::navigator::GeoOrigin;
@@ -543,6 +546,8 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
     let period_us = (vehicle_period_s(&vehicle) * 1e6).round().max(1.0) as u64;
     let mut sync = FrameSync::new(period_us);
     let mut encoder = ActuatorEncoder::default();
+    // Ground-station commands forwarded to the simulator (1/51), waiting for its ACK.
+    let mut forwards = PendingForwards::new();
     let mut reply: Vec<u8> = Vec::with_capacity(128);
     let mut last_answer = ActuatorFrame::default();
     let mut armed = false;
@@ -573,6 +578,15 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
             None => now.duration_since(started).as_secs_f64(),
         };
         while let Some(f) = link.try_recv() {
+            // A command for the simulator component goes out on the HIL link (gcs::forward).
+            if let Some(cmd) = forward::sim_command(&f, AUTOPILOT_SYSTEM_ID) {
+                forwards.record(gcs_now, f.from, cmd.command);
+                let bytes = encoder
+                    .encode_command(cmd, (SIM_SYSTEM_ID, SIM_COMPONENT_ID))
+                    .to_vec();
+                socket.send(&bytes).await;
+                continue;
+            }
             let out = vehicle.on_gcs_message(gcs_now, &f);
             send_gcs(&mut link, out);
         }
@@ -655,6 +669,16 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
             if last_answer.armed != armed {
                 armed = last_answer.armed;
                 info!("{}", if armed { "armed" } else { "disarmed" });
+            }
+        }
+        // The simulator's answers to forwarded commands go back to the peer that asked.
+        while let Some(ack) = socket.take_command_ack() {
+            match forwards.resolve(gcs_now, &ack) {
+                Some((dest, msg)) => link.send(dest, &msg),
+                None => debug!(
+                    "COMMAND_ACK {} from the simulator: nobody waiting",
+                    ack.command
+                ),
             }
         }
         let wall = Instant::now();

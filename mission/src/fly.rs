@@ -89,11 +89,7 @@ impl FlyTarget {
                 scenario,
                 plan_path,
                 ..
-            } if scenario
-                .plan
-                .as_ref()
-                .is_some_and(|p| p.path == *plan_path) =>
-            {
+            } if scenario.plan.as_ref().is_some_and(|p| p.path == *plan_path) => {
                 scenario.meta.name.clone()
             }
             FlyTarget::Plan { plan_path, .. } => plan_path

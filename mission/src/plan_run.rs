@@ -355,7 +355,10 @@ pub fn run_plan(scn: &Scenario, opt: &RunOptions) -> Result<PlanRun, RunError> {
         // The ground station: arm and start, then watch for the landing.
         if !armed_sent && t >= ARM_AT_S {
             armed_sent = true;
-            let arm = shell.command(mav_cmd::COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+            let arm = shell.command(
+                mav_cmd::COMPONENT_ARM_DISARM,
+                [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            );
             if arm != Some(mav_result::ACCEPTED) {
                 return Err(RunError::Plan {
                     origin,
@@ -369,7 +372,10 @@ pub fn run_plan(scn: &Scenario, opt: &RunOptions) -> Result<PlanRun, RunError> {
             if start != Some(mav_result::ACCEPTED) {
                 return Err(RunError::Plan {
                     origin,
-                    reason: format!("MISSION_START refused (result {start:?}; {:?})", shell.texts),
+                    reason: format!(
+                        "MISSION_START refused (result {start:?}; {:?})",
+                        shell.texts
+                    ),
                 });
             }
         }
@@ -405,7 +411,10 @@ pub fn run_plan(scn: &Scenario, opt: &RunOptions) -> Result<PlanRun, RunError> {
         r.position_m[2] - l * r.swing_rad[0].cos() * r.swing_rad[1].cos()
             > crate::fly::PAYLOAD_LIFTED_M
     };
-    if let (Some(a), Some(b)) = (trace.iter().position(lifted), trace.iter().rposition(lifted)) {
+    if let (Some(a), Some(b)) = (
+        trace.iter().position(lifted),
+        trace.iter().rposition(lifted),
+    ) {
         let end = trace.get(b + 1).map_or(trace[b].time_s, |r| r.time_s);
         if end > trace[a].time_s {
             windows.push(Window {

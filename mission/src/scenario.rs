@@ -474,7 +474,10 @@ fn load_plan(rel: &str, origin: &str, base_dir: &Path) -> Result<ScenarioPlan, S
     let plan = Plan::read_file(&path).map_err(plan_err)?;
     plan.validate().map_err(plan_err)?;
     if plan.items.is_empty() {
-        return Err(invalid(format!("plan file {} has no mission items", path.display())));
+        return Err(invalid(format!(
+            "plan file {} has no mission items",
+            path.display()
+        )));
     }
     Ok(ScenarioPlan { path, plan })
 }

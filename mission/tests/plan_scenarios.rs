@@ -72,14 +72,24 @@ fn shipped_plan_scenarios_carry_plan_payload_and_disturbances() {
     let d = &s.plant.config.disturbance;
     assert_eq!(d.swing_kicks.len(), 1);
     assert_eq!(d.swing_kicks[0].time_s, 40.0);
-    assert!(d.wind.vehicle_drag_n_s2_m2 > 0.0, "wind without drag does nothing");
+    assert!(
+        d.wind.vehicle_drag_n_s2_m2 > 0.0,
+        "wind without drag does nothing"
+    );
     let mean = d.wind.mean_velocity_m_s;
-    assert!((mean[0].hypot(mean[1]) - 1.5).abs() < 0.05, "light wind {mean:?}");
+    assert!(
+        (mean[0].hypot(mean[1]) - 1.5).abs() < 0.05,
+        "light wind {mean:?}"
+    );
     assert_eq!(s.meta.controller, Controller::Adrc);
 
     let s = Scenario::find_and_load("delivery").unwrap();
     let p = s.plan.as_ref().expect("delivery has a plan");
-    assert!(p.path.ends_with("plans/delivery_lower.plan"), "{:?}", p.path);
+    assert!(
+        p.path.ends_with("plans/delivery_lower.plan"),
+        "{:?}",
+        p.path
+    );
     // The hover-and-lower: a waypoint below the cruise altitude with a hold time.
     assert!(
         p.plan
@@ -92,7 +102,11 @@ fn shipped_plan_scenarios_carry_plan_payload_and_disturbances() {
     assert_eq!(w.gust_model, GustModel::Random);
     assert!(w.gust_amplitude_m_s[0] > 0.0 && w.payload_drag_n_s2_m2 > 0.0);
     let pay = s.plant.config.physical.payload_mass_kg;
-    assert!(s.params.contains(&("PAY_MASS".to_string(), pay)), "{:?}", s.params);
+    assert!(
+        s.params.contains(&("PAY_MASS".to_string(), pay)),
+        "{:?}",
+        s.params
+    );
 }
 
 #[test]
@@ -116,7 +130,11 @@ fn a_plan_path_is_relative_to_the_scenario_file() {
 #[test]
 fn broken_plan_scenarios_name_the_file_and_the_field() {
     let d = scratch("broken");
-    std::fs::write(d.join("plans/bad.plan"), "{\"fileType\": \"Plan\", \"mission\": 3}").unwrap();
+    std::fs::write(
+        d.join("plans/bad.plan"),
+        "{\"fileType\": \"Plan\", \"mission\": 3}",
+    )
+    .unwrap();
     // (replace this, with that, the error must mention each of these)
     let cases: &[(&str, &str, &[&str])] = &[
         // missing plan file
@@ -129,7 +147,11 @@ fn broken_plan_scenarios_name_the_file_and_the_field() {
         (
             "../plans/square_survey.plan",
             "plans/square_survey.plan",
-            &["mission.plan", "scenarios/plans/square_survey.plan", "not found"],
+            &[
+                "mission.plan",
+                "scenarios/plans/square_survey.plan",
+                "not found",
+            ],
         ),
         // a plan the reader refuses: its own field, and the plan file
         (
@@ -140,7 +162,11 @@ fn broken_plan_scenarios_name_the_file_and_the_field() {
         // empty path
         ("\"../plans/square_survey.plan\"", "\"\"", &["mission.plan"]),
         // a plan with an airborne start
-        ("on_ground = true", "on_ground = false", &["initial.on_ground"]),
+        (
+            "on_ground = true",
+            "on_ground = false",
+            &["initial.on_ground"],
+        ),
         // a plan and a [setpoint]
         (
             "[params]",
@@ -196,12 +222,19 @@ fn survey_flies_in_process_with_both_controllers() {
         assert!(r.output.stopped_at_s.is_none());
         let tr = &r.output.trace;
         let end = tr.last().unwrap();
-        assert!((60.0..200.0).contains(&end.time_s), "{c:?}: {} s", end.time_s);
+        assert!(
+            (60.0..200.0).contains(&end.time_s),
+            "{c:?}: {} s",
+            end.time_s
+        );
         assert!(end.position_m[2] < 0.1 && end.position_m[0].hypot(end.position_m[1]) < 1.0);
         // The square's far corner is reached: x ≈ 20 m, y ≈ -20 m (paper y is west).
         let xmax = tr.iter().map(|r| r.position_m[0]).fold(f64::MIN, f64::max);
         let ymin = tr.iter().map(|r| r.position_m[1]).fold(f64::MAX, f64::min);
-        assert!((xmax - 20.0).abs() < 0.5 && (ymin + 20.0).abs() < 0.5, "{xmax} {ymin}");
+        assert!(
+            (xmax - 20.0).abs() < 0.5 && (ymin + 20.0).abs() < 0.5,
+            "{xmax} {ymin}"
+        );
         let w = r
             .output
             .metrics
@@ -223,7 +256,10 @@ fn survey_flies_in_process_with_both_controllers() {
                 .fold(0.0, f64::max)
         };
         let (before, after) = (peak(34.0, 40.0), peak(40.0, 44.0));
-        assert!(after > before + 2.0, "{c:?}: swing {before}° before the kick, {after}° after");
+        assert!(
+            after > before + 2.0,
+            "{c:?}: swing {before}° before the kick, {after}° after"
+        );
         assert!(after < 25.0, "{c:?}: {after}°");
         // Rotor thrusts within [0, f_max] and finite in flight.
         let fmax = scn.plant.config.rotor.thrust_max_n;
@@ -347,7 +383,10 @@ fn survey_flies_with_both_controllers_over_mavlink() {
         assert!((60.0..400.0).contains(&t_end), "{c}: flight {t_end} s");
         let w = window(&m, "airborne");
         let (t0, t1) = (w["start_s"].as_f64().unwrap(), w["end_s"].as_f64().unwrap());
-        assert!(t0 < 40.0 && t1 > 60.0, "{c}: airborne {t0}..{t1} s, kick at 40 s");
+        assert!(
+            t0 < 40.0 && t1 > 60.0,
+            "{c}: airborne {t0}..{t1} s, kick at 40 s"
+        );
         // Bounded: a 0.7 m cable kicked by ~0.7 rad/s swings ~10°, the lift-off and
         // touchdown of the slack cable add transients; the vehicle tilts moderately and
         // holds 15 m.
@@ -372,7 +411,10 @@ fn survey_flies_with_both_controllers_over_mavlink() {
     }
     let html = std::fs::read_to_string(out.join("report.html")).expect("comparison report");
     for id in mission::report::plots::expected_ids(2) {
-        assert!(html.contains(&format!("<svg id=\"plot-{id}\"")), "plot {id}");
+        assert!(
+            html.contains(&format!("<svg id=\"plot-{id}\"")),
+            "plot {id}"
+        );
     }
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -30,8 +30,12 @@
 //! thread of its own, which sets a flag the loop checks between exchanges.
 
 use clap::{Parser, ValueEnum};
+use sim_bridge::command as sim_command;
 use sim_bridge::link::affinity::{self, CpuChoice};
-use sim_bridge::link::hil::{AutopilotMessage, ImuData, SensorEncoder, SensorFrame, StateData};
+use sim_bridge::link::hil::{
+    AutopilotMessage, ImuData, SensorEncoder, SensorFrame, StateData, AUTOPILOT_COMPONENT_ID,
+    AUTOPILOT_SYSTEM_ID,
+};
 use sim_bridge::link::socket::SimSocket;
 use sim_bridge::lockstep::{Action, LinkState, Lockstep, LockstepConfig, Pacing, ReplyOutcome};
 use sim_bridge::params::PlantConfig;
@@ -373,6 +377,8 @@ fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Resu
         None => None,
     };
     let mut encoder = SensorEncoder::default();
+    // COMMAND_ACKs to send after a receive (forwarded ground-station commands).
+    let mut acks: Vec<sim_bridge::link::hil::CommandAck> = Vec::with_capacity(4);
     let mut datagram: Vec<u8> = Vec::with_capacity(512);
     let mut command = [0.0f64; 4];
     let mut autopilot_armed = false;
@@ -453,9 +459,27 @@ fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Resu
                         }
                     }
                     AutopilotMessage::Heartbeat { .. } => heard = true,
+                    AutopilotMessage::Command(c) => {
+                        heard = true;
+                        // Applied now, before the next physics step (sim_bridge::command).
+                        let from = (AUTOPILOT_SYSTEM_ID, AUTOPILOT_COMPONENT_ID);
+                        if let Some(ack) = sim_command::reply(&mut plant, &c, from) {
+                            info!(
+                                "command {} {:?} at t = {:.3} s: result {}",
+                                c.command,
+                                &c.params[..2],
+                                plant.time_s(),
+                                ack.result
+                            );
+                            acks.push(ack);
+                        }
+                    }
                 });
                 if heard {
                     lockstep.on_autopilot_heard(now_us(origin));
+                }
+                for ack in acks.drain(..) {
+                    socket.send(encoder.encode_command_ack(&ack));
                 }
             }
         }

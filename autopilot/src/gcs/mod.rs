@@ -11,7 +11,7 @@
 //! telemetry builders, the slung-load channel names), [`streams`] (rates on the sim
 //! clock), [`params_service`] (the parameter protocol), [`persist`] (atomic parameter
 //! file, QGC `.params`), [`battery`] (simulated battery), [`router`] ([`GcsServices`], the
-//! one place messages are routed).
+//! one place messages are routed), [`forward`] (commands for the simulator component).
 //!
 //! Wiring in `main.rs` (sketch):
 //! ```text
@@ -29,6 +29,7 @@
 //! ```
 
 pub mod battery;
+pub mod forward;
 pub mod identity;
 pub mod messages;
 pub mod params_service;

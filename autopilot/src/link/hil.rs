@@ -5,19 +5,27 @@
 //! Outputs: typed [`SensorFrame`]s in the paper's frames (converted by [`crate::frames`]
 //! only), and, the other way, [`ActuatorFrame`] / heartbeat → MAVLink 2 bytes
 //! (HIL_ACTUATOR_CONTROLS, HEARTBEAT).
+//! Ground-station commands for the simulator (addressed to 1/51, routed by
+//! [`crate::gcs::forward`]) go out as COMMAND_LONG / COMMAND_INT
+//! ([`ActuatorEncoder::encode_command`]); the simulator's COMMAND_ACK (from 1/51) comes back
+//! in any datagram and is kept by the decoder until [`SensorDecoder::take_command_ack`].
+//! Those three are framed by hand (common.xml layout, CRC_EXTRA of the generated types):
+//! rust-mavlink's typed `MavCmd` cannot carry a command id it does not know.
 //!
 //! [`SensorDecoder`] assembles a frame: ODOMETRY and DEBUG_VECT are kept with their
 //! `time_usec`; HIL_SENSOR closes the frame and picks up the ones with the same `time_usec`.
 //! Units SI; `time_usec` µs of simulation time. Nothing here panics on any input: malformed
 //! bytes, truncation, wrong CRC, unexpected ids, non-finite values give [`HilDecodeError`].
 
+use crate::commander::command::{Command, CommandCoords};
 use crate::frames::{
     paper_body_from_frd, paper_euler_from_ned_quaternion, paper_from_ned, quaternion_rotation,
 };
 use crate::types::{SwingMeasurement, VehicleState};
 use mavlink::dialects::common::{
     HilActuatorControlsFlags, MavAutopilot, MavFrame, MavMessage, MavModeFlag, MavState, MavType,
-    DEBUG_VECT_DATA, HEARTBEAT_DATA, HIL_ACTUATOR_CONTROLS_DATA, HIL_SENSOR_DATA, ODOMETRY_DATA,
+    COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA, DEBUG_VECT_DATA, HEARTBEAT_DATA,
+    HIL_ACTUATOR_CONTROLS_DATA, HIL_SENSOR_DATA, ODOMETRY_DATA,
 };
 use mavlink::{MavHeader, MavlinkVersion, MessageData};
 
@@ -111,6 +119,39 @@ pub enum HilDecodeError {
     /// A zero or non-finite attitude quaternion.
     #[error("invalid attitude quaternion")]
     BadQuaternion,
+    /// A message from a system/component that is not the simulator (COMMAND_ACK).
+    #[error("message id {msg_id} from {system}/{component}, not the simulator")]
+    WrongSender {
+        msg_id: u32,
+        system: u8,
+        component: u8,
+    },
+    /// A payload longer than the message's layout.
+    #[error("payload of message id {msg_id} too long ({len} bytes)")]
+    PayloadTooLong { msg_id: u32, len: usize },
+}
+
+/// MAVLink message id of COMMAND_INT.
+pub const COMMAND_INT_ID: u32 = 75;
+/// MAVLink message id of COMMAND_LONG.
+pub const COMMAND_LONG_ID: u32 = 76;
+/// MAVLink message id of COMMAND_ACK.
+pub const COMMAND_ACK_ID: u32 = 77;
+/// COMMAND_ACKs kept between two [`SensorDecoder::take_command_ack`] calls (more are
+/// dropped, oldest kept: a ground station retries a command it got no answer for).
+pub const PENDING_ACKS: usize = 4;
+
+/// The simulator's answer to a forwarded command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SimCommandAck {
+    /// `MAV_CMD` id acknowledged.
+    pub command: u16,
+    /// `MAV_RESULT`.
+    pub result: u8,
+    /// Addressee system (us, 1).
+    pub target_system: u8,
+    /// Addressee component (us, 1).
+    pub target_component: u8,
 }
 
 const HEADER_LEN: usize = 10;
@@ -122,6 +163,8 @@ const IFLAG_SIGNED: u8 = 0x01;
 #[derive(Debug, Clone, Copy)]
 struct RawFrame<'a> {
     seq: u8,
+    system: u8,
+    component: u8,
     msg_id: u32,
     payload: &'a [u8],
     crc_span: &'a [u8],
@@ -162,6 +205,8 @@ fn split_frame(buf: &[u8]) -> Result<(RawFrame<'_>, &[u8]), HilDecodeError> {
     Ok((
         RawFrame {
             seq: buf[4],
+            system: buf[5],
+            component: buf[6],
             msg_id: u32::from_le_bytes([buf[7], buf[8], buf[9], 0]),
             payload: &buf[HEADER_LEN..payload_end],
             crc_span: &buf[1..payload_end],
@@ -179,6 +224,36 @@ fn parse_as<D: MessageData>(frame: &RawFrame<'_>) -> Result<D, HilDecodeError> {
     }
     D::deser(MavlinkVersion::V2, frame.payload).map_err(|_| HilDecodeError::BadPayload {
         msg_id: frame.msg_id,
+    })
+}
+
+/// COMMAND_ACK (#77: command u16, result, progress, result_param2 i32, target_system,
+/// target_component; trailing zeros truncated) from the simulator → [`SimCommandAck`].
+fn parse_command_ack(frame: &RawFrame<'_>) -> Result<SimCommandAck, HilDecodeError> {
+    let id = frame.msg_id;
+    if mavlink::calculate_crc(frame.crc_span, COMMAND_ACK_DATA::EXTRA_CRC) != frame.crc {
+        return Err(HilDecodeError::BadCrc { msg_id: id });
+    }
+    if (frame.system, frame.component) != (SIM_SYSTEM_ID, SIM_COMPONENT_ID) {
+        return Err(HilDecodeError::WrongSender {
+            msg_id: id,
+            system: frame.system,
+            component: frame.component,
+        });
+    }
+    let mut p = [0u8; 10];
+    if frame.payload.len() > p.len() {
+        return Err(HilDecodeError::PayloadTooLong {
+            msg_id: id,
+            len: frame.payload.len(),
+        });
+    }
+    p[..frame.payload.len()].copy_from_slice(frame.payload);
+    Ok(SimCommandAck {
+        command: u16::from_le_bytes([p[0], p[1]]),
+        result: p[2],
+        target_system: p[8],
+        target_component: p[9],
     })
 }
 
@@ -247,12 +322,26 @@ fn state_from_odometry(m: &ODOMETRY_DATA) -> Result<VehicleState, HilDecodeError
 pub struct SensorDecoder {
     pending_state: Option<(u64, VehicleState)>,
     pending_swing: Option<(u64, SwingMeasurement)>,
+    acks: [Option<SimCommandAck>; PENDING_ACKS],
 }
 
 impl SensorDecoder {
     /// A decoder with nothing pending.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// The oldest COMMAND_ACK from the simulator not taken yet (see [`PENDING_ACKS`]).
+    pub fn take_command_ack(&mut self) -> Option<SimCommandAck> {
+        let first = self.acks[0].take();
+        self.acks.rotate_left(1);
+        first
+    }
+
+    fn keep_ack(&mut self, ack: SimCommandAck) {
+        if let Some(slot) = self.acks.iter_mut().find(|a| a.is_none()) {
+            *slot = Some(ack);
+        }
     }
 
     /// Decode one datagram. `Ok(Some(frame))` when it completes a frame (HIL_SENSOR), in
@@ -289,6 +378,10 @@ impl SensorDecoder {
                             phi_l_rad: f64::from(m.y),
                         },
                     ));
+                }
+                COMMAND_ACK_ID => {
+                    let ack = parse_command_ack(&frame)?;
+                    self.keep_ack(ack);
                 }
                 HIL_SENSOR_DATA::ID => {
                     let m: HIL_SENSOR_DATA = parse_as(&frame)?;
@@ -404,6 +497,46 @@ impl ActuatorEncoder {
         ))
     }
 
+    /// `cmd` (a ground station's command addressed to the simulator) as COMMAND_LONG, or as
+    /// COMMAND_INT when it came as one, from 1/1 to `target` (system, component).
+    /// Non-finite params are sent as they are: the simulator answers MAV_RESULT_FAILED.
+    pub fn encode_command(&mut self, cmd: &Command, target: (u8, u8)) -> &[u8] {
+        let header = MavHeader {
+            system_id: u32::from(AUTOPILOT_SYSTEM_ID),
+            component_id: AUTOPILOT_COMPONENT_ID,
+            sequence: self.seq,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        self.buf.clear();
+        let mut p = [0u8; 35];
+        for (i, v) in cmd.params.iter().enumerate() {
+            p[4 * i..4 * i + 4].copy_from_slice(&v.to_le_bytes());
+        }
+        let (id, extra, len) = match cmd.coords {
+            CommandCoords::Float { param5, param6 } => {
+                // COMMAND_LONG: param1..7 f32, command, target_system, target_component,
+                // confirmation (33 bytes).
+                p[16..20].copy_from_slice(&param5.to_le_bytes());
+                p[20..24].copy_from_slice(&param6.to_le_bytes());
+                (COMMAND_LONG_ID, COMMAND_LONG_DATA::EXTRA_CRC, 33)
+            }
+            CommandCoords::Int { x, y, frame } => {
+                // COMMAND_INT: param1..4, x, y, z, command, targets, frame, current,
+                // autocontinue (35 bytes).
+                p[16..20].copy_from_slice(&x.to_le_bytes());
+                p[20..24].copy_from_slice(&y.to_le_bytes());
+                p[32] = frame;
+                (COMMAND_INT_ID, COMMAND_INT_DATA::EXTRA_CRC, 35)
+            }
+        };
+        p[24..28].copy_from_slice(&cmd.param7.to_le_bytes());
+        p[28..30].copy_from_slice(&cmd.command.to_le_bytes());
+        p[30] = target.0;
+        p[31] = target.1;
+        write_raw_v2(&mut self.buf, header, id, extra, &p[..len]);
+        &self.buf
+    }
+
     /// HEARTBEAT announcing the autopilot to the simulator (quadrotor, PX4 identity).
     pub fn encode_heartbeat(&mut self, armed: bool) -> &[u8] {
         let mut base_mode =
@@ -423,5 +556,128 @@ impl ActuatorEncoder {
             },
             mavlink_version: 3,
         }))
+    }
+}
+
+/// Append one unsigned MAVLink 2 frame (payload with trailing zeros truncated, as MAVLink 2
+/// senders do; at least one byte stays).
+fn write_raw_v2(buf: &mut Vec<u8>, header: MavHeader, msg_id: u32, extra_crc: u8, payload: &[u8]) {
+    let len = payload
+        .iter()
+        .rposition(|&b| b != 0)
+        .map_or(1, |i| i + 1)
+        .min(payload.len());
+    let start = buf.len();
+    let id = msg_id.to_le_bytes();
+    buf.extend_from_slice(&[
+        mavlink::MAV_STX_V2,
+        len as u8,
+        0,
+        0,
+        header.sequence,
+        header.system_id as u8,
+        header.component_id,
+        id[0],
+        id[1],
+        id[2],
+    ]);
+    buf.extend_from_slice(&payload[..len]);
+    let crc = mavlink::calculate_crc(&buf[start + 1..], extra_crc);
+    buf.extend_from_slice(&crc.to_le_bytes());
+}
+
+#[cfg(test)]
+mod command_tests {
+    use super::*;
+    use mavlink::dialects::common::MavCmd;
+
+    fn ack_from(system: u8, component: u8, command: u16, result: u8) -> Vec<u8> {
+        let c = command.to_le_bytes();
+        let mut buf = Vec::new();
+        let header = MavHeader {
+            system_id: u32::from(system),
+            component_id: component,
+            sequence: 0,
+        };
+        let payload = [c[0], c[1], result, 0, 0, 0, 0, 0, 1, 1];
+        write_raw_v2(
+            &mut buf,
+            header,
+            COMMAND_ACK_ID,
+            COMMAND_ACK_DATA::EXTRA_CRC,
+            &payload,
+        );
+        buf
+    }
+
+    #[test]
+    fn a_forwarded_command_long_parses_as_rust_mavlinks_command_long() {
+        let mut cmd = Command::long(31010, [0.25, -0.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        cmd.source_system = 255;
+        let mut enc = ActuatorEncoder::new(9);
+        let bytes = enc.encode_command(&cmd, (1, 51)).to_vec();
+        let (frame, rest) = split_frame(&bytes).unwrap();
+        assert!(rest.is_empty());
+        assert_eq!((frame.system, frame.component, frame.seq), (1, 1, 9));
+        assert_eq!(frame.msg_id, COMMAND_LONG_ID);
+        let m: COMMAND_LONG_DATA = parse_as(&frame).unwrap();
+        assert_eq!(m.command, MavCmd::MAV_CMD_USER_1);
+        assert_eq!((m.param1, m.param2, m.param7), (0.25, -0.5, 0.0));
+        assert_eq!((m.target_system, m.target_component), (1, 51));
+    }
+
+    #[test]
+    fn a_forwarded_command_int_keeps_its_int_coordinates_and_frame() {
+        let cmd = Command::int(31010, 6, [0.1, 0.2, 0.0, 0.0], 123, -456, 7.5);
+        let mut enc = ActuatorEncoder::new(0);
+        let bytes = enc.encode_command(&cmd, (1, 51)).to_vec();
+        let (frame, _) = split_frame(&bytes).unwrap();
+        let m: COMMAND_INT_DATA = parse_as(&frame).unwrap();
+        assert_eq!((m.x, m.y, m.z, m.param1), (123, -456, 7.5, 0.1));
+        assert_eq!(m.frame as u8, 6);
+        assert_eq!(m.command, MavCmd::MAV_CMD_USER_1);
+    }
+
+    #[test]
+    fn the_simulators_ack_is_kept_until_taken_even_beside_a_sensor_frame() {
+        let mut d = SensorDecoder::new();
+        // An ACK alone completes no frame.
+        assert_eq!(d.decode(&ack_from(1, 51, 31010, 0)), Ok(None));
+        assert_eq!(
+            d.take_command_ack(),
+            Some(SimCommandAck {
+                command: 31010,
+                result: 0,
+                target_system: 1,
+                target_component: 1
+            })
+        );
+        assert_eq!(d.take_command_ack(), None);
+        // More than PENDING_ACKS: the oldest are kept, in order.
+        for r in 0..6u8 {
+            assert_eq!(d.decode(&ack_from(1, 51, 400, r)), Ok(None));
+        }
+        for r in 0..PENDING_ACKS as u8 {
+            assert_eq!(d.take_command_ack().map(|a| a.result), Some(r));
+        }
+        assert_eq!(d.take_command_ack(), None);
+    }
+
+    #[test]
+    fn acks_from_others_or_damaged_are_typed_errors() {
+        let mut d = SensorDecoder::new();
+        assert!(matches!(
+            d.decode(&ack_from(1, 1, 31010, 0)),
+            Err(HilDecodeError::WrongSender { component: 1, .. })
+        ));
+        let mut bad = ack_from(1, 51, 31010, 0);
+        let n = bad.len();
+        bad[n - 2] ^= 0x55;
+        assert!(matches!(d.decode(&bad), Err(HilDecodeError::BadCrc { .. })));
+        let good = ack_from(1, 51, 31010, 0);
+        for cut in 1..good.len() {
+            assert!(d.decode(&good[..cut]).is_err());
+        }
+        assert_eq!(d.take_command_ack(), None);
     }
 }

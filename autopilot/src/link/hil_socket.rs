@@ -23,7 +23,7 @@
 //! CPU once they come in lockstep, unpinning it if they later come at real-time pace.
 
 use super::affinity::{self, AutoPin, CpuChoice, PinChange};
-use super::hil::{HilDecodeError, SensorDecoder, SensorFrame};
+use super::hil::{HilDecodeError, SensorDecoder, SensorFrame, SimCommandAck};
 use std::io;
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
@@ -146,6 +146,12 @@ impl HilSocket {
     /// The most recent decode error (for debug logs).
     pub fn last_error(&self) -> Option<HilDecodeError> {
         self.last_error
+    }
+
+    /// The oldest COMMAND_ACK received from the simulator and not taken yet (answers to
+    /// forwarded ground-station commands; see `link::hil`).
+    pub fn take_command_ack(&mut self) -> Option<SimCommandAck> {
+        self.decoder.take_command_ack()
     }
 
     /// Send one datagram to the simulator (one `sendto`; a UDP send on loopback does not

@@ -4,7 +4,13 @@
 //! Outputs: one MAVLink 2 datagram (ODOMETRY, DEBUG_VECT "SWING", HIL_SENSOR; see the wire
 //! protocol in [`crate::link`]), NED/FRD converted by [`super::frames`] only.
 //! Inputs the other way: a datagram from the autopilot → [`AutopilotMessage`]s
-//! (HIL_ACTUATOR_CONTROLS → [`ActuatorFrame`], HEARTBEAT), or a [`HilDecodeError`].
+//! (HIL_ACTUATOR_CONTROLS → [`ActuatorFrame`], HEARTBEAT, COMMAND_LONG / COMMAND_INT →
+//! [`SimCommand`]), or a [`HilDecodeError`]; and the simulator's answer to a command,
+//! [`CommandAck`] → COMMAND_ACK ([`SensorEncoder::encode_command_ack`]).
+//!
+//! The command messages are framed by hand (the layout of common.xml, CRC_EXTRA from the
+//! generated types): rust-mavlink's typed `MavCmd` cannot hold a command id it does not
+//! know, and an unknown command must still be answered (MAV_RESULT_UNSUPPORTED).
 //!
 //! Encoding uses rust-mavlink's `write_v2_msg` into a buffer the encoder owns and reuses;
 //! decoding checks the frame structure and CRC here, then parses the payload with the
@@ -13,7 +19,8 @@
 use super::frames::{frd_from_paper_body, ned_from_paper, ned_quaternion_from_paper_euler};
 use mavlink::dialects::common::{
     HilActuatorControlsFlags, HilSensorUpdatedFlags, MavFrame, MavMessage, MavModeFlag,
-    DEBUG_VECT_DATA, HEARTBEAT_DATA, HIL_ACTUATOR_CONTROLS_DATA, HIL_SENSOR_DATA, ODOMETRY_DATA,
+    COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA, DEBUG_VECT_DATA, HEARTBEAT_DATA,
+    HIL_ACTUATOR_CONTROLS_DATA, HIL_SENSOR_DATA, ODOMETRY_DATA,
 };
 use mavlink::{MavHeader, MavlinkVersion, MessageData};
 
@@ -92,6 +99,47 @@ pub enum AutopilotMessage {
     /// HEARTBEAT (the autopilot announcing itself; `armed` from `base_mode`; `seq` the
     /// MAVLink sequence number).
     Heartbeat { armed: bool, seq: u8 },
+    /// COMMAND_LONG or COMMAND_INT (a ground station's command the autopilot forwarded;
+    /// handled by [`crate::command`]).
+    Command(SimCommand),
+}
+
+/// MAVLink message id of COMMAND_INT.
+pub const COMMAND_INT_ID: u32 = 75;
+/// MAVLink message id of COMMAND_LONG.
+pub const COMMAND_LONG_ID: u32 = 76;
+/// MAVLink message id of COMMAND_ACK.
+pub const COMMAND_ACK_ID: u32 = 77;
+
+/// A command from the autopilot (COMMAND_LONG; a COMMAND_INT is carried the same way with
+/// `x`, `y` as `params[4]`, `params[5]` (as f32) and `z` as `params[6]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimCommand {
+    /// `MAV_CMD` id (any value, known or not).
+    pub command: u16,
+    /// param1..param7 as sent (may be non-finite: the handler refuses those).
+    pub params: [f32; 7],
+    /// Addressee system (0 = broadcast).
+    pub target_system: u8,
+    /// Addressee component (0 = broadcast).
+    pub target_component: u8,
+    /// `confirmation` (COMMAND_LONG; 0 for COMMAND_INT).
+    pub confirmation: u8,
+    /// MAVLink sequence number of the message.
+    pub seq: u8,
+}
+
+/// The simulator's COMMAND_ACK (sent from 1/51 to the command's sender).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CommandAck {
+    /// `MAV_CMD` id acknowledged.
+    pub command: u16,
+    /// `MAV_RESULT` ([`crate::command::mav_result`]).
+    pub result: u8,
+    /// Requester system (the autopilot, 1).
+    pub target_system: u8,
+    /// Requester component (the autopilot, 1).
+    pub target_component: u8,
 }
 
 /// Why a datagram was rejected.
@@ -124,6 +172,9 @@ pub enum HilDecodeError {
     /// A command or value that is NaN or infinite.
     #[error("non-finite value in message id {msg_id}")]
     NonFinite { msg_id: u32 },
+    /// A payload longer than the message's layout (MAVLink 2 only truncates).
+    #[error("payload of message id {msg_id} too long ({len} bytes)")]
+    PayloadTooLong { msg_id: u32, len: usize },
 }
 
 /// One MAVLink 2 frame cut out of a datagram, CRC not yet checked.
@@ -204,6 +255,102 @@ pub(crate) fn parse_as<D: MessageData>(frame: &RawFrame<'_>) -> Result<D, HilDec
     D::deser(MavlinkVersion::V2, frame.payload).map_err(|_| HilDecodeError::BadPayload {
         msg_id: frame.msg_id,
     })
+}
+
+/// The payload of `frame` zero-extended to `N` bytes (MAVLink 2 truncates trailing
+/// zeros), after checking the CRC with `extra_crc`.
+fn padded_payload<const N: usize>(
+    frame: &RawFrame<'_>,
+    extra_crc: u8,
+) -> Result<[u8; N], HilDecodeError> {
+    if !frame.crc_ok(extra_crc) {
+        return Err(HilDecodeError::BadCrc {
+            msg_id: frame.msg_id,
+        });
+    }
+    if frame.payload.len() > N {
+        return Err(HilDecodeError::PayloadTooLong {
+            msg_id: frame.msg_id,
+            len: frame.payload.len(),
+        });
+    }
+    let mut p = [0u8; N];
+    p[..frame.payload.len()].copy_from_slice(frame.payload);
+    Ok(p)
+}
+
+fn f32_at(p: &[u8], i: usize) -> f32 {
+    f32::from_le_bytes([p[i], p[i + 1], p[i + 2], p[i + 3]])
+}
+
+fn i32_at(p: &[u8], i: usize) -> i32 {
+    i32::from_le_bytes([p[i], p[i + 1], p[i + 2], p[i + 3]])
+}
+
+/// COMMAND_LONG (#76, 33 bytes: param1..7 f32, command u16, target_system, target_component,
+/// confirmation) or COMMAND_INT (#75, 35 bytes: param1..4 f32, x i32, y i32, z f32, command
+/// u16, target_system, target_component, frame, current, autocontinue) → [`SimCommand`].
+fn parse_command(frame: &RawFrame<'_>) -> Result<SimCommand, HilDecodeError> {
+    if frame.msg_id == COMMAND_LONG_ID {
+        let p: [u8; 33] = padded_payload(frame, COMMAND_LONG_DATA::EXTRA_CRC)?;
+        let mut params = [0.0f32; 7];
+        for (i, v) in params.iter_mut().enumerate() {
+            *v = f32_at(&p, 4 * i);
+        }
+        Ok(SimCommand {
+            command: u16::from_le_bytes([p[28], p[29]]),
+            params,
+            target_system: p[30],
+            target_component: p[31],
+            confirmation: p[32],
+            seq: frame.header.sequence,
+        })
+    } else {
+        let p: [u8; 35] = padded_payload(frame, COMMAND_INT_DATA::EXTRA_CRC)?;
+        Ok(SimCommand {
+            command: u16::from_le_bytes([p[28], p[29]]),
+            params: [
+                f32_at(&p, 0),
+                f32_at(&p, 4),
+                f32_at(&p, 8),
+                f32_at(&p, 12),
+                i32_at(&p, 16) as f32,
+                i32_at(&p, 20) as f32,
+                f32_at(&p, 24),
+            ],
+            target_system: p[30],
+            target_component: p[31],
+            confirmation: 0,
+            seq: frame.header.sequence,
+        })
+    }
+}
+
+/// Append one unsigned MAVLink 2 frame (header, payload with trailing zeros truncated, CRC).
+fn write_raw_v2(buf: &mut Vec<u8>, header: MavHeader, msg_id: u32, extra_crc: u8, payload: &[u8]) {
+    // MAVLink 2 drops trailing zero bytes of the payload (at least one byte stays).
+    let len = payload
+        .iter()
+        .rposition(|&b| b != 0)
+        .map_or(1, |i| i + 1)
+        .min(payload.len());
+    let start = buf.len();
+    let id = msg_id.to_le_bytes();
+    buf.extend_from_slice(&[
+        mavlink::MAV_STX_V2,
+        len as u8,
+        0,
+        0,
+        header.sequence,
+        header.system_id as u8,
+        header.component_id,
+        id[0],
+        id[1],
+        id[2],
+    ]);
+    buf.extend_from_slice(&payload[..len]);
+    let crc = mavlink::calculate_crc(&buf[start + 1..], extra_crc);
+    buf.extend_from_slice(&crc.to_le_bytes());
 }
 
 fn f32s(v: [f64; 3]) -> [f32; 3] {
@@ -309,6 +456,34 @@ impl SensorEncoder {
         self.push(&MavMessage::HIL_SENSOR(sensor));
         &self.buf
     }
+
+    /// Encode a COMMAND_ACK (#77: command u16, result, progress 0, result_param2 0,
+    /// target_system, target_component) from 1/51 as its own datagram and return it.
+    pub fn encode_command_ack(&mut self, ack: &CommandAck) -> &[u8] {
+        self.buf.clear();
+        let header = self.header();
+        let c = ack.command.to_le_bytes();
+        let payload = [
+            c[0],
+            c[1],
+            ack.result,
+            0,
+            0,
+            0,
+            0,
+            0,
+            ack.target_system,
+            ack.target_component,
+        ];
+        write_raw_v2(
+            &mut self.buf,
+            header,
+            COMMAND_ACK_ID,
+            COMMAND_ACK_DATA::EXTRA_CRC,
+            &payload,
+        );
+        &self.buf
+    }
 }
 
 /// Decode one message frame from the autopilot.
@@ -343,6 +518,7 @@ fn decode_frame(frame: &RawFrame<'_>) -> Result<AutopilotMessage, HilDecodeError
                 seq: frame.header.sequence,
             }
         }
+        COMMAND_LONG_ID | COMMAND_INT_ID => AutopilotMessage::Command(parse_command(frame)?),
         id => return Err(HilDecodeError::UnexpectedMessage(id)),
     };
     if !from_autopilot {
@@ -393,5 +569,127 @@ impl Iterator for AutopilotMessages<'_> {
                 Some(Err(e))
             }
         }
+    }
+}
+
+/// Decode the first frame of `datagram` as a command from the autopilot (COMMAND_LONG or
+/// COMMAND_INT from 1/1); any other message is [`HilDecodeError::UnexpectedMessage`].
+pub fn decode_command(datagram: &[u8]) -> Result<SimCommand, HilDecodeError> {
+    let (frame, _) = split_frame(datagram)?;
+    match frame.msg_id {
+        COMMAND_LONG_ID | COMMAND_INT_ID => {
+            let cmd = parse_command(&frame)?;
+            if frame.header.system_id != u32::from(AUTOPILOT_SYSTEM_ID)
+                || frame.header.component_id != AUTOPILOT_COMPONENT_ID
+            {
+                return Err(HilDecodeError::WrongSender {
+                    system: frame.header.system_id,
+                    component: frame.header.component_id,
+                });
+            }
+            Ok(cmd)
+        }
+        id => Err(HilDecodeError::UnexpectedMessage(id)),
+    }
+}
+
+#[cfg(test)]
+mod command_tests {
+    use super::*;
+    use mavlink::dialects::common::{MavCmd, MavResult};
+
+    fn command_long_from(system: u8, component: u8, cmd: COMMAND_LONG_DATA) -> Vec<u8> {
+        let mut buf = Vec::new();
+        let header = MavHeader {
+            system_id: u32::from(system),
+            component_id: component,
+            sequence: 7,
+        };
+        mavlink::write_v2_msg(&mut buf, header, &MavMessage::COMMAND_LONG(cmd)).unwrap();
+        buf
+    }
+
+    fn kick(d_theta: f32, d_phi: f32) -> COMMAND_LONG_DATA {
+        COMMAND_LONG_DATA {
+            param1: d_theta,
+            param2: d_phi,
+            command: MavCmd::MAV_CMD_USER_1,
+            target_system: 1,
+            target_component: 51,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_command_long_encoded_by_rust_mavlink_decodes_with_its_params_and_target() {
+        let bytes = command_long_from(1, 1, kick(0.25, -0.5));
+        let c = decode_command(&bytes).unwrap();
+        assert_eq!(c.command, 31010);
+        assert_eq!(c.params, [0.25, -0.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!((c.target_system, c.target_component, c.seq), (1, 51, 7));
+    }
+
+    #[test]
+    fn a_command_id_unknown_to_the_dialect_still_decodes() {
+        // Patch the command field (payload offset 28) to 60000 and fix the CRC.
+        let mut bytes = command_long_from(1, 1, kick(0.1, 0.0));
+        let len = bytes[1] as usize;
+        assert!(len >= 30);
+        bytes[10 + 28..10 + 30].copy_from_slice(&60000u16.to_le_bytes());
+        let crc = mavlink::calculate_crc(&bytes[1..10 + len], COMMAND_LONG_DATA::EXTRA_CRC);
+        bytes[10 + len..10 + len + 2].copy_from_slice(&crc.to_le_bytes());
+        assert_eq!(decode_command(&bytes).unwrap().command, 60000);
+    }
+
+    #[test]
+    fn commands_from_others_or_damaged_are_typed_errors_never_panics() {
+        let bytes = command_long_from(255, 190, kick(0.1, 0.0));
+        assert!(matches!(
+            decode_command(&bytes),
+            Err(HilDecodeError::WrongSender { system: 255, .. })
+        ));
+        let good = command_long_from(1, 1, kick(0.1, 0.2));
+        let mut bad_crc = good.clone();
+        let n = bad_crc.len();
+        bad_crc[n - 1] ^= 0xff;
+        assert!(matches!(
+            decode_command(&bad_crc),
+            Err(HilDecodeError::BadCrc { .. })
+        ));
+        for cut in 0..good.len() {
+            assert!(decode_command(&good[..cut]).is_err());
+        }
+        // A payload longer than COMMAND_LONG's 33 bytes.
+        let mut long = good[..10].to_vec();
+        long[1] = 40;
+        long.extend_from_slice(&[1u8; 40]);
+        let crc = mavlink::calculate_crc(&long[1..], COMMAND_LONG_DATA::EXTRA_CRC);
+        long.extend_from_slice(&crc.to_le_bytes());
+        assert!(matches!(
+            decode_command(&long),
+            Err(HilDecodeError::PayloadTooLong { len: 40, .. })
+        ));
+    }
+
+    #[test]
+    fn the_command_ack_parses_with_rust_mavlinks_own_layout_and_crc() {
+        let mut enc = SensorEncoder::new(3);
+        let bytes = enc
+            .encode_command_ack(&CommandAck {
+                command: 31010,
+                result: 4,
+                target_system: 1,
+                target_component: 1,
+            })
+            .to_vec();
+        let (frame, rest) = split_frame(&bytes).unwrap();
+        assert!(rest.is_empty());
+        assert_eq!(frame.msg_id, COMMAND_ACK_ID);
+        assert_eq!((frame.header.system_id, frame.header.component_id), (1, 51));
+        assert_eq!(frame.header.sequence, 3);
+        let ack: COMMAND_ACK_DATA = parse_as(&frame).unwrap();
+        assert_eq!(ack.command, MavCmd::MAV_CMD_USER_1);
+        assert_eq!(ack.result, MavResult::MAV_RESULT_FAILED);
+        assert_eq!(&frame.payload[8..10], &[1, 1]);
     }
 }

@@ -2,7 +2,8 @@
 //!
 //! - [`frames`]: the paper ↔ NED/FRD conversions (the simulator's only conversion point).
 //! - [`hil`]: the pure codec: typed [`hil::SensorFrame`] → MAVLink 2 bytes, bytes →
-//!   [`hil::AutopilotMessage`]; never panics on bad input ([`hil::HilDecodeError`]).
+//!   [`hil::AutopilotMessage`] (incl. forwarded commands, [`hil::SimCommand`]), and
+//!   [`hil::CommandAck`] → COMMAND_ACK; never panics on bad input ([`hil::HilDecodeError`]).
 //! - [`socket`]: the UDP shell that owns the socket and the peer (no `udpin`).
 //! - [`affinity`]: `--cpu`, pinning the lockstep pair to one CPU.
 //!
@@ -66,6 +67,30 @@
 //! commands to 0..1, applies zero thrust while not armed, and rejects non-finite commands.
 //! Plus `HEARTBEAT` (#0), 10 Hz / 1 Hz wall clock (above): MAV_TYPE_QUADROTOR,
 //! MAV_AUTOPILOT_PX4, `base_mode` with HIL_ENABLED | CUSTOM_MODE_ENABLED (| SAFETY_ARMED).
+//! Plus, any time, forwarded ground-station `COMMAND_LONG` (#76) / `COMMAND_INT` (#75)
+//! (next paragraph).
+//!
+//! **Commands (ground station → simulator, forwarded by the autopilot).** A ground station
+//! addresses the simulator as system 1 / component 51 on the autopilot's ground-station
+//! link (standard MAVLink routing, as PX4's mavlink module forwards to other components).
+//! The autopilot forwards every COMMAND_LONG / COMMAND_INT with target_component = 51
+//! (target_system 1 or 0) on the HIL link, re-encoded from itself (system 1 / component 1,
+//! its own `seq`), all 7 params and the command id unchanged; a broadcast (component 0) is
+//! not forwarded. The simulator accepts commands only from its peer (others: `foreign`),
+//! executes them between two physics steps ([`crate::command`]) and answers each one
+//! addressed to it (target_system ∈ {0, 1}, target_component ∈ {0, 51}) with a
+//! `COMMAND_ACK` (#77) from 1/51 to 1/1 in a datagram of its own: `command` = the id,
+//! `result` = MAV_RESULT, `progress` = 0, `result_param2` = 0, `target_system` 1,
+//! `target_component` 1. The autopilot takes a COMMAND_ACK only from 1/51, in any datagram
+//! (it completes no sensor frame), and sends it to the ground-station peer that sent the
+//! command (the earliest still waiting for that command id, ≤ 10 s), from its own GCS
+//! identity 1/1. Unknown command ids are acknowledged MAV_RESULT_UNSUPPORTED (3).
+//! Commands the simulator executes:
+//! - `MAV_CMD_USER_1` (31010), **payload kick**: `param1` = Δθ̇_l, `param2` = Δφ̇_l, rad/s
+//!   (eq. 2 convention, paper frame; added to the swing rates, as a scenario's
+//!   `[[disturbance.swing_kicks]]`), `param3..7` = 0 (reserved). ACCEPTED (0); DENIED (2)
+//!   when the payload rests on the ground, the plant stopped on a fault, or Δθ̇_l ≠ 0 with
+//!   the longitudinal model; FAILED (4) for a non-finite value or |Δ| > 10 rad/s.
 //!
 //! **Errors.** Bytes that are not a MAVLink 2 frame, truncated frames, wrong CRC, unknown or
 //! unexpected message ids, non-finite values and mismatched names decode to a typed error;

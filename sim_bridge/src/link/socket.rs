@@ -252,6 +252,15 @@ impl SimSocket {
                         foreign = true;
                     }
                 }
+                // A command (forwarded ground-station command) counts only from the peer.
+                Ok(msg @ AutopilotMessage::Command(c)) => {
+                    if self.peer == Some(src) {
+                        count_seq(&mut self.next_seq, &mut self.counters.seq_gaps, c.seq);
+                        on_message(msg, src);
+                    } else {
+                        foreign = true;
+                    }
+                }
                 Err(e) => {
                     bad = true;
                     self.last_error = Some(e);
