@@ -115,14 +115,7 @@ def fly(args) -> int:
 
 
 def main(argv=None) -> int:
-    args = parse_args(argv)
-    try:
-        return fly(args)
-    except (sm.MavError, sm.PlanError, OSError) as e:
-        print(f"fly_mission: error: {e}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        return 130
+    return sm.run_tool("fly_mission", fly, parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -139,14 +139,7 @@ def record(args) -> int:
 
 
 def main(argv=None) -> int:
-    args = parse_args(argv)
-    try:
-        return record(args)
-    except (sm.MavError, OSError) as e:
-        print(f"record_telemetry: error: {e}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        return 130
+    return sm.run_tool("record_telemetry", record, parse_args(argv))
 
 
 if __name__ == "__main__":

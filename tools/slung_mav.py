@@ -711,3 +711,16 @@ def _load_qgc_plan(path: str, plan: dict) -> list:
             item.param1 = float(target)  # QGC's doJumpId -> our item index
     items[0].current = 1
     return items
+
+
+def run_tool(name: str, body: Callable[[object], int], args) -> int:
+    """Runs a tool's body with the tools' common exit codes: 0 (or the body's own code),
+    1 for a MAVLink/plan/OS error (printed as `name: error: ...`), 130 on Ctrl-C."""
+    import sys
+    try:
+        return body(args)
+    except (MavError, PlanError, OSError) as e:
+        print(f"{name}: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130

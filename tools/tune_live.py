@@ -108,14 +108,7 @@ def run(args) -> int:
 
 
 def main(argv=None) -> int:
-    args = parse_args(argv)
-    try:
-        return run(args)
-    except (sm.MavError, OSError) as e:
-        print(f"tune_live: error: {e}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        return 130
+    return sm.run_tool("tune_live", run, parse_args(argv))
 
 
 if __name__ == "__main__":
