@@ -869,14 +869,7 @@ impl GcsClient {
             || {
                 shared.send(id::PARAM_REQUEST_READ, &p);
             },
-            |r| match r {
-                Reply::ParamValue {
-                    name: n,
-                    value,
-                    ptype,
-                } if n == name => Some((*value, *ptype)),
-                _ => None,
-            },
+            |r| param_value_named(r, name),
         )?;
         lock(&self.param_types).insert(name.to_string(), ptype);
         Ok((decode_param(value, ptype), ptype))
@@ -906,14 +899,7 @@ impl GcsClient {
             || {
                 shared.send(id::PARAM_SET, &p);
             },
-            |r| match r {
-                Reply::ParamValue {
-                    name: n,
-                    value,
-                    ptype,
-                } if n == name => Some((*value, *ptype)),
-                _ => None,
-            },
+            |r| param_value_named(r, name),
         )?;
         let got = decode_param(got, gtype);
         let wanted = decode_param(wire, ptype);
@@ -1094,6 +1080,18 @@ impl Drop for GcsClient {
 /// The tlog path inside an output directory.
 pub fn tlog_path(dir: &Path) -> PathBuf {
     dir.join("flight.tlog")
+}
+
+/// The (wire value, type) of a PARAM_VALUE reply for parameter `name`, else `None`.
+fn param_value_named(r: &Reply, name: &str) -> Option<(f32, u8)> {
+    match r {
+        Reply::ParamValue {
+            name: n,
+            value,
+            ptype,
+        } if n == name => Some((*value, *ptype)),
+        _ => None,
+    }
 }
 
 #[cfg(test)]

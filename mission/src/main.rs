@@ -131,40 +131,7 @@ enum Command {
     },
     /// Fly a scenario or a mission plan over MAVLink against sim_bridge + autopilot and
     /// write flight.tlog, trace.csv, metrics.json and report.html.
-    Fly {
-        /// A scenario (name or .toml file: case1, case2, …) or a plan file (QGroundControl
-        /// `.plan`, or `QGC WPL 110` `.waypoints`).
-        target: String,
-        /// Outer-loop controller (default: the scenario's); `both` flies ADRC and PBC and
-        /// writes a comparison report.
-        #[arg(long, value_enum)]
-        controller: Option<ControllerChoice>,
-        /// Plant model (default: the scenario's).
-        #[arg(long, value_enum)]
-        model: Option<Model>,
-        /// Simulation speed: 0 = lockstep as fast as possible (default), N = N × real time.
-        #[arg(long, default_value_t = 0.0)]
-        speed: f64,
-        /// Output directory (default out/fly-<name>-<controller>-<model>).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// For plans: the scenario that sets up the plant (default `ground`).
-        #[arg(long)]
-        scenario: Option<String>,
-        /// The simulator's HIL UDP port (default: a free one).
-        #[arg(long)]
-        sim_port: Option<u16>,
-        /// Our ground-station UDP port, the autopilot's GCS remote (default: a free one).
-        #[arg(long)]
-        gcs_port: Option<u16>,
-        /// For plans: give up after this much simulated time, s (a scenario with a plan
-        /// also limits it to its duration_s).
-        #[arg(long, default_value_t = 900.0)]
-        max_sim_time: f64,
-        /// No progress line.
-        #[arg(long)]
-        no_progress: bool,
-    },
+    Fly(FlyArgs),
     /// Overlay several run directories in one report.html.
     Compare {
         /// Run directories, each with trace.csv and metrics.json (params.json optional).
@@ -303,29 +270,7 @@ fn main() -> ExitCode {
             log_dir,
             autopilot_args,
         }),
-        Command::Fly {
-            target,
-            controller,
-            model,
-            speed,
-            out,
-            scenario,
-            sim_port,
-            gcs_port,
-            max_sim_time,
-            no_progress,
-        } => fly_cmd(FlyArgs {
-            target,
-            controller,
-            model,
-            speed,
-            out,
-            scenario,
-            sim_port,
-            gcs_port,
-            max_sim_time,
-            no_progress,
-        }),
+        Command::Fly(args) => fly_cmd(args),
         Command::Compare { dirs, out } => match compare(&dirs, &out) {
             Ok(()) => ExitCode::SUCCESS,
             Err(code) => code,
@@ -334,16 +279,39 @@ fn main() -> ExitCode {
 }
 
 /// `mission fly`'s choices.
+#[derive(Debug, clap::Args)]
 struct FlyArgs {
+    /// A scenario (name or .toml file: case1, case2, …) or a plan file (QGroundControl
+    /// `.plan`, or `QGC WPL 110` `.waypoints`).
     target: String,
+    /// Outer-loop controller (default: the scenario's); `both` flies ADRC and PBC and
+    /// writes a comparison report.
+    #[arg(long, value_enum)]
     controller: Option<ControllerChoice>,
+    /// Plant model (default: the scenario's).
+    #[arg(long, value_enum)]
     model: Option<Model>,
+    /// Simulation speed: 0 = lockstep as fast as possible (default), N = N × real time.
+    #[arg(long, default_value_t = 0.0)]
     speed: f64,
+    /// Output directory (default out/fly-<name>-<controller>-<model>).
+    #[arg(long)]
     out: Option<PathBuf>,
+    /// For plans: the scenario that sets up the plant (default `ground`).
+    #[arg(long)]
     scenario: Option<String>,
+    /// The simulator's HIL UDP port (default: a free one).
+    #[arg(long)]
     sim_port: Option<u16>,
+    /// Our ground-station UDP port, the autopilot's GCS remote (default: a free one).
+    #[arg(long)]
     gcs_port: Option<u16>,
+    /// For plans: give up after this much simulated time, s (a scenario with a plan
+    /// also limits it to its duration_s).
+    #[arg(long, default_value_t = 900.0)]
     max_sim_time: f64,
+    /// No progress line.
+    #[arg(long)]
     no_progress: bool,
 }
 
