@@ -599,9 +599,11 @@ impl GcsCodec {
         while at < bytes.len() {
             match scan(&bytes[at..]) {
                 Scan::Need => {
-                    // A truncated frame at the end of a datagram is garbage.
-                    self.stats.garbage_bytes += (bytes.len() - at) as u64;
-                    return;
+                    // A candidate longer than the rest of the datagram: its start byte is
+                    // garbage (a false one, or a truncated frame), but a real frame may
+                    // begin right after it, so skip one byte, as for a bad CRC.
+                    self.stats.garbage_bytes += 1;
+                    at += 1;
                 }
                 Scan::Skip(n) => {
                     self.stats.garbage_bytes += n as u64;

@@ -66,6 +66,8 @@ pub fn from_str(text: &str) -> Result<Plan, PlanError> {
         ));
     }
     let mut plan = Plan::default();
+    // Line number of each item row (for errors found after all rows are read).
+    let mut item_lines: Vec<usize> = Vec::new();
     let mut seen_home_row = false;
     for (line_no, raw) in lines {
         let line = raw.trim();
@@ -113,6 +115,20 @@ pub fn from_str(text: &str) -> Result<Plan, PlanError> {
                 row.param1 -= 1.0;
             }
             plan.items.push(row);
+            item_lines.push(line_no);
+        }
+    }
+    // A DO_JUMP may name a row further down, so its target is checked once all rows are in.
+    let rows = plan.items.len();
+    for (it, &line_no) in plan.items.iter().zip(&item_lines) {
+        if it.command == MAV_CMD_DO_JUMP && it.param1 as usize >= rows {
+            return Err(err(
+                line_no,
+                format!(
+                    "DO_JUMP target row {} is not an item row (the file has rows 1..={rows})",
+                    it.param1 + 1.0
+                ),
+            ));
         }
     }
     Ok(plan)
