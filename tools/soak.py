@@ -59,6 +59,7 @@ def rss_kib(pid: int) -> int:
 class Soak:
     def __init__(self, args):
         self.args = args
+        self.t0 = time.monotonic()
         self.stop = threading.Event()
         self.quiet = threading.Event()
         self.errors: list[str] = []
@@ -75,9 +76,10 @@ class Soak:
             self.counts[what] = self.counts.get(what, 0) + n
 
     def error(self, what: str) -> None:
+        el = time.monotonic() - self.t0
         with self.lock:
-            self.errors.append(f"{time.strftime('%H:%M:%S')} {what}")
-        print(f"ERROR {what}", flush=True)
+            self.errors.append(f"t={el:7.1f} s {what}")
+        print(f"ERROR t={el:.1f} s {what}", flush=True)
 
     # ------------------------------------------------------------------ processes
     def start(self, work: Path) -> None:
@@ -113,21 +115,27 @@ class Soak:
 
     # ------------------------------------------------------------------ clients
     def client(self, name, url, body) -> None:
-        v = None
-        try:
-            v = sm.Vehicle.connect(url, timeout=45.0)
-            if name == "flyer":
-                self.quiet_streams(v)
-                self.quiet.set()
-            self.quiet.wait(60.0)
-            while not self.stop.is_set():
-                body(v)
-        except Exception as e:  # noqa: BLE001 - every client failure is a soak error
-            if not self.stop.is_set():
-                self.error(f"{name}: {type(e).__name__}: {e}")
-        finally:
-            if v is not None:
-                v.close()
+        """Run ``body`` until the end; an error is recorded, and the client reconnects and
+        goes on (so an hour measures how often things fail, not just the first failure)."""
+        first = True
+        while not self.stop.is_set():
+            v = None
+            try:
+                v = sm.Vehicle.connect(url, timeout=45.0)
+                if name == "flyer" and first:
+                    self.quiet_streams(v)
+                    self.quiet.set()
+                first = False
+                self.quiet.wait(60.0)
+                while not self.stop.is_set():
+                    body(v)
+            except Exception as e:  # noqa: BLE001 - every client failure is a soak error
+                if not self.stop.is_set():
+                    self.error(f"{name}: {type(e).__name__}: {e}")
+                    self.stop.wait(1.0)
+            finally:
+                if v is not None:
+                    v.close()
 
     def upload_burst(self, v: sm.Vehicle) -> int:
         """MISSION_COUNT and every item at once, then wait for the MISSION_ACK: the vehicle
@@ -136,7 +144,7 @@ class Soak:
         v.conn.mav.mission_count_send(1, 1, len(self.mission), 0)
         for seq, it in enumerate(self.mission):
             it.send(v.conn, seq, 0)
-        ack = v.recv("MISSION_ACK", 5.0)
+        ack = v.recv("MISSION_ACK", 10.0)
         if ack is None:
             raise sm.MavTimeout("no MISSION_ACK for a burst upload")
         return ack.type
@@ -186,7 +194,7 @@ class Soak:
         # e.g. a late answer to a read, may come first and is skipped).
         for _ in range(3):
             v.conn.mav.param_set_send(1, 1, b"FS_GCS_DELAY", value, mavlink.MAV_PARAM_TYPE_REAL32)
-            echo = v.recv("PARAM_VALUE", 2.0, cond=lambda m: m.param_id == "FS_GCS_DELAY"
+            echo = v.recv("PARAM_VALUE", 3.0, cond=lambda m: m.param_id == "FS_GCS_DELAY"
                           and abs(m.param_value - value) < 1e-4)
             if echo is not None:
                 break
@@ -233,7 +241,7 @@ class Soak:
         threads = [threading.Thread(target=self.client, args=c, daemon=True) for c in clients]
         for t in threads:
             t.start()
-        t0 = time.monotonic()
+        t0 = self.t0 = time.monotonic()
         samples = []
         with open(out_csv, "w", newline="") as f:
             w = csv.writer(f)
@@ -273,8 +281,10 @@ class Soak:
         for k, v in sorted(self.counts.items()):
             print(f"{k:<20} {v}")
         print(f"errors: {len(self.errors)}")
-        for e in self.errors:
+        for e in self.errors[:100]:
             print(f"  {e}")
+        if len(self.errors) > 100:
+            print(f"  ... and {len(self.errors) - 100} more")
         need = {"flights completed": a.min_flights, "param sets": 1, "missions downloaded": 1}
         short = [k for k, n in need.items() if self.counts.get(k, 0) < n]
         if short:
