@@ -605,8 +605,15 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                 };
         }
         let deadline = next_heartbeat.min(now + Duration::from_millis(20));
-        if let Some(frame) = socket.recv_frame(deadline, spin).await {
-            let action = sync.on_frame(frame.time_usec, frame.reset);
+        // Frames off the simulator's timeline (reordered, duplicated, absurd time) are
+        // dropped unanswered and counted (`hil_sync`).
+        let frame = socket.recv_frame(deadline, spin).await;
+        let accepted = frame.and_then(|f| match sync.on_frame(f.time_usec, f.reset) {
+            FrameAction::Drop(_) => None,
+            action => Some((f, action)),
+        });
+        counters.sync = *sync.counters();
+        if let Some((frame, action)) = accepted {
             if action == FrameAction::Start && counters.sync.stepped > 0 {
                 vehicle.restart();
             }
@@ -784,11 +791,13 @@ fn stats_line(c: &LoopCounters, v: &Vehicle, socket: &HilSocket, link: &GcsLink)
     let vc = v.counters();
     let s = socket.counters();
     format!(
-        "counters: frames_stepped={} repeats={} resets={} skipped={} ticks={} faults={} datagrams_sent={} datagrams_received={} malformed={} foreign={} send_errors={} gcs_peers={} gcs_decode_errors={} gcs_tcp_dropped={}",
+        "counters: frames_stepped={} repeats={} resets={} skipped={} stale={} implausible={} ticks={} faults={} datagrams_sent={} datagrams_received={} malformed={} foreign={} send_errors={} gcs_peers={} gcs_decode_errors={} gcs_tcp_dropped={}",
         c.sync.stepped,
         c.sync.repeats,
         c.sync.resets,
         c.sync.skipped,
+        c.sync.stale,
+        c.sync.implausible,
         vc.ticks,
         vc.faults,
         s.sent,

@@ -3,7 +3,7 @@
 //! sources (disarmed, hold at start, profile).
 
 use autopilot::link::hil_session::{HilSession, SetpointSource};
-use autopilot::link::hil_sync::FrameAction;
+use autopilot::link::hil_sync::{DropReason, FrameAction};
 use autopilot::params::ParamRegistry;
 use autopilot::profile::SetpointProfile;
 use autopilot::scheduler::{ControlInput, FlightControl};
@@ -119,8 +119,21 @@ fn a_restarted_simulator_gets_a_fresh_core_and_the_same_flight() {
     let mut s = HilSession::new(&config(), SetpointSource::Profile(profile)).unwrap();
     // Given a first run of 300 frames
     let first = run(&mut s, 0..300);
-    // When the simulator restarts at frame 0 and replays the same frames
-    let second = run(&mut s, 0..300);
+    // When the simulator restarts at frame 0 — resent until answered, as the lockstep
+    // simulator does (one old frame alone is not a restart: `hil_sync`) — and replays the
+    // same frames
+    let mut resends = 0;
+    let answer0 = loop {
+        let (action, a) = s.on_frame(&frame(0));
+        if action != FrameAction::Drop(DropReason::Stale) {
+            assert_eq!(action, FrameAction::Start);
+            break a;
+        }
+        resends += 1;
+    };
+    assert_eq!(resends, 2, "adopted at the third copy of frame 0");
+    let mut second = vec![answer0];
+    second.extend(run(&mut s, 1..300));
     // Then the flight repeats exactly (fresh core, not a warm reset)
     assert_eq!(first, second);
     assert_eq!(s.counters().sync.resets, 1);

@@ -1,7 +1,8 @@
 //! Tests of `autopilot::link::hil_sync`: stepping once per simulator frame, answering
-//! repeats without stepping, resynchronising when the simulator restarts.
+//! repeats without stepping, resynchronising when the simulator restarts (and only then:
+//! reordered frames are dropped).
 
-use autopilot::link::hil_sync::{FrameAction, FrameSync};
+use autopilot::link::hil_sync::{DropReason, FrameAction, FrameSync};
 
 const P: u64 = 4000;
 
@@ -36,22 +37,22 @@ fn a_repeated_frame_is_answered_again_without_stepping() {
 }
 
 #[test]
-fn time_going_backwards_or_a_reset_flag_restarts() {
+fn a_restarted_simulator_is_followed_but_a_reordered_frame_is_not_a_restart() {
     let mut s = FrameSync::new(P);
     s.on_frame(0, true);
     s.on_frame(P, false);
     s.on_frame(2 * P, false);
-    // Given the simulator restarted: frame 0 again
+    // Given a reordered datagram (frame 1 after frame 2): dropped, no restart
+    assert_eq!(s.on_frame(P, false), FrameAction::Drop(DropReason::Stale));
+    assert_eq!(s.on_frame(3 * P, false), FrameAction::Step { skipped: 0 });
+    assert_eq!(s.counters().resets, 0);
+    // When the simulator restarted: frame 0 with the reset flag, resent until answered
+    assert_eq!(s.on_frame(0, true), FrameAction::Drop(DropReason::Stale));
+    assert_eq!(s.on_frame(0, true), FrameAction::Drop(DropReason::Stale));
     assert_eq!(s.on_frame(0, true), FrameAction::Start);
     assert_eq!(s.counters().resets, 1);
     // Then it follows the new run
     assert_eq!(s.on_frame(P, false), FrameAction::Step { skipped: 0 });
-    // And a backwards jump without the flag (another simulator) restarts too
-    assert_eq!(s.on_frame(0, false), FrameAction::Start);
-    assert_eq!(s.counters().resets, 2);
-    // A reset flag on a later frame (a simulator that resets in place) restarts as well.
-    assert_eq!(s.on_frame(10 * P, true), FrameAction::Start);
-    assert_eq!(s.last_time_usec(), Some(10 * P));
 }
 
 #[test]

@@ -388,6 +388,8 @@ fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Resu
     let now_us = |origin: Instant| origin.elapsed().as_micros() as u64;
     let mut first_frame_wall: Option<Instant> = None;
     let mut next_stats = Instant::now() + Duration::from_secs(5);
+    let mut claims_reported = 0u64;
+    let mut next_claim_report = Instant::now();
 
     loop {
         if stop.load(Ordering::Relaxed) {
@@ -500,6 +502,19 @@ fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Resu
             reported_state = state;
         }
         let wall = Instant::now();
+        // Another process claiming to be the autopilot: refused (link::socket), reported
+        // at most once per 5 s.
+        let refused = socket.counters().claims_refused;
+        if refused > claims_reported && wall >= next_claim_report {
+            warn!(
+                "refused {} HEARTBEAT(s) claiming to be the autopilot from udp://{}: the link stays with udp://{}",
+                refused - claims_reported,
+                socket.last_refused().map_or("?".to_string(), |a| a.to_string()),
+                socket.peer().map_or("?".to_string(), |a| a.to_string()),
+            );
+            claims_reported = refused;
+            next_claim_report = wall + Duration::from_secs(5);
+        }
         if wall >= next_stats {
             next_stats = wall + Duration::from_secs(5);
             debug!(
@@ -530,7 +545,7 @@ fn stats_line(
     let wall_s = first_frame_wall.map_or(0.0, |t| t.elapsed().as_secs_f64());
     let rtf = if wall_s > 0.0 { sim_s / wall_s } else { 0.0 };
     format!(
-        "counters: frames_sent={} resent={} accepted={} late_applied={} duplicates={} unexpected={} missed={} lost_events={} overruns={} datagrams_sent={} datagrams_received={} malformed={} foreign={} seq_gaps={} send_errors={} sim_time_s={sim_s:.3} wall_s={wall_s:.3} real_time_factor={rtf:.1}",
+        "counters: frames_sent={} resent={} accepted={} late_applied={} duplicates={} unexpected={} missed={} lost_events={} overruns={} datagrams_sent={} datagrams_received={} malformed={} foreign={} claims_refused={} seq_gaps={} send_errors={} sim_time_s={sim_s:.3} wall_s={wall_s:.3} real_time_factor={rtf:.1}",
         c.frames_sent,
         c.resent,
         c.accepted,
@@ -544,6 +559,7 @@ fn stats_line(
         s.received,
         s.malformed,
         s.foreign,
+        s.claims_refused,
         s.seq_gaps,
         s.send_errors,
     )

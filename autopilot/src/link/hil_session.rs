@@ -5,7 +5,8 @@
 //! the answered frame's `time_usec`). Wraps the control core ([`FlightControl`]) with the
 //! simulator-clock rules of [`super::hil_sync`]: the core ticks exactly once per new frame
 //! (`time_s = time_usec · 1e-6`); a repeated frame gets the same answer again; a restarted
-//! simulator (time backwards, reset flag) gets a fresh core, so a rerun from the same seed
+//! simulator (a confirmed new timeline, see `hil_sync`) gets a fresh core; reordered or absurd
+//! frames are dropped (`FrameAction::Drop`), not answered, so a rerun from the same seed
 //! repeats the same flight.
 //!
 //! Setpoint source, until a commander exists ([`SetpointSource`]):
@@ -110,7 +111,8 @@ impl HilSession {
     pub fn on_frame(&mut self, frame: &SensorFrame) -> (FrameAction, ActuatorFrame) {
         let action = self.sync.on_frame(frame.time_usec, frame.reset);
         match action {
-            FrameAction::Repeat => return (action, self.last_reply),
+            // A dropped frame gets no answer; the last one is returned for the caller's sake.
+            FrameAction::Repeat | FrameAction::Drop(_) => return (action, self.last_reply),
             FrameAction::Start => self.restart(),
             FrameAction::Step { .. } => {}
         }

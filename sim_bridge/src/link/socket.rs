@@ -1,9 +1,12 @@
 //! # UDP shell of the simulator's HIL link (blocking `std::net`, no async runtime)
 //!
-//! Owns the UDP socket bound on `--bind` (default 127.0.0.1:4560) and the autopilot's address
-//! (learned from a valid HEARTBEAT from system 1 / component 1, moved by a HEARTBEAT from a
-//! new address, e.g. a restarted autopilot; actuator messages from any other address are
-//! counted as `foreign` and dropped). rust-mavlink's `udpin` is
+//! Owns the UDP socket bound on `--bind` (default 127.0.0.1:4560) and the autopilot's address,
+//! bound by [`PeerBinding`]: learned from the first valid HEARTBEAT from system 1 /
+//! component 1; a HEARTBEAT from another address (another process claiming to be the
+//! autopilot) is refused and counted (`claims_refused`) while the bound autopilot is alive,
+//! and moves the link only once the bound one has been silent for [`PEER_SILENCE`] of wall
+//! clock (a restarted autopilot on a new port). Actuator messages and commands from any other
+//! address are counted as `foreign` and dropped. rust-mavlink's `udpin` is
 //! deliberately not used (it answers only the last sender and silently drops sends before
 //! the first packet, `DESIGN.md`). Datagrams are decoded by `hil_wire`; malformed ones
 //! are counted and dropped here.
@@ -33,6 +36,79 @@ use std::time::{Duration, Instant};
 /// whole ticks). Bounds how late a lockstep deadline (resend, Ctrl-C check) is noticed.
 pub const RECV_SLICE: Duration = Duration::from_millis(2);
 
+/// A new autopilot address is accepted only after the bound one has sent nothing for this
+/// long (wall clock; the lockstep's `lost_after_us` default, when the simulator reports the
+/// autopilot lost anyway).
+pub const PEER_SILENCE: Duration = Duration::from_secs(1);
+
+/// What a HEARTBEAT claiming to be the autopilot does to the link.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Claim {
+    /// From the bound autopilot (or the first one): the link stays (or becomes) bound to it.
+    Bound,
+    /// From a new address after the bound one fell silent: the link moves there.
+    Moved,
+    /// From another address while the bound autopilot is alive: refused.
+    Refused,
+}
+
+/// The HIL link's binding to one autopilot address (pure; times in µs of wall clock, any
+/// origin, passed in by the shell).
+#[derive(Debug, Clone)]
+pub struct PeerBinding {
+    peer: Option<SocketAddr>,
+    last_heard_us: u64,
+    silence_us: u64,
+}
+
+impl PeerBinding {
+    /// Unbound; a new address is accepted after `silence` without traffic from the bound one.
+    pub fn new(silence: Duration) -> Self {
+        Self {
+            peer: None,
+            last_heard_us: 0,
+            silence_us: silence.as_micros().min(u128::from(u64::MAX)) as u64,
+        }
+    }
+
+    /// The bound address.
+    pub fn peer(&self) -> Option<SocketAddr> {
+        self.peer
+    }
+
+    /// A HEARTBEAT from system 1 / component 1 at `src`.
+    pub fn on_claim(&mut self, src: SocketAddr, now_us: u64) -> Claim {
+        match self.peer {
+            None => {
+                self.peer = Some(src);
+                self.last_heard_us = now_us;
+                Claim::Moved
+            }
+            Some(p) if p == src => {
+                self.last_heard_us = now_us;
+                Claim::Bound
+            }
+            Some(_) if now_us.saturating_sub(self.last_heard_us) >= self.silence_us => {
+                self.peer = Some(src);
+                self.last_heard_us = now_us;
+                Claim::Moved
+            }
+            Some(_) => Claim::Refused,
+        }
+    }
+
+    /// A valid message from `src`: true if it is the bound autopilot (its liveness is
+    /// refreshed).
+    pub fn on_traffic(&mut self, src: SocketAddr, now_us: u64) -> bool {
+        if self.peer == Some(src) {
+            self.last_heard_us = now_us;
+            true
+        } else {
+            false
+        }
+    }
+}
+
 /// Real-time waits: nap length while the deadline is far, and near it.
 const NAP_FAR: Duration = Duration::from_millis(1);
 const NAP_NEAR: Duration = Duration::from_micros(200);
@@ -51,6 +127,9 @@ pub struct SocketCounters {
     pub send_errors: u64,
     /// Times the autopilot's address was learned or changed (by a HEARTBEAT).
     pub peer_changes: u64,
+    /// HEARTBEATs claiming to be the autopilot from another address while the bound one
+    /// was alive (refused: the link stays with the bound autopilot).
+    pub claims_refused: u64,
     /// Datagrams with actuator messages from an address that is not the peer (dropped).
     pub foreign: u64,
     /// Messages from the autopilot missing by its MAVLink sequence numbers (lost on the way
@@ -64,7 +143,11 @@ pub struct SimSocket {
     socket: UdpSocket,
     /// Current O_NONBLOCK state of `socket`.
     nonblocking: bool,
-    peer: Option<SocketAddr>,
+    binding: PeerBinding,
+    /// Wall-clock origin of the binding's times.
+    origin: Instant,
+    /// The address of the last refused claimant (for the log).
+    last_refused: Option<SocketAddr>,
     /// Receive buffer, allocated once (the largest UDP payload).
     rx: Vec<u8>,
     counters: SocketCounters,
@@ -81,7 +164,9 @@ impl SimSocket {
         Ok(Self {
             socket,
             nonblocking: false,
-            peer: None,
+            binding: PeerBinding::new(PEER_SILENCE),
+            origin: Instant::now(),
+            last_refused: None,
             rx: vec![0; 65_536],
             counters: SocketCounters::default(),
             last_error: None,
@@ -96,7 +181,12 @@ impl SimSocket {
 
     /// The autopilot's address, once heard.
     pub fn peer(&self) -> Option<SocketAddr> {
-        self.peer
+        self.binding.peer()
+    }
+
+    /// The last address whose claim to be the autopilot was refused.
+    pub fn last_refused(&self) -> Option<SocketAddr> {
+        self.last_refused
     }
 
     /// Counters so far.
@@ -113,7 +203,7 @@ impl SimSocket {
     /// Send errors are counted, not returned: a vanished autopilot is the lockstep's
     /// business, not a reason to stop. (A UDP send on loopback does not block.)
     pub fn send(&mut self, datagram: &[u8]) -> bool {
-        let Some(peer) = self.peer else {
+        let Some(peer) = self.binding.peer() else {
             return false;
         };
         match self.socket.send_to(datagram, peer) {
@@ -231,30 +321,35 @@ impl SimSocket {
         self.counters.received += 1;
         let mut bad = false;
         let mut foreign = false;
+        let now_us = self.origin.elapsed().as_micros().min(u128::from(u64::MAX)) as u64;
         for item in decode_autopilot_datagram(&self.rx[..n]) {
             match item {
                 Ok(msg @ AutopilotMessage::Heartbeat { seq, .. }) => {
-                    // Only a HEARTBEAT moves the peer: a restarted autopilot announces
-                    // itself first, and a stray actuator message cannot hijack the link.
-                    if self.peer != Some(src) {
-                        self.peer = Some(src);
-                        self.counters.peer_changes += 1;
-                        self.next_seq = None;
+                    // Only a HEARTBEAT binds or moves the link, and only while the bound
+                    // autopilot is silent: a stray or hostile process cannot take it over.
+                    match self.binding.on_claim(src, now_us) {
+                        Claim::Refused => {
+                            self.counters.claims_refused += 1;
+                            self.last_refused = Some(src);
+                            continue;
+                        }
+                        Claim::Moved => {
+                            self.counters.peer_changes += 1;
+                            self.next_seq = None;
+                        }
+                        Claim::Bound => {}
                     }
                     count_seq(&mut self.next_seq, &mut self.counters.seq_gaps, seq);
                     on_message(msg, src);
                 }
-                Ok(msg @ AutopilotMessage::Actuator { seq, .. }) => {
-                    if self.peer == Some(src) {
-                        count_seq(&mut self.next_seq, &mut self.counters.seq_gaps, seq);
-                        on_message(msg, src);
-                    } else {
-                        foreign = true;
-                    }
-                }
-                // A command (forwarded ground-station command) counts only from the peer.
-                Ok(msg @ AutopilotMessage::Command { seq, .. }) => {
-                    if self.peer == Some(src) {
+                // Actuator frames and forwarded commands count only from the bound peer.
+                Ok(msg @ (AutopilotMessage::Actuator { .. } | AutopilotMessage::Command { .. })) => {
+                    if self.binding.on_traffic(src, now_us) {
+                        let seq = match msg {
+                            AutopilotMessage::Actuator { seq, .. }
+                            | AutopilotMessage::Command { seq, .. }
+                            | AutopilotMessage::Heartbeat { seq, .. } => seq,
+                        };
                         count_seq(&mut self.next_seq, &mut self.counters.seq_gaps, seq);
                         on_message(msg, src);
                     } else {
@@ -308,6 +403,32 @@ mod tests {
 
     fn local() -> SocketAddr {
         "127.0.0.1:0".parse().unwrap()
+    }
+
+    fn addr(port: u16) -> SocketAddr {
+        SocketAddr::from(([127, 0, 0, 1], port))
+    }
+
+    #[test]
+    fn a_second_claimant_is_refused_while_the_bound_autopilot_is_alive() {
+        // Given an autopilot bound at :5000, talking every 4 ms
+        let mut b = PeerBinding::new(Duration::from_secs(1));
+        assert_eq!(b.on_claim(addr(5000), 0), Claim::Moved);
+        for t in (0..3_000_000).step_by(4000) {
+            assert!(b.on_traffic(addr(5000), t));
+            // When another process claims to be the autopilot
+            assert_eq!(b.on_claim(addr(6000), t + 1), Claim::Refused);
+            // Its traffic is not the peer's either
+            assert!(!b.on_traffic(addr(6000), t + 2));
+        }
+        // Then the link stays bound
+        assert_eq!(b.peer(), Some(addr(5000)));
+        // And only after the bound autopilot is silent for 1 s does a new one take the link
+        let last = 2_996_000; // its last datagram
+        assert_eq!(b.on_claim(addr(7000), last + 999_999), Claim::Refused);
+        assert_eq!(b.on_claim(addr(7000), last + 1_000_000), Claim::Moved);
+        assert_eq!(b.peer(), Some(addr(7000)));
+        assert_eq!(b.on_claim(addr(7000), last + 1_000_001), Claim::Bound);
     }
 
     #[test]
