@@ -1,0 +1,4 @@
+//! Helpers shared by the fault tests.
+#![allow(dead_code)]
+
+pub mod relay;
