@@ -617,6 +617,9 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
             if action == FrameAction::Start && counters.sync.stepped > 0 {
                 vehicle.restart();
             }
+            if let FrameAction::Step { skipped } = action {
+                vehicle.note_hil_frames_lost(skipped);
+            }
             if action != FrameAction::Repeat {
                 let d = vehicle.on_sensor_frame(frame.time_usec as f64 * 1e-6, &frame);
                 last_answer = ActuatorFrame {

@@ -184,6 +184,8 @@ pub struct Vehicle {
     unix_time_us: u64,
     snapshot: VehicleSnapshot,
     counters: VehicleCounters,
+    /// Frames lost before the next sensor frame (HIL-loss failsafe).
+    hil_frames_lost: u64,
 }
 
 impl Vehicle {
@@ -215,6 +217,7 @@ impl Vehicle {
             unix_time_us: 0,
             snapshot: VehicleSnapshot::at_rest(),
             counters: VehicleCounters::default(),
+            hil_frames_lost: 0,
         })
     }
 
@@ -289,6 +292,12 @@ impl Vehicle {
         self.gcs.take_params_changed()
     }
 
+    /// `lost` simulator frames went missing before the next one (the frame counter's gap;
+    /// feeds the HIL-loss failsafe with the next [`Self::on_sensor_frame`]).
+    pub fn note_hil_frames_lost(&mut self, lost: u64) {
+        self.hil_frames_lost = self.hil_frames_lost.saturating_add(lost);
+    }
+
     /// The simulator restarted (its time went backwards): fresh control core on the new
     /// run's clock, external source re-latched; mission, parameters and home are kept.
     pub fn restart(&mut self) {
@@ -340,6 +349,8 @@ impl Vehicle {
             self.swing_measured = Some(m);
         }
         self.sim_alive = true;
+        self.commander
+            .note_hil_frame(now, core::mem::take(&mut self.hil_frames_lost));
         let st = self.state.unwrap_or_default();
         let state_valid = self.state.is_some_and(|s| state_finite(&s));
 
@@ -350,6 +361,7 @@ impl Vehicle {
             gcs_last_seen_s: self.gcs.gcs_last_seen_s(),
             mission_count: self.mission.store().count(),
             nav: self.nav_status,
+            battery_remaining: Some(self.gcs.battery().remaining_pct() / 100.0),
         };
         let co = self.commander.step(now, &inputs);
         for s in co.status.iter() {
@@ -462,6 +474,7 @@ impl Vehicle {
             gcs_last_seen_s: self.gcs.gcs_last_seen_s(),
             mission_count: self.mission.store().count(),
             nav: self.nav_status,
+            battery_remaining: Some(self.gcs.battery().remaining_pct() / 100.0),
         };
         let co = self.commander.step(now, &inputs);
         for s in co.status.iter() {

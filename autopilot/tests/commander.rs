@@ -715,6 +715,7 @@ fn full_flight_upload_arm_mission_return_land_and_auto_disarm() {
             gcs_last_seen_s: Some(t),
             mission_count: proto.store().count(),
             nav: nav_status,
+            battery_remaining: None,
         };
         let co = com.step(t, &ci);
         texts.extend(co.status.iter().map(|s| s.as_str().to_string()));

@@ -93,3 +93,23 @@ fn plan_wpl() {
 fn params_file() {
     run("params_file");
 }
+
+#[test]
+fn hil_sensor_decode() {
+    run("hil_sensor_decode");
+}
+
+#[test]
+fn hil_actuator_decode() {
+    run("hil_actuator_decode");
+}
+
+#[test]
+fn hil_frame_sync() {
+    run("hil_frame_sync");
+}
+
+#[test]
+fn hil_lockstep() {
+    run("hil_lockstep");
+}

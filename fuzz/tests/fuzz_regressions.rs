@@ -57,7 +57,10 @@ fn a_wpl_do_jump_to_a_missing_row_is_refused_with_its_line() {
         2\t0\t2\t177\t99999999999999999999\t1\t0\t0\t0\t0\t0\t1\n";
     let err = mission::plan::Plan::parse(text).expect_err("jump target row does not exist");
     let msg = err.to_string();
-    assert!(msg.contains("WPL line 4") && msg.contains("DO_JUMP"), "{msg}");
+    assert!(
+        msg.contains("WPL line 4") && msg.contains("DO_JUMP"),
+        "{msg}"
+    );
     // A jump to an existing row is still fine.
     let ok = text.replace("99999999999999999999", "1");
     let plan = mission::plan::Plan::parse(&ok).expect("valid jump");

@@ -12,8 +12,10 @@
 //! [`land_detector`], [`failsafe`] (ground-station loss), [`status`] (STATUSTEXT,
 //! allocation-free outbox), [`state_machine`] (the commander itself).
 
+pub mod battery_failsafe;
 pub mod command;
 pub mod failsafe;
+pub mod hil_loss;
 pub mod land_detector;
 pub mod modes;
 pub mod offboard;

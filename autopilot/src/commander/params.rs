@@ -4,6 +4,8 @@
 //! `LND_` prefixes) with its unit, default and range. Consumed by
 //! [`crate::commander::Commander`] and its land detector.
 
+use super::battery_failsafe::BatteryFailsafeParams;
+use super::hil_loss::HilLossParams;
 use serde::{Deserialize, Serialize};
 
 /// What to do when the ground-station link is lost (`FS_GCS_ACTION`).
@@ -74,6 +76,10 @@ pub struct CommanderParams {
     pub land_vxy_max_m_s: f64,
     /// `LND_TRIG_TIME`: how long the landed conditions must hold, s. Default 0.5.
     pub land_trigger_s: f64,
+    /// `HIL_LOSS_*`: the HIL-link loss failsafe.
+    pub hil_loss: HilLossParams,
+    /// `BAT_*_THR`, `COM_LOW_BAT_ACT`: the battery failsafe.
+    pub battery: BatteryFailsafeParams,
 }
 
 impl Default for CommanderParams {
@@ -91,6 +97,8 @@ impl Default for CommanderParams {
             land_vz_max_m_s: 0.25,
             land_vxy_max_m_s: 0.5,
             land_trigger_s: 0.5,
+            hil_loss: HilLossParams::default(),
+            battery: BatteryFailsafeParams::default(),
         }
     }
 }

@@ -33,8 +33,10 @@
 //! Frames: local paper frame (x north, y west, z up), SI; MAVLink yaw (NED heading) is
 //! converted with [`hil_wire::frames::paper_euler_from_ned`].
 
+use super::battery_failsafe::{BatteryEvent, BatteryLevel, BatteryMonitor};
 use super::command::{mav_cmd, mav_frame, mav_result, Command, CommandOutcome, FORCE_ARM_MAGIC};
 use super::failsafe::{GcsLossEvent, GcsLossMonitor};
+use super::hil_loss::{HilLossEvent, HilLossMonitor};
 use super::land_detector::LandDetector;
 use super::modes::{FlightMode, Px4Mode};
 use super::offboard::OffboardSetpoint;
@@ -79,6 +81,10 @@ pub enum Failsafe {
     SimLinkLoss,
     /// State estimate lost in flight.
     EstimateLoss,
+    /// Too many simulator frames lost (real-time pacing): hold, then land.
+    HilLoss,
+    /// Battery at its critical or emergency level: return or land.
+    LowBattery,
 }
 
 /// What the commander reads each step.
@@ -96,6 +102,8 @@ pub struct CommanderInputs {
     pub mission_count: u16,
     /// The navigator's status from its previous step.
     pub nav: NavStatus,
+    /// Remaining battery charge, 0..1 (`None`: unknown, no battery failsafe).
+    pub battery_remaining: Option<f64>,
 }
 
 /// What the commander decides each step.
@@ -146,6 +154,8 @@ pub struct Commander {
     flown_since_arming: bool,
     landed_since_s: Option<f64>,
     gcs: GcsLossMonitor,
+    hil_loss: HilLossMonitor,
+    battery: BatteryMonitor,
     offboard: Option<OffboardSetpoint>,
     offboard_at_s: f64,
     failsafe: Option<Failsafe>,
@@ -190,6 +200,8 @@ impl Commander {
             flown_since_arming: false,
             landed_since_s: None,
             gcs: GcsLossMonitor::default(),
+            hil_loss: HilLossMonitor::default(),
+            battery: BatteryMonitor::default(),
             offboard: None,
             offboard_at_s: f64::NEG_INFINITY,
             failsafe: None,
@@ -200,6 +212,12 @@ impl Commander {
             texts: Outbox::new(),
             now_s: 0.0,
         }
+    }
+
+    /// One simulator frame stepped at `now_s`, `lost` frames missing before it (the frame
+    /// counter's gap): feeds the HIL-loss failsafe.
+    pub fn note_hil_frame(&mut self, now_s: f64, lost: u64) {
+        self.hil_loss.on_frame(now_s, lost, &self.params.hil_loss);
     }
 
     /// Replace the parameters (live tuning).
@@ -492,6 +510,109 @@ impl Commander {
                 self.say(severity::NOTICE, "GCS link regained");
             }
             Some(GcsLossEvent::Act(_)) | None => {}
+        }
+        self.step_link_and_battery_failsafes(now, inputs);
+    }
+
+    // ---- HIL-link loss and battery failsafes (hil_loss.rs, battery_failsafe.rs) ----
+
+    fn step_link_and_battery_failsafes(&mut self, now: f64, inputs: &CommanderInputs) {
+        let flying = !self.landed;
+        let landing_or_returning = matches!(self.mode, FlightMode::Return | FlightMode::Land);
+        match self.hil_loss.update(now, flying, &self.params.hil_loss) {
+            Some(HilLossEvent::Degraded(share)) => {
+                self.failsafe = Some(Failsafe::HilLoss);
+                let pct = share * 100.0;
+                if landing_or_returning {
+                    let t = StatusText::fmt(
+                        severity::CRITICAL,
+                        format_args!("HIL link: {pct:.0}% of frames lost"),
+                    );
+                    self.texts.push(t);
+                } else {
+                    let t = StatusText::fmt(
+                        severity::CRITICAL,
+                        format_args!("HIL link: {pct:.0}% of frames lost, holding"),
+                    );
+                    self.texts.push(t);
+                    self.set_mode(FlightMode::Hold, Some(NavRequest::Hold { target: None }));
+                }
+            }
+            Some(HilLossEvent::Land(share)) if self.mode != FlightMode::Land => {
+                let pct = share * 100.0;
+                let t = StatusText::fmt(
+                    severity::CRITICAL,
+                    format_args!("HIL link: {pct:.0}% of frames still lost, landing"),
+                );
+                self.texts.push(t);
+                self.set_mode(FlightMode::Land, Some(NavRequest::Land));
+            }
+            Some(HilLossEvent::Land(_)) => {}
+            Some(HilLossEvent::Recovered) => {
+                if self.failsafe == Some(Failsafe::HilLoss) {
+                    self.failsafe = None;
+                }
+                self.say(severity::NOTICE, "HIL link recovered");
+            }
+            None => {}
+        }
+        let event = self
+            .battery
+            .update(inputs.battery_remaining, flying, &self.params.battery);
+        let name = |l: BatteryLevel| match l {
+            BatteryLevel::Ok => "ok",
+            BatteryLevel::Low => "low",
+            BatteryLevel::Critical => "critical",
+            BatteryLevel::Emergency => "emergency",
+        };
+        match event {
+            Some(BatteryEvent::Warn { level, remaining }) => {
+                let sev = if level >= BatteryLevel::Critical {
+                    severity::CRITICAL
+                } else {
+                    severity::WARNING
+                };
+                let t = StatusText::fmt(
+                    sev,
+                    format_args!(
+                        "Battery {}: {:.0}% remaining",
+                        name(level),
+                        remaining * 100.0
+                    ),
+                );
+                self.texts.push(t);
+            }
+            Some(BatteryEvent::Return { level, remaining }) => {
+                self.failsafe = Some(Failsafe::LowBattery);
+                let t = StatusText::fmt(
+                    severity::CRITICAL,
+                    format_args!(
+                        "Battery {}: {:.0}% remaining, returning",
+                        name(level),
+                        remaining * 100.0
+                    ),
+                );
+                self.texts.push(t);
+                if !landing_or_returning {
+                    self.set_mode(FlightMode::Return, Some(NavRequest::Return));
+                }
+            }
+            Some(BatteryEvent::Land { level, remaining }) => {
+                self.failsafe = Some(Failsafe::LowBattery);
+                let t = StatusText::fmt(
+                    severity::CRITICAL,
+                    format_args!(
+                        "Battery {}: {:.0}% remaining, landing",
+                        name(level),
+                        remaining * 100.0
+                    ),
+                );
+                self.texts.push(t);
+                if self.mode != FlightMode::Land {
+                    self.set_mode(FlightMode::Land, Some(NavRequest::Land));
+                }
+            }
+            None => {}
         }
     }
 

@@ -8,6 +8,8 @@
 //! (tested), so the ground station reads and sets the values the stack flies with.
 
 use super::{ParamId as P, ParamRegistry};
+use crate::commander::battery_failsafe::{BatteryFailsafeParams, LowBatteryAction};
+use crate::commander::hil_loss::HilLossParams;
 use crate::commander::{CommanderParams, GcsLossAction};
 use crate::navigator::NavigatorParams;
 
@@ -30,6 +32,19 @@ impl ParamRegistry {
             land_vz_max_m_s: g(P::LndVzMax),
             land_vxy_max_m_s: g(P::LndVxyMax),
             land_trigger_s: g(P::LndTrigTime),
+            hil_loss: HilLossParams {
+                threshold: g(P::HilLossThr),
+                window_s: g(P::HilLossWin),
+                land_after_s: g(P::HilLossLandT),
+            },
+            battery: BatteryFailsafeParams {
+                low: g(P::BatLowThr),
+                critical: g(P::BatCritThr),
+                emergency: g(P::BatEmergenThr),
+                // The row's range is 0..=3 and integral, so the cast is exact.
+                action: LowBatteryAction::from_index(g(P::ComLowBatAct).clamp(0.0, 3.0) as u8)
+                    .unwrap_or_default(),
+            },
         }
     }
 

@@ -153,6 +153,20 @@ param_table! {
         "Land detector: horizontal speed under which the vehicle may be landed";
     LndTrigTime => "LND_TRIG_TIME", Float, 0.5, 0.0, 10.0, "s",
         "Land detector: how long the landed conditions must hold";
+    HilLossThr => "HIL_LOSS_THR", Float, 0.2, 0.01, 1.0, "",
+        "Share of HIL sensor frames lost over HIL_LOSS_WIN that holds (1 disables)";
+    HilLossWin => "HIL_LOSS_WIN", Float, 2.0, 0.2, 30.0, "s",
+        "Window of the HIL frame-loss share (sim clock)";
+    HilLossLandT => "HIL_LOSS_LAND_T", Float, 5.0, 0.0, 120.0, "s",
+        "Land if the HIL link is still degraded this long after the hold";
+    BatLowThr => "BAT_LOW_THR", Float, 0.15, 0.05, 0.5, "",
+        "Battery remaining fraction that warns";
+    BatCritThr => "BAT_CRIT_THR", Float, 0.07, 0.05, 0.5, "",
+        "Battery remaining fraction that returns or lands (COM_LOW_BAT_ACT)";
+    BatEmergenThr => "BAT_EMERGEN_THR", Float, 0.05, 0.03, 0.5, "",
+        "Battery remaining fraction that lands (COM_LOW_BAT_ACT 3)";
+    ComLowBatAct => "COM_LOW_BAT_ACT", Int, 3.0, 0.0, 3.0, "",
+        "Low battery: 0 warn, 1 return at critical, 2 land at critical, 3 return at critical and land at emergency";
     // --- navigator (navigator/params.rs; limits chosen for the slung load) ---
     NavSpeed => "NAV_SPEED", Float, 3.0, 0.1, 15.0, "m/s", "Default horizontal cruise speed";
     NavSpeedMax => "NAV_SPEED_MAX", Float, 6.0, 0.5, 15.0, "m/s",

@@ -3,7 +3,8 @@
 //! Input: commands (known ids with hostile parameters, NaN, infinities, wrong frames,
 //! unknown ids, both encodings) interleaved with commander steps in varied situations
 //! (on the ground or flying, simulator link up or down, valid state or not, a mission
-//! stored or not, the ground station seen or lost), on a clock that may jump. Invariants:
+//! stored or not, the ground station seen or lost, battery charge and HIL frame loss of
+//! any kind), on a clock that may jump. Invariants:
 //! - every command gets an outcome: an ACK with a MAV_RESULT in 0..=9 or "delegate" (for the
 //!   services' own commands only);
 //! - a command not ACCEPTED changes nothing: armed state, flight mode and home as before;
@@ -30,6 +31,10 @@ pub enum Step {
         valid: bool,
         mission: u16,
         gcs_seen: bool,
+        /// Battery remaining fraction fed to the commander.
+        battery: Option<f64>,
+        /// HIL frames lost before this step's frame.
+        lost: u64,
     },
 }
 
@@ -95,9 +100,16 @@ fn step() -> impl Strategy<Value = Step> {
         (0u32..3, 0u32..100, 0u32..20_000),
         (0u32..3, 0.0f64..30.0),
         (0u32..6, 0u32..6, 0u16..4, any::<bool>()),
+        (0u32..5, 0.0f64..1.0, 0u64..4),
     )
         .prop_map(
-            |((kind, cmd), (kd, a, b), (ka, alt), (kl, kv, mission, gcs_seen))| {
+            |(
+                (kind, cmd),
+                (kd, a, b),
+                (ka, alt),
+                (kl, kv, mission, gcs_seen),
+                (kb, charge, lost),
+            )| {
                 if kind < 4 {
                     return Step::Command(cmd);
                 }
@@ -108,6 +120,14 @@ fn step() -> impl Strategy<Value = Step> {
                     valid: kv != 0,
                     mission,
                     gcs_seen,
+                    battery: [
+                        None,
+                        Some(charge),
+                        Some(charge * 0.1),
+                        Some(f64::NAN),
+                        Some(1.0),
+                    ][kb as usize],
+                    lost,
                 }
             },
         )
@@ -161,8 +181,11 @@ pub fn handler(budget: &Budget, progress: &Progress) -> Report {
                         valid,
                         mission,
                         gcs_seen,
+                        battery,
+                        lost,
                     } => {
                         now += f64::from(*dt_ms) * 1e-3;
+                        c.note_hil_frame(now, *lost);
                         if *gcs_seen {
                             gcs_last = Some(now);
                         }
@@ -176,6 +199,7 @@ pub fn handler(budget: &Budget, progress: &Progress) -> Report {
                             gcs_last_seen_s: gcs_last,
                             mission_count: *mission,
                             nav: Default::default(),
+                            battery_remaining: *battery,
                         };
                         let o = c.step(now, &inputs);
                         if o.home_m.is_some_and(|h| !h.iter().all(|v| v.is_finite())) {

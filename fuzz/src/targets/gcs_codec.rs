@@ -9,7 +9,7 @@
 use crate::frames::{self, Request, WireFrame};
 use crate::{run, Budget, Progress, Report};
 use autopilot::gcs::GcsInbound;
-use autopilot::link::gcs_codec::{DecodedFrame, FrameStream, GcsCodec};
+use autopilot::link::gcs_codec::{DecodeError, DecodedFrame, FrameStream, GcsCodec};
 use autopilot::mission::MissionMsg;
 use proptest::collection::vec;
 use proptest::prelude::*;
@@ -213,7 +213,14 @@ fn layout() -> impl Strategy<Value = Layout> {
     (vec((junk(), clean_frame()), 1..6), vec(1usize..80, 1..20))
 }
 
-fn check_decoded(sent: &[(Vec<u8>, WireFrame)], got: &[DecodedFrame]) -> Result<(), String> {
+/// `crc_collisions`: CRC-valid frames whose payload did not parse (`BadPayload`): a real
+/// frame is consumed whole, so a junk candidate that passes the CRC by chance swallows what
+/// follows it.
+fn check_decoded(
+    sent: &[(Vec<u8>, WireFrame)],
+    got: &[DecodedFrame],
+    crc_collisions: usize,
+) -> Result<(), String> {
     // Every clean frame appears, in order (junk may decode to extra frames in between).
     let mut it = got.iter();
     for (_, f) in sent {
@@ -226,10 +233,12 @@ fn check_decoded(sent: &[(Vec<u8>, WireFrame)], got: &[DecodedFrame]) -> Result<
         }
         // MAVLink's CRC-16 lets one garbage candidate in 65 536 pass: a junk "frame" that
         // decodes may overlap a clean one and hide it. That is the framing's limit, not a
-        // decoder bug; a clean frame may be missing only when such a frame decoded.
-        let collision = got
-            .iter()
-            .any(|g| !sent.iter().any(|(_, f)| matches(f, g).is_ok()));
+        // decoder bug; a clean frame may be missing only when such a frame decoded (or
+        // passed the CRC with a payload that did not parse).
+        let collision = crc_collisions > 0
+            || got
+                .iter()
+                .any(|g| !sent.iter().any(|(_, f)| matches(f, g).is_ok()));
         if !found && collision {
             it = got.iter();
             continue;
@@ -271,9 +280,13 @@ pub fn datagram(budget: &Budget, progress: &Progress) -> Report {
             let mut codec = GcsCodec::new(1, 1);
             let mut ok = Vec::new();
             let mut errors = 0u64;
+            let mut bad_payload = 0;
             codec.decode_datagram(bytes, |r| match r {
                 Ok(f) => ok.push(f),
-                Err(_) => errors += 1,
+                Err(e) => {
+                    errors += 1;
+                    bad_payload += usize::from(matches!(e, DecodeError::BadPayload { .. }));
+                }
             });
             // Unknown messages (other dialects) are counted apart from malformed frames.
             if codec.stats.errors() + codec.stats.unknown != errors
@@ -286,7 +299,7 @@ pub fn datagram(budget: &Budget, progress: &Progress) -> Report {
                 ));
             }
             match parts {
-                Some(p) => check_decoded(p, &ok),
+                Some(p) => check_decoded(p, &ok, bad_payload),
                 None => Ok(()),
             }
         },
@@ -307,6 +320,7 @@ pub fn stream(budget: &Budget, progress: &Progress) -> Report {
                 .collect();
             let mut s = FrameStream::new();
             let mut got = Vec::new();
+            let mut bad_payload = 0;
             let mut at = 0;
             let mut k = 0;
             while at < bytes.len() {
@@ -321,8 +335,10 @@ pub fn stream(budget: &Budget, progress: &Progress) -> Report {
                     if calls > 2 * bytes.len() + 2 {
                         return Err("next_frame does not make progress".into());
                     }
-                    if let Ok(f) = r {
-                        got.push(f);
+                    match r {
+                        Ok(f) => got.push(f),
+                        Err(DecodeError::BadPayload { .. }) => bad_payload += 1,
+                        Err(_) => {}
                     }
                 }
             }
@@ -331,11 +347,13 @@ pub fn stream(budget: &Budget, progress: &Progress) -> Report {
             // every clean frame must be out.
             s.push(&[0u8; autopilot::link::gcs_codec::MAX_FRAME_LEN]);
             while let Some(r) = s.next_frame() {
-                if let Ok(f) = r {
-                    got.push(f);
+                match r {
+                    Ok(f) => got.push(f),
+                    Err(DecodeError::BadPayload { .. }) => bad_payload += 1,
+                    Err(_) => {}
                 }
             }
-            check_decoded(parts, &got)
+            check_decoded(parts, &got, bad_payload)
         },
     )
 }

@@ -4,6 +4,7 @@ pub mod commander;
 pub mod files;
 pub mod gcs_codec;
 pub mod gcs_router;
+pub mod hil;
 pub mod mission_protocol;
 pub mod params_service;
 
@@ -65,5 +66,25 @@ pub const ALL: &[Target] = &[
         name: "params_file",
         about: ".params reader",
         run: files::params_file,
+    },
+    Target {
+        name: "hil_sensor_decode",
+        about: "autopilot's HIL decoder (simulator datagrams)",
+        run: hil::sensor_decode,
+    },
+    Target {
+        name: "hil_actuator_decode",
+        about: "simulator's HIL decoder (autopilot datagrams)",
+        run: hil::actuator_decode,
+    },
+    Target {
+        name: "hil_frame_sync",
+        about: "autopilot's frame clock (reordering, restarts, absurd times)",
+        run: hil::frame_sync,
+    },
+    Target {
+        name: "hil_lockstep",
+        about: "simulator's pacing state machine (both pacings)",
+        run: hil::lockstep,
     },
 ];
