@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Long fuzz run of every target that takes outside input (the `slung_fuzz` crate):
-# ≥ 10^6 inputs per target from a fixed seed, built with overflow checks (profile `fuzz`).
+# ≥ 10^6 inputs per target from a fixed seed, built with overflow checks (profile `fuzz`;
+# FUZZ_PROFILE=ci reuses the test build, without them).
 # Prints per target: inputs, wall time, inputs/s, slowest input, panics, hangs, invariant
 # violations (a failure shows its shrunk input); exits non-zero on any failure or hang.
 #
@@ -18,14 +19,15 @@ if [[ ! " ${args[*]-} " =~ " --inputs " ]]; then
   args+=(--inputs 1000000)
 fi
 
-cargo build --quiet --profile fuzz -p slung_fuzz --bin slung_fuzz
+profile="${FUZZ_PROFILE:-fuzz}"
+cargo build --quiet --profile "$profile" -p slung_fuzz --bin slung_fuzz
 start=$(date +%s)
 set +e
 if [[ -n "${FUZZ_LOG:-}" ]]; then
-  ./target/fuzz/slung_fuzz "${args[@]}" | tee "$FUZZ_LOG"
+  ./target/"$profile"/slung_fuzz "${args[@]}" | tee "$FUZZ_LOG"
   rc=${PIPESTATUS[0]}
 else
-  ./target/fuzz/slung_fuzz "${args[@]}"
+  ./target/"$profile"/slung_fuzz "${args[@]}"
   rc=$?
 fi
 set -e
