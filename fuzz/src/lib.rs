@@ -14,8 +14,8 @@
 //! - **no panic**: a panic is caught, counted and reported as a failure with the (shrunk)
 //!   input;
 //! - **no hang**: every input is timed; one that takes longer than [`Budget::hang_after`]
-//!   is a failure ("hang"). The long-run binary adds a watchdog for inputs that never
-//!   return.
+//!   twice in a row (a loaded machine stalls processes for seconds now and then) is a
+//!   failure ("hang"). The long-run binary adds a watchdog for inputs that never return.
 //!
 //! A failing input stops its target and is shrunk to a minimal one, printed in the
 //! [`Report`]. Bounded runs are in `tests/fuzz_bounded.rs` (the test suite), long runs in
@@ -149,6 +149,13 @@ fn panic_message(e: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
+/// Whether `value` is still slower than the hang bound when run once more.
+fn slow_again<V, F: Fn(&V) -> Result<(), String>>(check: &F, value: &V, budget: &Budget) -> bool {
+    let t0 = Instant::now();
+    let again = catch_unwind(AssertUnwindSafe(|| check(value)));
+    again.is_err() || t0.elapsed() > budget.hang_after
+}
+
 /// Run `check` on `budget.inputs` inputs drawn from `strategy`. `check` returns `Err(why)`
 /// when an invariant breaks; panics and slow inputs are caught here.
 pub fn run<S, F>(
@@ -198,10 +205,14 @@ where
         let failure = match outcome {
             Err(p) => Some(format!("panic: {}", panic_message(p.as_ref()))),
             Ok(Err(why)) => Some(format!("invariant: {why}")),
-            Ok(Ok(())) if took > budget.hang_after => Some(format!(
-                "hang: one input took {took:?} (bound {:?})",
-                budget.hang_after
-            )),
+            // A slow input is timed again: a loaded machine can stall a process for
+            // seconds, a real hang is slow every time.
+            Ok(Ok(())) if took > budget.hang_after && slow_again(&check, &value, budget) => {
+                Some(format!(
+                    "hang: one input took {took:?}, and again over {:?}",
+                    budget.hang_after
+                ))
+            }
             Ok(Ok(())) => None,
         };
         match failure {

@@ -19,8 +19,8 @@ mod faults;
 
 use common::*;
 use faults::relay::{Faults, Relay};
+use hil_wire::{Odometry, SensorEncoder, SensorFrame, Swing};
 use mavlink::dialects::common::{MavMessage, HEARTBEAT_DATA};
-use sim_bridge::link::hil::{SensorEncoder, SensorFrame, StateData};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -184,12 +184,11 @@ impl FakeSim {
         let frame = SensorFrame {
             time_usec,
             reset,
-            imu: None,
-            state: Some(StateData {
-                position_m: [0.0, 0.0, 0.0],
-                ..StateData::default()
-            }),
-            swing_rad: Some([0.0, 0.0]),
+            odometry: Some(Odometry::exact(
+                time_usec, [0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3],
+            )),
+            swing: Some(Swing::default()),
+            ..SensorFrame::default()
         };
         let bytes = self.encoder.encode(&frame).to_vec();
         let end = Instant::now() + patience;
@@ -201,8 +200,8 @@ impl FakeSim {
                 let Ok((n, _)) = self.socket.recv_from(&mut buf) else {
                     break;
                 };
-                for m in sim_bridge::link::hil::decode_autopilot_datagram(&buf[..n]).flatten() {
-                    if let sim_bridge::link::hil::AutopilotMessage::Actuator(a) = m {
+                for m in hil_wire::decode_autopilot_datagram(&buf[..n]).flatten() {
+                    if let hil_wire::AutopilotMessage::Actuator { frame: a, .. } = m {
                         if a.time_usec == time_usec {
                             return true;
                         }

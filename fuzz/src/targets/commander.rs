@@ -13,8 +13,8 @@
 use crate::frames;
 use crate::{run, Budget, Progress, Report};
 use autopilot::commander::{Command, CommandOutcome, Commander, CommanderInputs, CommanderParams};
-use autopilot::navigator::geo::GeoOrigin;
 use autopilot::types::VehicleState;
+use hil_wire::GeoOrigin;
 use proptest::collection::vec;
 use proptest::prelude::*;
 

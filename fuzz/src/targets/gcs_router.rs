@@ -352,7 +352,18 @@ fn tick(v: &mut Vehicle, t: f64, airborne: bool) -> Result<(), String> {
         position_m: [0.0, 0.0, if airborne { 5.0 } else { 0.0 }],
         ..VehicleState::default()
     };
-    let d = v.on_sensor_frame(t, Some(state), None);
+    let frame = hil_wire::SensorFrame {
+        time_usec: (t * 1e6) as u64,
+        odometry: Some(hil_wire::Odometry::exact(
+            (t * 1e6) as u64,
+            state.position_m,
+            state.velocity_m_s,
+            state.euler_rad,
+            state.body_rate_rad_s,
+        )),
+        ..hil_wire::SensorFrame::default()
+    };
+    let d = v.on_sensor_frame(t, &frame);
     if !d
         .rotor_command
         .iter()

@@ -22,13 +22,13 @@
 //!   always moves it on).
 
 use crate::{run, Budget, Progress, Report};
-use autopilot::link::hil::{ActuatorEncoder, ActuatorFrame, SensorDecoder};
 use autopilot::link::hil_sync::{FrameAction, FrameSync};
+use hil_wire::{
+    decode_autopilot_datagram, ActuatorEncoder, ActuatorFrame, AutopilotMessage, Odometry,
+    SensorDecoder, SensorEncoder, SensorFrame, Swing,
+};
 use proptest::collection::vec;
 use proptest::prelude::*;
-use sim_bridge::link::hil::{
-    decode_autopilot_datagram, AutopilotMessage, SensorEncoder, SensorFrame, StateData,
-};
 use sim_bridge::lockstep::{Action, Lockstep, LockstepConfig, Pacing, ReplyOutcome};
 
 fn value() -> impl Strategy<Value = f64> {
@@ -53,20 +53,25 @@ fn sensor_frame() -> impl Strategy<Value = SensorFrame> {
         proptest::array::uniform12(value()),
         (value(), value()),
     )
-        .prop_map(
-            |((t_any, k, reset, with_state, with_swing), v, (a, b))| SensorFrame {
-                time_usec: if k % 7 == 0 { t_any } else { k * 4000 },
+        .prop_map(|((t_any, k, reset, with_state, with_swing), v, (a, b))| {
+            let time_usec = if k % 7 == 0 { t_any } else { k * 4000 };
+            SensorFrame {
+                time_usec,
                 reset,
-                imu: None,
-                state: with_state.then_some(StateData {
-                    position_m: [v[0], v[1], v[2]],
-                    velocity_m_s: [v[3], v[4], v[5]],
-                    euler_rad: [v[6] * 0.05, v[7] * 0.02, v[8] * 0.05],
-                    body_rate_rad_s: [v[9], v[10], v[11]],
+                odometry: with_state.then_some(Odometry::exact(
+                    time_usec,
+                    [v[0], v[1], v[2]],
+                    [v[3], v[4], v[5]],
+                    [v[6] * 0.05, v[7] * 0.02, v[8] * 0.05],
+                    [v[9], v[10], v[11]],
+                )),
+                swing: with_swing.then_some(Swing {
+                    theta_l_rad: a * 0.02,
+                    phi_l_rad: b * 0.02,
                 }),
-                swing_rad: with_swing.then_some([a * 0.02, b * 0.02]),
-            },
-        )
+                ..SensorFrame::default()
+            }
+        })
 }
 
 /// How a datagram is damaged.
@@ -105,12 +110,12 @@ fn apply(
     Some(b)
 }
 
-fn finite(s: &StateData) -> bool {
+fn finite(s: &Odometry) -> bool {
     s.position_m
         .iter()
-        .chain(&s.velocity_m_s)
+        .chain(s.velocity_m_s.iter().flatten())
         .chain(&s.euler_rad)
-        .chain(&s.body_rate_rad_s)
+        .chain(s.body_rate_rad_s.iter().flatten())
         .all(|v| (*v as f32).is_finite())
 }
 
@@ -145,10 +150,10 @@ pub fn sensor_decode(budget: &Budget, progress: &Progress) -> Report {
                         // A damaged datagram may leave parts pending: start clean for the next.
                         dec = SensorDecoder::new();
                     }
-                    None if !f.state.is_none_or(|s| finite(&s))
-                        || !f
-                            .swing_rad
-                            .is_none_or(|w| w.iter().all(|v| (*v as f32).is_finite())) =>
+                    None if !f.odometry.is_none_or(|s| finite(&s))
+                        || !f.swing.is_none_or(|w| {
+                            (w.theta_l_rad as f32).is_finite() && (w.phi_l_rad as f32).is_finite()
+                        }) =>
                     {
                         // Non-finite values are refused by design (the simulator never
                         // sends them).
@@ -170,8 +175,8 @@ pub fn sensor_decode(budget: &Budget, progress: &Progress) -> Report {
                                 got.reset
                             ));
                         }
-                        if let Some(s) = f.state.filter(finite) {
-                            let Some(g) = got.state else {
+                        if let Some(s) = f.odometry.filter(finite) {
+                            let Some(g) = got.odometry else {
                                 return Err("a finite state was not decoded".into());
                             };
                             // The wire is float32 in NED/FRD; positions and speeds come back within
@@ -211,7 +216,7 @@ pub fn actuator_decode(budget: &Budget, progress: &Progress) -> Report {
         |(frames, raw, kind)| {
             if *kind == 0 {
                 for m in decode_autopilot_datagram(raw) {
-                    if let Ok(AutopilotMessage::Actuator(a)) = m {
+                    if let Ok(AutopilotMessage::Actuator { frame: a, .. }) = m {
                         if !a.rotor_command.iter().all(|c| c.is_finite()) {
                             return Err(format!(
                                 "non-finite rotor command decoded from raw bytes: {a:?}"
@@ -236,7 +241,7 @@ pub fn actuator_decode(budget: &Budget, progress: &Progress) -> Report {
                 let mut seen = false;
                 for m in decode_autopilot_datagram(&bytes) {
                     match m {
-                        Ok(AutopilotMessage::Actuator(a)) => {
+                        Ok(AutopilotMessage::Actuator { frame: a, .. }) => {
                             seen = true;
                             if !a.rotor_command.iter().all(|c| c.is_finite()) {
                                 return Err(format!("non-finite rotor command decoded: {a:?}"));
