@@ -343,7 +343,9 @@ impl SimSocket {
                     on_message(msg, src);
                 }
                 // Actuator frames and forwarded commands count only from the bound peer.
-                Ok(msg @ (AutopilotMessage::Actuator { .. } | AutopilotMessage::Command { .. })) => {
+                Ok(
+                    msg @ (AutopilotMessage::Actuator { .. } | AutopilotMessage::Command { .. }),
+                ) => {
                     if self.binding.on_traffic(src, now_us) {
                         let seq = match msg {
                             AutopilotMessage::Actuator { seq, .. }
