@@ -30,6 +30,12 @@ pub const HIL_ACTUATOR_CONTROLS_ID: u32 = 93;
 pub const HIL_SENSOR_ID: u32 = 107;
 /// MAVLink message id of HIL_GPS.
 pub const HIL_GPS_ID: u32 = 113;
+/// MAVLink message id of HIL_STATE_QUATERNION (ground truth for PX4).
+pub const HIL_STATE_QUATERNION_ID: u32 = 115;
+/// MAVLink message id of NAMED_VALUE_FLOAT (payload telemetry).
+pub const NAMED_VALUE_FLOAT_ID: u32 = 251;
+/// `MAV_CMD_SET_MESSAGE_INTERVAL`: PX4 asks for HIL_STATE_QUATERNION with it.
+pub const MAV_CMD_SET_MESSAGE_INTERVAL: u16 = 511;
 /// MAVLink message id of DEBUG_VECT.
 pub const DEBUG_VECT_ID: u32 = 250;
 /// MAVLink message id of ODOMETRY.

@@ -185,10 +185,13 @@ pub mod constants;
 pub mod error;
 pub mod frames;
 pub mod geo;
+pub mod ground_truth;
+pub mod px4;
 mod raw;
 pub mod sensor_codec;
 pub mod sensor_frame;
 pub mod sensor_messages;
+pub mod telemetry;
 
 pub use autopilot_codec::{
     decode_autopilot_datagram, decode_command, ActuatorEncoder, AutopilotMessages,
@@ -198,7 +201,10 @@ pub use autopilot_messages::{
 };
 pub use error::HilDecodeError;
 pub use geo::GeoOrigin;
+pub use ground_truth::{decode_ground_truth, GroundTruth};
+pub use px4::{decode_px4_frame, Px4Actuators, Px4Message, Px4StreamDecoder};
 pub use sensor_codec::{SensorDecoder, SensorEncoder};
 pub use sensor_frame::{
     Baro, Gps, Imu, Mag, Odometry, OdometrySource, PoseCovariance, SensorFrame, Swing,
 };
+pub use telemetry::{TelemetryEncoder, TelemetryNameError};

@@ -30,10 +30,13 @@ pub(crate) struct Header {
     pub(crate) component: u8,
 }
 
-/// One MAVLink 2 frame cut out of a datagram, CRC not yet checked.
+/// One MAVLink 2 (or, from [`split_frame_v1_or_v2`], MAVLink 1) frame cut out of a
+/// datagram or stream, CRC not yet checked.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct RawFrame<'a> {
     pub(crate) header: Header,
+    /// A MAVLink 1 frame (start byte 0xFE: 8-bit message id, no truncation, no extensions).
+    pub(crate) v1: bool,
     pub(crate) msg_id: u32,
     pub(crate) payload: &'a [u8],
     /// Bytes covered by the CRC (length byte … end of payload).
@@ -88,6 +91,12 @@ impl RawFrame<'_> {
     ) -> Result<(D, [u8; E]), HilDecodeError> {
         self.check_crc(D::EXTRA_CRC)?;
         let len = self.payload.len();
+        if self.v1 && len != D::ENCODED_LEN {
+            // MAVLink 1 payloads are never truncated and have no extensions.
+            return Err(HilDecodeError::BadPayload {
+                msg_id: self.msg_id,
+            });
+        }
         if len > D::ENCODED_LEN + E {
             return Err(HilDecodeError::PayloadTooLong {
                 msg_id: self.msg_id,
@@ -144,8 +153,81 @@ pub(crate) fn split_frame(buf: &[u8]) -> Result<(RawFrame<'_>, &[u8]), HilDecode
             system: buf[5],
             component: buf[6],
         },
+        v1: false,
         msg_id: u32::from_le_bytes([buf[7], buf[8], buf[9], 0]),
         payload: &buf[HEADER_LEN..payload_end],
+        crc_span: &buf[1..payload_end],
+        crc: u16::from_le_bytes([buf[payload_end], buf[payload_end + 1]]),
+    };
+    Ok((frame, &buf[total..]))
+}
+
+const V1_HEADER_LEN: usize = 6; // STX + len, seq, sys, comp, msgid
+/// MAVLink 1 start byte.
+pub(crate) const MAV_STX_V1: u8 = 0xFE;
+
+/// Bytes the frame at the start of `buf` occupies, once its header is there: `Ok(None)` when
+/// more bytes are needed to know, `Err` when `buf` does not start with a MAVLink 1 or 2 start
+/// byte or has unsupported incompatibility flags. (For byte streams: TCP carries frames
+/// split across reads.)
+pub(crate) fn frame_len(buf: &[u8]) -> Result<Option<usize>, HilDecodeError> {
+    match buf.first() {
+        None => Ok(None),
+        Some(&mavlink::MAV_STX_V2) => {
+            if buf.len() < 3 {
+                return Ok(None);
+            }
+            let incompat = buf[2];
+            if incompat & !IFLAG_SIGNED != 0 {
+                return Err(HilDecodeError::UnsupportedFlags(incompat));
+            }
+            let signature = if incompat & IFLAG_SIGNED != 0 {
+                SIGNATURE_LEN
+            } else {
+                0
+            };
+            Ok(Some(HEADER_LEN + buf[1] as usize + CRC_LEN + signature))
+        }
+        Some(&MAV_STX_V1) => {
+            if buf.len() < 2 {
+                return Ok(None);
+            }
+            Ok(Some(V1_HEADER_LEN + buf[1] as usize + CRC_LEN))
+        }
+        Some(&b) => Err(HilDecodeError::NotMavlink2(b)),
+    }
+}
+
+/// Cut the first MAVLink 1 or MAVLink 2 frame off `buf` (PX4's `simulator_mavlink` writes
+/// MAVLink 1 while its channel's protocol is 1); returns it and the rest.
+pub(crate) fn split_frame_v1_or_v2(buf: &[u8]) -> Result<(RawFrame<'_>, &[u8]), HilDecodeError> {
+    if buf.first() != Some(&MAV_STX_V1) {
+        return split_frame(buf);
+    }
+    if buf.len() < V1_HEADER_LEN + CRC_LEN {
+        return Err(HilDecodeError::Truncated {
+            needed: V1_HEADER_LEN + CRC_LEN,
+            got: buf.len(),
+        });
+    }
+    let payload_len = buf[1] as usize;
+    let total = V1_HEADER_LEN + payload_len + CRC_LEN;
+    if buf.len() < total {
+        return Err(HilDecodeError::Truncated {
+            needed: total,
+            got: buf.len(),
+        });
+    }
+    let payload_end = V1_HEADER_LEN + payload_len;
+    let frame = RawFrame {
+        header: Header {
+            seq: buf[2],
+            system: buf[3],
+            component: buf[4],
+        },
+        v1: true,
+        msg_id: u32::from(buf[5]),
+        payload: &buf[V1_HEADER_LEN..payload_end],
         crc_span: &buf[1..payload_end],
         crc: u16::from_le_bytes([buf[payload_end], buf[payload_end + 1]]),
     };

@@ -14,6 +14,7 @@
 use crate::autopilot_messages::{command_ack_from_wire, command_ack_to_wire, CommandAck};
 use crate::constants::{COMMAND_ACK_ID, PENDING_ACKS, SIM_COMPONENT_ID, SIM_SYSTEM_ID};
 use crate::error::HilDecodeError;
+use crate::ground_truth::{ground_truth_to_wire, GroundTruth};
 use crate::raw::{split_frame, write_message, write_raw_v2, Sender};
 use crate::sensor_frame::{Gps, Odometry, SensorFrame, Swing};
 use crate::sensor_messages::{
@@ -73,6 +74,15 @@ impl SensorEncoder {
         }
         let data = hil_sensor_to_wire(frame);
         write_message(&mut self.buf, self.sender.next(), &data, &[0]);
+        &self.buf
+    }
+
+    /// Encode a HIL_STATE_QUATERNION (ground truth, PX4's simulator interface) as its own
+    /// datagram and return it ([`crate::ground_truth`] has the units).
+    pub fn encode_ground_truth(&mut self, truth: &GroundTruth) -> &[u8] {
+        self.buf.clear();
+        let data = ground_truth_to_wire(truth);
+        write_message(&mut self.buf, self.sender.next(), &data, &[]);
         &self.buf
     }
 

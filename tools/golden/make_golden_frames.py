@@ -40,6 +40,8 @@ The sensing-profile messages (issue 9), seq 20, 21, 22 in this order, frame 300 
     (0.25, -0.0625, -0.5) gauss -> FRD (0.25, 0.0625, 0.5), abs_pressure 950 hPa
     (95 000 Pa), pressure_alt 540.5 m, temperature 11.75 degC, diff_pressure 0;
     fields_updated 0x3F | 0x1C0 | bits 9, 11, 12 = 0x1BFF
+PX4's simulator interface and the payload telemetry (issue 14): see px4_frames() and
+telemetry_frames().
 Commands: a payload kick COMMAND_LONG (MAV_CMD_USER_1 31010, param1 0.25, param2 -0.5) and a
 COMMAND_INT (31010, frame 6, param1 0.1, x 123, y -456, z 7.5) from 1/1 to 1/51, and the
 simulator's COMMAND_ACK (31010, MAV_RESULT_FAILED 4) from 1/51 to 1/1.
@@ -184,9 +186,74 @@ def autopilot_frames():
     ]
 
 
+def px4_frames():
+    """PX4's simulator interface (issue 14): the ground truth the simulator sends PX4
+    (HIL_STATE_QUATERNION from 1/51, seq 30) and what PX4's simulator_mavlink sends, from
+    MAV_SYS_ID 2 (instance 1) / component 1: its HEARTBEAT (MAVLink 2, seq 5: type 0,
+    autopilot 12, base_mode armed), HIL_ACTUATOR_CONTROLS in MAVLink 1 (seq 6: PX4's channel
+    may speak version 1; mode custom | armed, lockstep flag) and its SET_MESSAGE_INTERVAL
+    request for HIL_STATE_QUATERNION (MAVLink 2, seq 7, param1 115, param2 5000 us, target 0/0).
+
+    Ground truth of frame 300: level, heading north (q = 1, 0, 0, 0); body rates paper
+    (0.25, 0.5, -0.75) rad/s -> FRD (0.25, -0.5, 0.75); lat/lon/alt of the golden HIL_GPS;
+    velocity paper (1.25, -0.5, 0.25) m/s -> NED cm/s (125, 50, -25); acceleration paper
+    (0.5, -0.25, 1.0) m/s^2 -> NED mm/s^2 (500, 250, -1000) (PX4 reads xacc/1000 as m/s^2);
+    airspeed 1.5 m/s -> 150 cm/s (indicated = true)."""
+    from pymavlink.dialects.v10 import common as mavlink1
+    truth = mavlink2.MAVLink_hil_state_quaternion_message(
+        time_usec=1_200_000,
+        attitude_quaternion=[1.0, 0.0, 0.0, 0.0],
+        rollspeed=0.25, pitchspeed=-0.5, yawspeed=0.75,
+        lat=473977420, lon=85455940, alt=488250,
+        vx=125, vy=50, vz=-25,
+        ind_airspeed=150, true_airspeed=150,
+        xacc=500, yacc=250, zacc=-1000)
+    hb = mavlink2.MAVLink_heartbeat_message(
+        type=0, autopilot=mavlink2.MAV_AUTOPILOT_PX4,
+        base_mode=mavlink2.MAV_MODE_FLAG_SAFETY_ARMED, custom_mode=0,
+        system_status=0, mavlink_version=3)
+    act = mavlink1.MAVLink_hil_actuator_controls_message(
+        time_usec=1_200_000,
+        controls=[0.5, 0.625, 0.375, 0.75] + [0.0] * 12,
+        mode=mavlink1.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink1.MAV_MODE_FLAG_SAFETY_ARMED,
+        flags=1)
+    mav1 = mavlink1.MAVLink(None, srcSystem=2, srcComponent=1)
+    mav1.seq = 6
+    interval = mavlink2.MAVLink_command_long_message(
+        target_system=0, target_component=0,
+        command=mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, confirmation=0,
+        param1=115.0, param2=5000.0, param3=0.0, param4=0.0, param5=0.0, param6=0.0,
+        param7=0.0)
+    return [
+        ("HIL_STATE_QUATERNION", frame(SIM_SYS, SIM_COMP, 30, truth)),
+        ("PX4_HEARTBEAT", frame(2, 1, 5, hb)),
+        ("PX4_HIL_ACTUATOR_CONTROLS_V1", bytes(act.pack(mav1))),
+        ("PX4_SET_MESSAGE_INTERVAL", frame(2, 1, 7, interval)),
+    ]
+
+
+def telemetry_frames():
+    """The payload telemetry stream (issue 14) from system 51 / component 51: HEARTBEAT
+    (seq 0: generic, autopilot invalid, active), DEBUG_VECT "SWING" (seq 1, frame 300:
+    x = 0.0625, y = -0.1875, z = 0) and NAMED_VALUE_FLOAT "TENSION" (seq 2, 1200 ms, 8.375 N)."""
+    hb = mavlink2.MAVLink_heartbeat_message(
+        type=mavlink2.MAV_TYPE_GENERIC, autopilot=mavlink2.MAV_AUTOPILOT_INVALID,
+        base_mode=0, custom_mode=0, system_status=mavlink2.MAV_STATE_ACTIVE,
+        mavlink_version=3)
+    swing = mavlink2.MAVLink_debug_vect_message(
+        name=b"SWING", time_usec=1_200_000, x=0.0625, y=-0.1875, z=0.0)
+    tension = mavlink2.MAVLink_named_value_float_message(
+        time_boot_ms=1200, name=b"TENSION", value=8.375)
+    return [
+        ("TELEMETRY_HEARTBEAT", frame(51, 51, 0, hb)),
+        ("TELEMETRY_SWING", frame(51, 51, 1, swing)),
+        ("TELEMETRY_TENSION", frame(51, 51, 2, tension)),
+    ]
+
+
 def main():
     for name, data in (sim_frames() + sim_frame0() + sensing_frames() + autopilot_frames()
-                       + command_frames()):
+                       + command_frames() + px4_frames() + telemetry_frames()):
         print(f"{name} ({len(data)} bytes):")
         print(data.hex())
 
