@@ -4,7 +4,8 @@
 //! dynamics ([`model`]), the fixed-step integrator ([`integrator`]), rotors ([`rotor`]),
 //! sensors with seeded noise ([`sensors`]), disturbances ([`disturbance`]), plant
 //! parameters from TOML ([`params`]) and the assembled, steppable [`plant`].
-//! The thin shell ([`link`], `main.rs`) speaks lockstep MAVLink HIL to the autopilot.
+//! The thin shell ([`link`], `main.rs`) speaks lockstep MAVLink HIL to the autopilot;
+//! [`protocol`] serves PX4's and ArduPilot's own simulator interfaces on the same plant.
 //!
 //! Frames inside (paper convention, see `DESIGN.md`): inertial x forward (north), y left
 //! (west), z up; body x forward, y left, z up; R = Rz(ψ)·Ry(θ)·Rx(φ) body → inertial.
@@ -19,6 +20,7 @@ pub mod model;
 pub mod noise;
 pub mod params;
 pub mod plant;
+pub mod protocol;
 pub mod rotor;
 pub mod scenario;
 pub mod sensors;

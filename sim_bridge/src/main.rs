@@ -1,5 +1,12 @@
 //! # `sim_bridge`: the plant simulator serving an autopilot over MAVLink HIL (UDP, lockstep)
 //!
+//! `--protocol` picks the autopilot it serves: `ours` (default: our `autopilot`, the wire
+//! protocol of `hil_wire`, described below), `px4` (PX4 SITL's `simulator_mavlink`, TCP
+//! 4560) or `ardupilot` (ArduPilot SITL's JSON backend, UDP 9002); for the last two
+//! `--frame x|plus|plus-rev` is the airframe the autopilot is configured for (the plant's
+//! rotors are laid out to match) and `--payload-telemetry ADDR` streams the payload's swing
+//! and tension to a ground station: [`sim_bridge::protocol`].
+//!
 //! Loads the plant configuration (`--config plant.toml`, else the built-in defaults = paper
 //! Table 1) and a scenario's model, initial conditions and disturbances (`--scenario FILE`,
 //! read by [`sim_bridge::scenario`]; its `[plant]` table is used unless `--config` is given),
@@ -42,6 +49,13 @@ use sim_bridge::link::socket::SimSocket;
 use sim_bridge::lockstep::{Action, LinkState, Lockstep, LockstepConfig, Pacing, ReplyOutcome};
 use sim_bridge::params::PlantConfig;
 use sim_bridge::plant::{InitialConditions, ModelKind, Plant};
+use sim_bridge::protocol::airframe::{self, Frame, MotorMap};
+use sim_bridge::protocol::ardupilot_shell::{self, ArduPilotRun};
+use sim_bridge::protocol::px4_session::Px4SessionConfig;
+use sim_bridge::protocol::px4_shell::{self, Px4Run};
+use sim_bridge::protocol::telemetry_link::TelemetryTarget;
+use sim_bridge::protocol::trace::{write_trace_row, TRACE_HEADER};
+use sim_bridge::protocol::Protocol;
 use sim_bridge::sensors::SensingProfile;
 use std::io::Write;
 use std::net::SocketAddr;
@@ -81,9 +95,28 @@ struct Cli {
     /// Speed: 0 = lockstep as fast as possible; N > 0 = paced at N × real time.
     #[arg(long, default_value_t = 0.0)]
     speed: f64,
-    /// UDP address to serve the autopilot on.
-    #[arg(long, default_value = "127.0.0.1:4560")]
-    bind: SocketAddr,
+    /// The simulator interface to serve: our autopilot, PX4 SITL or ArduPilot SITL.
+    #[arg(long, value_enum, default_value_t = Protocol::Ours)]
+    protocol: Protocol,
+    /// PX4 / ArduPilot: the airframe the autopilot is configured for (motor order); the
+    /// plant's rotors are laid out to match.
+    /// (Default `x`.)
+    #[arg(long, value_enum)]
+    frame: Option<Frame>,
+    /// Address to serve on: UDP 127.0.0.1:4560 (ours), TCP 127.0.0.1:4560 (px4), UDP
+    /// 127.0.0.1:9002 (ardupilot).
+    #[arg(long)]
+    bind: Option<SocketAddr>,
+    /// PX4 / ArduPilot: stream the payload's swing and tension as MAVLink (DEBUG_VECT,
+    /// NAMED_VALUE_FLOAT) to this UDP address (a ground station's port).
+    #[arg(long, value_name = "ADDR")]
+    payload_telemetry: Option<SocketAddr>,
+    /// Rate of `--payload-telemetry`, Hz of simulated time.
+    #[arg(long, value_name = "HZ", default_value_t = sim_bridge::protocol::payload_telemetry::DEFAULT_RATE_HZ)]
+    payload_telemetry_rate: f64,
+    /// MAVLink system id of `--payload-telemetry` (component 51); not the vehicle's.
+    #[arg(long, value_name = "ID", default_value_t = hil_wire::telemetry::TELEMETRY_SYSTEM_ID)]
+    payload_telemetry_sysid: u8,
     /// Physics steps per exchange (exchange rate = physics rate / substeps).
     #[arg(long, default_value_t = 4)]
     substeps: u32,
@@ -93,7 +126,8 @@ struct Cli {
     /// Seed of every noise stream (overrides the configuration's `seed`).
     #[arg(long)]
     seed: Option<u64>,
-    /// Initial altitude z, m (overrides the scenario's `[initial] position_m[2]`).
+    /// Initial altitude z, m (overrides the scenario's `[initial] position_m[2]`; with
+    /// `--protocol px4|ardupilot` and no scenario the vehicle starts landed unless given).
     #[arg(long, value_name = "M")]
     altitude: Option<f64>,
     /// Initial swing angles θ_l φ_l, degrees (overrides the scenario's `swing_deg`).
@@ -117,43 +151,6 @@ struct Cli {
     cpu: CpuChoice,
 }
 
-/// Columns of `--trace`: the plant's truth when frame k is sampled (paper frames, SI,
-/// radians), and the command the autopilot sent for the interval that ended there.
-const TRACE_HEADER: &str = "time_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,roll_rad,pitch_rad,yaw_rad,theta_l_rad,phi_l_rad,taut,tension_n,cmd1,cmd2,cmd3,cmd4,armed";
-
-fn write_trace_row(
-    w: &mut impl Write,
-    truth: &sim_bridge::truth::Truth,
-    cmd: &[f64; 4],
-    armed: bool,
-) -> std::io::Result<()> {
-    let v = &truth.vehicle;
-    let p = &truth.payload;
-    writeln!(
-        w,
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-        truth.time_s,
-        v.position_m[0],
-        v.position_m[1],
-        v.position_m[2],
-        v.velocity_m_s[0],
-        v.velocity_m_s[1],
-        v.velocity_m_s[2],
-        v.euler_rad[0],
-        v.euler_rad[1],
-        v.euler_rad[2],
-        p.swing_rad[0],
-        p.swing_rad[1],
-        u8::from(truth.cable.taut),
-        truth.cable.tension_n,
-        cmd[0],
-        cmd[1],
-        cmd[2],
-        cmd[3],
-        u8::from(armed),
-    )
-}
-
 /// Everything the run needs, resolved from the command line.
 struct Setup {
     config: PlantConfig,
@@ -161,7 +158,18 @@ struct Setup {
     initial: InitialConditions,
     period_us: u64,
     sensing: SensingProfile,
+    /// PX4 / ArduPilot: the airframe.
+    frame: Frame,
+    /// PX4 / ArduPilot: `--payload-telemetry`.
+    telemetry: Option<TelemetryTarget>,
 }
+
+/// The sensing profile PX4 flies on when neither `--sensing` nor the scenario names one: a
+/// GNSS receiver, barometer and magnetometer, as PX4's EKF2 expects.
+const PX4_DEFAULT_SENSING: SensingProfile = SensingProfile::Gps;
+/// ArduPilot's physics rate used to validate the configuration at start (ArduCopter's
+/// default SIM_RATE_HZ); each session then picks its own.
+const ARDUPILOT_CHECK_RATE_HZ: u16 = 1200;
 
 fn resolve(cli: &Cli) -> Result<Setup, String> {
     let setup = match &cli.scenario {
@@ -170,11 +178,15 @@ fn resolve(cli: &Cli) -> Result<Setup, String> {
         }
         None => None,
     };
-    // --sensing, else the scenario's `[scenario] sensing`, else ideal.
+    // --sensing, else the scenario's `[scenario] sensing`, else ideal (PX4: gps).
+    let default_sensing = match cli.protocol {
+        Protocol::Px4 => PX4_DEFAULT_SENSING,
+        Protocol::Ours | Protocol::Ardupilot => SensingProfile::default(),
+    };
     let sensing = cli
         .sensing
         .or(setup.as_ref().and_then(|s| s.sensing))
-        .unwrap_or_default();
+        .unwrap_or(default_sensing);
     let mut config = match (&cli.config, &setup) {
         (Some(path), _) => {
             PlantConfig::load_with_sensing(path, sensing).map_err(|e| e.to_string())?
@@ -185,6 +197,17 @@ fn resolve(cli: &Cli) -> Result<Setup, String> {
     };
     let (mut model, mut initial) = match &setup {
         Some(s) => (s.model, s.initial),
+        // PX4 and ArduPilot boot disarmed and take off themselves: without a scenario the
+        // vehicle starts landed at home, the payload on the ground (the `ground` scenario),
+        // unless --altitude asks for an airborne start.
+        None if cli.protocol != Protocol::Ours && cli.altitude.is_none() => (
+            ModelKind::Full,
+            InitialConditions {
+                on_ground: true,
+                position_m: [0.0; 3],
+                ..InitialConditions::default()
+            },
+        ),
         None => (ModelKind::Full, InitialConditions::default()),
     };
     if let Some(m) = cli.model {
@@ -206,6 +229,44 @@ fn resolve(cli: &Cli) -> Result<Setup, String> {
         initial.on_ground = true;
         initial.position_m[2] = 0.0;
     }
+    let frame = match (cli.protocol, cli.frame) {
+        (Protocol::Ours, Some(f)) => {
+            return Err(format!(
+                "--frame {f} applies to --protocol px4|ardupilot (the in-house autopilot mixes for the paper's \"+\")"
+            ))
+        }
+        (_, f) => f.unwrap_or_default(),
+    };
+    match cli.protocol {
+        Protocol::Ours => {
+            if !config.rotor.is_paper_layout() {
+                return Err(format!(
+                    "[rotor] layout = {:?}, rotor1_spin = {:?}: the in-house autopilot mixes for the paper's layout (\"plus\", \"ccw\") only; use --protocol px4|ardupilot --frame for other airframes",
+                    config.rotor.layout, config.rotor.rotor1_spin
+                ));
+            }
+            if cli.payload_telemetry.is_some() {
+                return Err("--payload-telemetry applies to --protocol px4|ardupilot (our autopilot streams the slung-load telemetry itself)".into());
+            }
+        }
+        Protocol::Px4 | Protocol::Ardupilot => {
+            // The plant becomes the autopilot's airframe (protocol::airframe).
+            config.rotor = airframe::plant_rotor_params(frame, &config.rotor);
+        }
+    }
+    let telemetry = cli.payload_telemetry.map(|addr| TelemetryTarget {
+        addr,
+        rate_hz: cli.payload_telemetry_rate,
+        system_id: cli.payload_telemetry_sysid,
+    });
+    if telemetry.is_some()
+        && !(cli.payload_telemetry_rate.is_finite() && cli.payload_telemetry_rate > 0.0)
+    {
+        return Err(format!(
+            "--payload-telemetry-rate must be > 0, got {}",
+            cli.payload_telemetry_rate
+        ));
+    }
     if cli.substeps == 0 {
         return Err("--substeps must be at least 1".into());
     }
@@ -224,6 +285,31 @@ fn resolve(cli: &Cli) -> Result<Setup, String> {
             "exchange period {exchange_period_s} s is not a whole number of µs"
         ));
     }
+    if cli.protocol == Protocol::Ardupilot {
+        // ArduPilot simulates its own sensors from the state; the physics rate follows its
+        // frame rate per session. Validate with its default frame rate now.
+        if cli.sensing.is_some() {
+            warn!("--sensing is not used with --protocol ardupilot: ArduPilot's SITL simulates its own sensors (SIM_* parameters)");
+        }
+        if cli.speed != 0.0 {
+            warn!("--speed is not used with --protocol ardupilot: ArduPilot sets the pace (SIM_SPEEDUP)");
+        }
+        let rate = sim_bridge::protocol::ardupilot_session::physics_rate_for(
+            ARDUPILOT_CHECK_RATE_HZ,
+            config.physics_rate_hz,
+        )
+        .unwrap_or(config.physics_rate_hz);
+        ardupilot_shell::session_config(&config, rate)?;
+        return Ok(Setup {
+            config,
+            model,
+            initial,
+            period_us,
+            sensing,
+            frame,
+            telemetry,
+        });
+    }
     // As the in-process runner: the state and the IMU (when the profile has them) are
     // measured every exchange (HIL_SENSOR carries one IMU sample per exchange).
     let exchange_hz = 1.0 / exchange_period_s;
@@ -234,12 +320,23 @@ fn resolve(cli: &Cli) -> Result<Setup, String> {
         config.sensors.imu.rate_hz = exchange_hz;
     }
     config.validate().map_err(|e| e.to_string())?;
+    if cli.protocol == Protocol::Px4 {
+        let s = &config.sensors;
+        if s.baro.rate_hz == 0.0 || s.mag.rate_hz == 0.0 || s.gps.rate_hz == 0.0 {
+            warn!("sensing {sensing} has no barometer, magnetometer or GPS: PX4's EKF2 needs them (the gps or rtk profile), or an external-vision setup for mocap (EKF2_EV_CTRL)");
+        }
+        if period_us != 4000 {
+            warn!("exchange period {period_us} µs: PX4 SITL expects HIL_SENSOR at 250 Hz (4000 µs, IMU_INTEG_RATE 250); it answers one HIL_ACTUATOR_CONTROLS per gyro update");
+        }
+    }
     Ok(Setup {
         config,
         model,
         initial,
         period_us,
         sensing,
+        frame,
+        telemetry,
     })
 }
 
@@ -262,15 +359,21 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let socket = match SimSocket::bind(cli.bind) {
+    let bind = cli.bind.unwrap_or(cli.protocol.default_bind());
+    match cli.protocol {
+        Protocol::Ours => {}
+        Protocol::Px4 => return serve_px4(&cli, setup, bind),
+        Protocol::Ardupilot => return serve_ardupilot(&cli, setup, bind),
+    }
+    let socket = match SimSocket::bind(bind) {
         Ok(s) => s,
         Err(e) => {
-            error!("cannot bind {}: {e}", cli.bind);
+            error!("cannot bind {bind}: {e}");
             return ExitCode::FAILURE;
         }
     };
     // Pin before any other thread starts (they inherit the affinity).
-    let port = socket.local_addr().map_or(cli.bind.port(), |a| a.port());
+    let port = socket.local_addr().map_or(bind.port(), |a| a.port());
     let choice = match cli.cpu {
         CpuChoice::Auto if cli.speed > 0.0 => CpuChoice::None,
         c => c,
@@ -297,6 +400,139 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// `--cpu` for PX4 / ArduPilot: `auto` pins nothing (it co-locates with our autopilot by
+/// the HIL port); a CPU number is honoured.
+fn pin_for_peer(cli: &Cli, port: u16) -> Result<(), ExitCode> {
+    let choice = match cli.cpu {
+        CpuChoice::Auto => CpuChoice::None,
+        c => c,
+    };
+    match affinity::pin(choice, port) {
+        Ok(Some(cpu)) => info!("pinned to CPU {cpu} (--cpu {})", cli.cpu),
+        Ok(None) => {}
+        Err(e) => {
+            error!("--cpu {}: {e}", cli.cpu);
+            return Err(ExitCode::from(2));
+        }
+    }
+    Ok(())
+}
+
+/// `--protocol px4`: PX4 SITL connects over TCP ([`sim_bridge::protocol::px4_shell`]).
+fn serve_px4(cli: &Cli, setup: Setup, bind: SocketAddr) -> ExitCode {
+    let listener = match std::net::TcpListener::bind(bind) {
+        Ok(l) => l,
+        Err(e) => {
+            error!("cannot listen on tcp {bind}: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if let Err(code) = pin_for_peer(cli, bind.port()) {
+        return code;
+    }
+    let stop = match watch_ctrl_c() {
+        Ok(s) => s,
+        Err(e) => {
+            error!("cannot watch for Ctrl-C: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let max_speed = (cli.speed > 0.0).then_some(cli.speed);
+    info!(
+        "sim_bridge for PX4: {:?} model, {} Hz physics, {} substeps, frames of {} µs, sensing {}, airframe {} ({}), {}",
+        setup.model,
+        setup.config.physics_rate_hz,
+        cli.substeps,
+        setup.period_us,
+        setup.sensing,
+        setup.frame,
+        rotor_summary(&setup.config),
+        match max_speed {
+            None => "lockstep as fast as PX4 answers (--speed 0)".to_string(),
+            Some(s) => format!("lockstep, at most {s} × real time"),
+        }
+    );
+    let run = Px4Run {
+        config: setup.config,
+        model: setup.model,
+        initial: setup.initial,
+        substeps: cli.substeps,
+        session: Px4SessionConfig {
+            exchange_period_us: setup.period_us,
+            boot_speed: max_speed.unwrap_or(1.0),
+            max_speed,
+            lost_after_us: 1_000_000,
+            motor_map: MotorMap::of(setup.frame),
+        },
+        duration_s: cli.duration,
+        trace: cli.trace.clone(),
+        telemetry: setup.telemetry,
+    };
+    match px4_shell::serve(&run, &listener, &stop) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            error!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// `--protocol ardupilot`: ArduPilot's JSON backend sends servo packets over UDP
+/// ([`sim_bridge::protocol::ardupilot_shell`]).
+fn serve_ardupilot(cli: &Cli, setup: Setup, bind: SocketAddr) -> ExitCode {
+    let socket = match std::net::UdpSocket::bind(bind) {
+        Ok(s) => s,
+        Err(e) => {
+            error!("cannot bind udp {bind}: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if let Err(code) = pin_for_peer(cli, bind.port()) {
+        return code;
+    }
+    let stop = match watch_ctrl_c() {
+        Ok(s) => s,
+        Err(e) => {
+            error!("cannot watch for Ctrl-C: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    info!(
+        "sim_bridge for ArduPilot (JSON): {:?} model, physics at a multiple of ArduPilot's frame rate ≥ {} Hz, airframe {} (FRAME_TYPE {}, {}), lockstep on ArduPilot's frame count",
+        setup.model,
+        setup.config.physics_rate_hz,
+        setup.frame,
+        setup.frame.ardupilot_frame_type(),
+        rotor_summary(&setup.config),
+    );
+    let run = ArduPilotRun {
+        config: setup.config,
+        model: setup.model,
+        initial: setup.initial,
+        motor_map: MotorMap::of(setup.frame),
+        duration_s: cli.duration,
+        trace: cli.trace.clone(),
+        telemetry: setup.telemetry,
+    };
+    match ardupilot_shell::serve(&run, &socket, &stop) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            error!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// "rotors x/ccw, hover command 0.417" for the start-up log.
+fn rotor_summary(config: &PlantConfig) -> String {
+    format!(
+        "rotors {:?}, rotor 1 {:?}, hover command {:.3}",
+        config.rotor.layout,
+        config.rotor.rotor1_spin,
+        airframe::hover_command(config)
+    )
 }
 
 /// Install the SIGINT listener now (so a Ctrl-C from here on is never fatal) and serve it
@@ -332,6 +568,7 @@ fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Resu
         initial,
         period_us,
         sensing,
+        ..
     } = setup;
     let mut plant = Plant::new(&config, model, &initial).map_err(|e| e.to_string())?;
     let mut sensors = config.sensor_suite();
