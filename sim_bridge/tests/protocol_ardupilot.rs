@@ -218,8 +218,10 @@ fn line_of(s: &JsonState) -> String {
 // ---- the state line ----
 
 fn truth_in_flight() -> Truth {
-    let mut t = Truth::default();
-    t.time_s = 12.345;
+    let mut t = Truth {
+        time_s: 12.345,
+        ..Truth::default()
+    };
     t.vehicle.position_m = [3.0, 4.0, 10.0];
     t.vehicle.velocity_m_s = [1.0, 2.0, 0.5];
     t.vehicle.euler_rad = [0.1, 0.2, 0.3];
