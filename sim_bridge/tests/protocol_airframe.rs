@@ -20,7 +20,7 @@ fn clockwise_angle_deg(p: [f64; 3]) -> f64 {
 
 fn same_angle(a: f64, b: f64) -> bool {
     let d = (a - b).rem_euclid(360.0);
-    d < 1e-9 || d > 360.0 - 1e-9
+    !(1e-9..=360.0 - 1e-9).contains(&d)
 }
 
 #[test]
