@@ -156,7 +156,7 @@ impl Px4 {
 
     /// Answer every frame until the simulator has logged that it is in lockstep and `n`
     /// further frames have been answered; returns the first frame left unanswered.
-    fn into_lockstep(
+    fn fly_into_lockstep(
         &mut self,
         sim: &mut Sim,
         n: usize,
@@ -261,7 +261,7 @@ fn a_frame_not_answered_is_not_stepped_and_repeated_answers_step_once() {
     let mut px4 = Px4::connect(port);
     px4.heartbeat();
     // Given the simulator in lockstep with frame K sent and not answered
-    let k = px4.into_lockstep(&mut sim, 10, [0.0; 4], false);
+    let k = px4.fly_into_lockstep(&mut sim, 10, [0.0; 4], false);
     // Then no further frame comes, however long PX4 takes
     assert!(
         px4.sensor(Duration::from_millis(500)).is_none(),
@@ -357,7 +357,7 @@ fn px4s_motor_one_is_the_front_right_ccw_rotor_of_the_x_frame() {
     px4.request_ground_truth();
     // When motor 1 gets more than hover, the others hover, for 0.2 s
     let hover = (1.7 * 9.81 / 40.0) as f32;
-    let k = px4.into_lockstep(&mut sim, 0, [hover; 4], true);
+    let k = px4.fly_into_lockstep(&mut sim, 0, [hover; 4], true);
     let mut t = k.time_usec;
     let end = t + 200_000;
     let mut last = None;
@@ -434,7 +434,7 @@ fn a_reconnecting_px4_gets_a_fresh_session_from_frame_zero() {
     {
         let mut px4 = Px4::connect(port);
         px4.heartbeat();
-        let k = px4.into_lockstep(&mut sim, 5, [0.0; 4], false);
+        let k = px4.fly_into_lockstep(&mut sim, 5, [0.0; 4], false);
         assert!(k.time_usec > 0);
     }
     sim.wait_for("closed the connection");
