@@ -18,7 +18,10 @@
 //!    — the raw 0.1 rad-σ measurement would be too noisy) is a static law and is evaluated
 //!    only when `CTRL_OUTER` selects it. The ESO sample time is the latest measured dt (its
 //!    prediction in `commit` spans the next interval, which in lockstep equals the last one),
-//!    retuned only when dt changes by more than round-off (relative 1e-9).
+//!    retuned only when dt changes by more than round-off (relative 1e-9). The ESO
+//!    structure and bandwidths follow the state's [`StateSource`] (set by the front-end
+//!    with [`FlightControl::set_state_source`]; default exact, the paper's assumption) and
+//!    `ESO_MODE` ([`ControlConfig::adrc_config`]).
 //!    Because the ESOs always run with the thrust actually applied and the measured attitude,
 //!    a switch between controllers is bumpless for the observers, and the total-disturbance
 //!    telemetry is always available. (The λ pair of the angle/rate loops changes with the
@@ -40,7 +43,7 @@ use crate::control::rate::RateController;
 use crate::estimation::cdkf::Cdkf;
 use crate::params::{ControlConfig, OuterController, ParamError, ParamRegistry};
 use crate::types::{
-    AttitudeSetpoint, ConfigError, PositionSetpoint, SwingMeasurement, VehicleState,
+    AttitudeSetpoint, ConfigError, PositionSetpoint, StateSource, SwingMeasurement, VehicleState,
 };
 use thiserror::Error;
 
@@ -131,6 +134,8 @@ pub enum FlightControlError {
 pub struct FlightControl {
     cfg: ControlConfig,
     nominal_dt_s: f64,
+    /// Where the state comes from (selects the ESO structure under `ESO_MODE` auto).
+    state_source: StateSource,
     adrc: Adrc,
     pbc: Pbc,
     /// Swing filters [θ_l, φ_l].
@@ -167,13 +172,14 @@ impl FlightControl {
     pub fn new(cfg: &ControlConfig) -> Result<Self, FlightControlError> {
         cfg.validate()?;
         let dt = cfg.control_period_s();
-        let adrc = Adrc::try_new(&cfg.adrc_config(dt))?;
+        let adrc = Adrc::try_new(&cfg.adrc_config(dt, StateSource::Exact))?;
         let pbc = Pbc::try_new(&cfg.pbc_config())?;
         let cdkf = Cdkf::try_new(&cfg.cdkf_params())?;
         let outer = cfg.outer;
         Ok(Self {
             cfg: *cfg,
             nominal_dt_s: dt,
+            state_source: StateSource::Exact,
             adrc,
             pbc,
             cdkf: [cdkf.clone(), cdkf],
@@ -229,7 +235,7 @@ impl FlightControl {
         cfg.validate()?;
         let mixer = Mixer::new(&cfg.mixer)?;
         let sample_time = self.adrc.config().sample_time_s;
-        let adrc_cfg = cfg.adrc_config(sample_time);
+        let adrc_cfg = cfg.adrc_config(sample_time, self.state_source);
         adrc_cfg.validate()?;
         let pbc_cfg = cfg.pbc_config();
         pbc_cfg.validate()?;
@@ -250,6 +256,31 @@ impl FlightControl {
         self.nominal_dt_s = cfg.control_period_s();
         self.select_inner_gains(cfg.outer);
         Ok(())
+    }
+
+    /// Declare where the states given to [`Self::tick`] come from: the exact state
+    /// (default) or an estimate. Under `ESO_MODE` auto this switches the ESO structure
+    /// (bumplessly, the observers keep their velocity and disturbance estimates) and the
+    /// bandwidths to `ESO_OMEGA_XY`/`ESO_OMEGA_Z`.
+    pub fn set_state_source(&mut self, source: StateSource) {
+        if source == self.state_source {
+            return;
+        }
+        let sample_time = self.adrc.config().sample_time_s;
+        // The config was validated when it was applied; the source only picks among its
+        // validated values.
+        if self
+            .adrc
+            .set_config(&self.cfg.adrc_config(sample_time, source))
+            .is_ok()
+        {
+            self.state_source = source;
+        }
+    }
+
+    /// Where the states come from (see [`Self::set_state_source`]).
+    pub fn state_source(&self) -> StateSource {
+        self.state_source
     }
 
     /// Apply the registry's current values (see [`Self::apply_params`]).

@@ -43,6 +43,17 @@ impl VehicleState {
     }
 }
 
+/// Where the [`VehicleState`] the core is given comes from. It decides the observer
+/// structure of the ADRC under `ESO_MODE = 0` (auto) and which bandwidths apply.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum StateSource {
+    /// The exact state (sensing `ideal`: the plant's truth, the paper's assumption). Default.
+    #[default]
+    Exact,
+    /// A state estimate (an EKF on mocap or GNSS, or any noisy measurement of the state).
+    Estimated,
+}
+
 /// One swing-angle measurement of the cable (paper eq. 2 convention), rad.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SwingMeasurement {

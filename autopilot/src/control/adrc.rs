@@ -4,7 +4,20 @@
 //! a [`PositionSetpoint`]. Output: [`AttitudeSetpoint`] (collective thrust u1 N, φ_d, θ_d,
 //! ψ_d rad). Frames: paper inertial (x fwd, y left, z up), R = Rz(ψ)Ry(θ)Rx(φ).
 //!
-//! One [`Eso`] per inertial axis, each on ÿ = y3 + b·u:
+//! One observer per inertial axis, each on ÿ = y3 + b·u, of the structure
+//! [`AdrcConfig::eso_structure`] says:
+//! - [`EsoStructure::Full`] (default, the paper): the third-order [`Eso`] fed the measured
+//!   position; it reconstructs ẏ and y3. Right on an exact state (sensing `ideal`).
+//! - [`EsoStructure::Reduced`]: the second-order [`ReducedEso`] fed the measured velocity;
+//!   it estimates only y3. For a state estimate: the position noise is not differentiated
+//!   twice (measured choice and numbers: `params/config.rs`, `ESO_MODE`).
+//!
+//! Bandwidth per axis ([`AdrcConfig::eso_bandwidth_rad_s`], [x, y, z]). Optionally a
+//! first-order low-pass on the disturbance feed-forward ([`AdrcConfig::td_filter_hz`], 0 =
+//! off): the law uses the filtered ŷ3, the telemetry ([`Adrc::total_disturbance`]) the
+//! observer's own.
+//!
+//! The axes:
 //! - z (3.2.1): b·u = u1/(m_Q + m_l); u1 = (u_z0 − ẑ3)(m_Q + m_l). In hover ẑ3 → −g.
 //! - x (3.2.2): ẍ ≈ g·θ + x3. The ESO input is g·θ **measured** (ERRATA: the printed g·θ_d
 //!   makes the loop diverge; [`XInput::DesiredPitch`] keeps it only for a test);
@@ -21,12 +34,13 @@
 //! Limits: tilt magnitude √(φ_d² + θ_d²) ≤ `tilt_limit_rad` (direction kept), thrust in
 //! [0, `max_thrust_n`]. Non-finite inputs hold the last command; the output is always finite.
 //!
-//! Per tick: `step` (ESO correction with the measured positions, control law), then, after
-//! the mixer, `commit` with the thrust actually applied (ESO prediction).
+//! Per tick: `step` (ESO correction with the measured positions or velocities, control law),
+//! then, after the mixer, `commit` with the thrust actually applied (ESO prediction).
 
 use serde::{Deserialize, Serialize};
 
-use crate::estimation::eso::{Eso, EsoDiscretisation};
+use crate::estimation::eso::{Eso, EsoDiscretisation, EsoStructure};
+use crate::estimation::eso_reduced::ReducedEso;
 use crate::types::{AttitudeSetpoint, ConfigError, PositionSetpoint, VehicleState};
 
 /// Horizontal small-angle thrust acceleration per unit g produced by roll φ and pitch θ at
@@ -107,10 +121,16 @@ impl Default for AdrcGains {
 pub struct AdrcConfig {
     /// PD gains (Table 5).
     pub gains: AdrcGains,
-    /// ESO bandwidth Ω, rad/s (gains 3Ω, 3Ω², Ω³). Default 1000 (Table 3). Range [1e-3, 1e5].
-    pub eso_bandwidth_rad_s: f64,
+    /// ESO bandwidth Ω per axis [x, y, z], rad/s (full: gains 3Ω, 3Ω², Ω³; reduced: 2Ω,
+    /// Ω²). Default [1000; 3] (Table 3). Range [1e-3, 1e5].
+    pub eso_bandwidth_rad_s: [f64; 3],
     /// ESO discretisation. Default [`EsoDiscretisation::Current`].
     pub eso_discretisation: EsoDiscretisation,
+    /// Observer structure (all axes). Default [`EsoStructure::Full`] (the paper's).
+    pub eso_structure: EsoStructure,
+    /// Cut-off of a first-order low-pass on the disturbance feed-forward, Hz; 0 = off.
+    /// Default 0. Range [0, 1e4].
+    pub td_filter_hz: f64,
     /// m_Q + m_l, kg. Default 1.7 (Table 1). Range (0, 1e4].
     pub total_mass_kg: f64,
     /// g, m/s². Default 9.81. Range (0, 100].
@@ -131,8 +151,10 @@ impl Default for AdrcConfig {
     fn default() -> Self {
         Self {
             gains: AdrcGains::default(),
-            eso_bandwidth_rad_s: 1000.0,
+            eso_bandwidth_rad_s: [1000.0; 3],
             eso_discretisation: EsoDiscretisation::Current,
+            eso_structure: EsoStructure::Full,
+            td_filter_hz: 0.0,
             total_mass_kg: 1.7,
             gravity_m_s2: 9.81,
             sample_time_s: 0.004,
@@ -151,7 +173,10 @@ impl AdrcConfig {
             ConfigError::check("gains.kp", self.gains.kp[i], 0.0, 1e3)?;
             ConfigError::check("gains.kd", self.gains.kd[i], 0.0, 1e3)?;
         }
-        ConfigError::check("eso_bandwidth_rad_s", self.eso_bandwidth_rad_s, 1e-3, 1e5)?;
+        for w in self.eso_bandwidth_rad_s {
+            ConfigError::check("eso_bandwidth_rad_s", w, 1e-3, 1e5)?;
+        }
+        ConfigError::check("td_filter_hz", self.td_filter_hz, 0.0, 1e4)?;
         ConfigError::check("total_mass_kg", self.total_mass_kg, 1e-6, 1e4)?;
         ConfigError::check("gravity_m_s2", self.gravity_m_s2, 1e-6, 100.0)?;
         ConfigError::check("sample_time_s", self.sample_time_s, 1e-5, 1.0)?;
@@ -164,7 +189,15 @@ impl AdrcConfig {
 #[derive(Debug, Clone)]
 pub struct Adrc {
     cfg: AdrcConfig,
+    /// Position-fed observers ([`EsoStructure::Full`]); run only when that is the structure.
     eso: [Eso; 3],
+    /// Velocity-fed observers ([`EsoStructure::Reduced`]); run only when that is the structure.
+    reduced: [ReducedEso; 3],
+    /// Last finite measured position per axis (the reduced observer's ŷ1, and where a switch
+    /// back to the full observer restarts).
+    last_position: [f64; 3],
+    /// Low-passed disturbance feed-forward per axis (equals ŷ3 when the filter is off).
+    td_filtered: [f64; 3],
     /// Last command (held when an input is non-finite).
     last: AttitudeSetpoint,
     /// (ψ, (sin ψ, cos ψ)) of the last heading used: `step` and `commit` of one tick see
@@ -199,16 +232,14 @@ impl Adrc {
         } else {
             AdrcConfig::default()
         };
-        let mk = || {
-            Eso::new(
-                cfg.eso_bandwidth_rad_s,
-                cfg.sample_time_s,
-                cfg.eso_discretisation,
-            )
-        };
+        let w = cfg.eso_bandwidth_rad_s;
+        let (t, m) = (cfg.sample_time_s, cfg.eso_discretisation);
         let mut adrc = Self {
             cfg,
-            eso: [mk(), mk(), mk()],
+            eso: w.map(|w| Eso::new(w, t, m)),
+            reduced: w.map(|w| ReducedEso::new(w, t, m)),
+            last_position: [0.0; 3],
+            td_filtered: [0.0; 3],
             last: AttitudeSetpoint::default(),
             yaw_trig: (0.0, (0.0, 1.0)),
         };
@@ -223,11 +254,29 @@ impl Adrc {
     }
 
     /// Live retuning: takes the new gains, limits and ESO settings, keeping the ESO states.
+    /// A change of structure is bumpless: the new observers start from the old ones'
+    /// velocity and disturbance estimates (and the last measured position).
     pub fn set_config(&mut self, cfg: &AdrcConfig) -> Result<(), ConfigError> {
         cfg.validate()?;
+        if cfg.eso_structure != self.cfg.eso_structure {
+            let est = self.eso_estimates();
+            for ((full, reduced), [y, y_dot, d]) in
+                self.eso.iter_mut().zip(&mut self.reduced).zip(est)
+            {
+                match cfg.eso_structure {
+                    EsoStructure::Full => full.reset(y, y_dot, d),
+                    EsoStructure::Reduced => reduced.reset(y_dot, d),
+                }
+            }
+        }
         self.cfg = *cfg;
-        for e in &mut self.eso {
-            e.set_bandwidth(cfg.eso_bandwidth_rad_s);
+        for (i, e) in self.eso.iter_mut().enumerate() {
+            e.set_bandwidth(cfg.eso_bandwidth_rad_s[i]);
+            e.set_sample_time(cfg.sample_time_s);
+            e.set_method(cfg.eso_discretisation);
+        }
+        for (i, e) in self.reduced.iter_mut().enumerate() {
+            e.set_bandwidth(cfg.eso_bandwidth_rad_s[i]);
             e.set_sample_time(cfg.sample_time_s);
             e.set_method(cfg.eso_discretisation);
         }
@@ -255,18 +304,21 @@ impl Adrc {
             return;
         }
         let g = self.cfg.gravity_m_s2;
-        for (i, e) in self.eso.iter_mut().enumerate() {
+        for i in 0..3 {
             let d = if i == 2 { -g } else { 0.0 };
-            e.reset(state.position_m[i], state.velocity_m_s[i], d);
+            self.eso[i].reset(state.position_m[i], state.velocity_m_s[i], d);
+            self.reduced[i].reset(state.velocity_m_s[i], d);
+            self.td_filtered[i] = d;
         }
+        self.last_position = state.position_m;
         self.last = AttitudeSetpoint {
             thrust_n: (self.cfg.total_mass_kg * g).min(self.cfg.max_thrust_n),
             euler_rad: [0.0, 0.0, state.euler_rad[2]],
         };
     }
 
-    /// One outer-loop tick: correct the ESOs with the measured position, then compute u1,
-    /// φ_d, θ_d (yaw_d = `sp.yaw_rad`).
+    /// One outer-loop tick: correct the ESOs with the measured position (full) or velocity
+    /// (reduced), then compute u1, φ_d, θ_d (yaw_d = `sp.yaw_rad`).
     pub fn step(&mut self, state: &VehicleState, sp: &PositionSetpoint) -> AttitudeSetpoint {
         if !finite_state(state) || !finite_setpoint(sp) {
             return self.last;
@@ -274,16 +326,35 @@ impl Adrc {
         let (g, m) = (self.cfg.gravity_m_s2, self.cfg.total_mass_kg);
         let mut u0 = [0.0; 3];
         let mut td = [0.0; 3];
+        // First-order low-pass weight of the feed-forward filter (None = no filter, ŷ3 used
+        // as is, bit for bit).
+        let alpha = (self.cfg.td_filter_hz > 0.0).then(|| {
+            -(-2.0 * std::f64::consts::PI * self.cfg.td_filter_hz * self.cfg.sample_time_s).exp_m1()
+        });
+        self.last_position = state.position_m;
         for i in 0..3 {
-            let est = self.eso[i].update(state.position_m[i]);
+            let (v_hat, d_hat) = match self.cfg.eso_structure {
+                EsoStructure::Full => {
+                    let est = self.eso[i].update(state.position_m[i]);
+                    (est[1], est[2])
+                }
+                EsoStructure::Reduced => {
+                    let est = self.reduced[i].update(state.velocity_m_s[i]);
+                    (est[0], est[1])
+                }
+            };
             let v = match self.cfg.velocity_source {
                 VelocitySource::Measured => state.velocity_m_s[i],
-                VelocitySource::Observer => est[1],
+                VelocitySource::Observer => v_hat,
             };
             u0[i] = -self.cfg.gains.kp[i] * (state.position_m[i] - sp.position_m[i])
                 - self.cfg.gains.kd[i] * (v - sp.velocity_m_s[i])
                 + sp.acceleration_m_s2[i];
-            td[i] = est[2];
+            self.td_filtered[i] = match alpha {
+                Some(a) => self.td_filtered[i] + a * (d_hat - self.td_filtered[i]),
+                None => d_hat,
+            };
+            td[i] = self.td_filtered[i];
         }
         // 3.2.1: u1 = (u_z0 − ẑ3)(m_Q + m_l)
         let thrust = ((u0[2] - td[2]) * m).clamp(0.0, self.cfg.max_thrust_n);
@@ -324,27 +395,37 @@ impl Adrc {
         } else {
             self.last.thrust_n
         };
-        self.eso[0].predict(g * h[0]);
-        self.eso[1].predict(g * h[1]);
-        self.eso[2].predict(thrust / m);
+        let b_u = [g * h[0], g * h[1], thrust / m];
+        match self.cfg.eso_structure {
+            EsoStructure::Full => {
+                for (e, bu) in self.eso.iter_mut().zip(b_u) {
+                    e.predict(bu);
+                }
+            }
+            EsoStructure::Reduced => {
+                for (e, bu) in self.reduced.iter_mut().zip(b_u) {
+                    e.predict(bu);
+                }
+            }
+        }
     }
 
-    /// Total-disturbance estimates [TD_x, TD_y, TD_z], m/s² (TD_z → −g in hover).
+    /// Total-disturbance estimates [TD_x, TD_y, TD_z], m/s² (TD_z → −g in hover), as the
+    /// observer has them (before the optional feed-forward filter).
     pub fn total_disturbance(&self) -> [f64; 3] {
-        [
-            self.eso[0].estimate()[2],
-            self.eso[1].estimate()[2],
-            self.eso[2].estimate()[2],
-        ]
+        self.eso_estimates().map(|e| e[2])
     }
 
-    /// Full ESO estimates per axis [x, y, z] of [ŷ1, ŷ2, ŷ3].
+    /// Observer estimates per axis [x, y, z] of [ŷ1, ŷ2, ŷ3] (output, rate, total
+    /// disturbance). With the reduced structure ŷ1 is the last measured position.
     pub fn eso_estimates(&self) -> [[f64; 3]; 3] {
-        [
-            self.eso[0].estimate(),
-            self.eso[1].estimate(),
-            self.eso[2].estimate(),
-        ]
+        std::array::from_fn(|i| match self.cfg.eso_structure {
+            EsoStructure::Full => self.eso[i].estimate(),
+            EsoStructure::Reduced => {
+                let [v, d] = self.reduced[i].estimate();
+                [self.last_position[i], v, d]
+            }
+        })
     }
 }
 
@@ -483,6 +564,8 @@ mod tests {
             serde_json::from_str(r#"{"gains": {"kp": [3.0, 3.0, 3.0]}}"#).expect("partial");
         assert_eq!(partial.gains.kp, [3.0; 3]);
         assert_eq!(partial.gains.kd, [1.0; 3]);
-        assert_eq!(partial.eso_bandwidth_rad_s, 1000.0);
+        assert_eq!(partial.eso_bandwidth_rad_s, [1000.0; 3]);
+        assert_eq!(partial.eso_structure, EsoStructure::Full);
+        assert_eq!(partial.td_filter_hz, 0.0);
     }
 }

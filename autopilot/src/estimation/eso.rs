@@ -53,6 +53,19 @@ pub enum EsoDiscretisation {
     ForwardEuler,
 }
 
+/// Which observer structure runs on an axis (chosen per run by `ESO_MODE`, see
+/// `params/config.rs`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EsoStructure {
+    /// The paper's third-order ESO fed the position ([`Eso`], eqs. 36–40): reconstructs
+    /// velocity and total disturbance. Default; the right choice on an exact state.
+    #[default]
+    Full,
+    /// The reduced-order ESO fed the velocity ([`super::eso_reduced::ReducedEso`]):
+    /// estimates only the total disturbance. For a state estimate (noisy position).
+    Reduced,
+}
+
 type Vec3 = [f64; 3];
 type Mat3 = [[f64; 3]; 3];
 
@@ -306,6 +319,25 @@ impl Eso {
     /// The latest corrected estimate [ŷ1, ŷ2, ŷ3 = total disturbance].
     pub fn estimate(&self) -> [f64; 3] {
         self.xhat
+    }
+
+    /// The observer's prediction for the coming tick: the estimate `update` would return if
+    /// the measurement equalled the predicted output. Together with the configuration it is
+    /// the observer's whole memory between ticks; [`Eso::reset`] sets it. (Used to build the
+    /// sampled-data closed-loop matrix in the stability tests.)
+    pub fn prediction(&self) -> [f64; 3] {
+        match self.method {
+            EsoDiscretisation::Current | EsoDiscretisation::ForwardEuler => self.prior,
+            EsoDiscretisation::Tustin => {
+                let y = self.predicted_output();
+                let k = self.tustin.k;
+                [
+                    self.prior[0] + k[0] * y,
+                    self.prior[1] + k[1] * y,
+                    self.prior[2] + k[2] * y,
+                ]
+            }
+        }
     }
 
     /// Change T (live tuning), keeping the state; takes effect from the next `predict`.

@@ -1,7 +1,10 @@
 //! # State estimation
 //!
 //! - [`eso`]: linear extended state observers (paper 3.2), one per axis.
+//! - [`eso_reduced`]: the reduced-order ESO on a measured (estimated) velocity, used when the
+//!   controllers fly on a state estimate instead of the exact state.
 //! - [`cdkf`]: continuous–discrete Kalman filter for a swing angle and its rate (paper 3.1).
 
 pub mod cdkf;
 pub mod eso;
+pub mod eso_reduced;

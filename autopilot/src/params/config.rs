@@ -14,7 +14,8 @@ use crate::control::mixer::MixerConfig;
 use crate::control::pbc::{PbcConfig, PbcGains, PbcLaw};
 use crate::control::rate::RateConfig;
 use crate::estimation::cdkf::{CdkfParams, PendulumModel};
-use crate::estimation::eso::EsoDiscretisation;
+use crate::estimation::eso::{EsoDiscretisation, EsoStructure};
+use crate::types::StateSource;
 use serde::{Deserialize, Serialize};
 
 /// Which outer loop flies (`CTRL_OUTER`).
@@ -25,6 +26,39 @@ pub enum OuterController {
     Adrc,
     /// 1: passivity-based controller with CDKF swing rate (paper 3.1).
     Pbc,
+}
+
+/// Which ESO structure the ADRC runs (`ESO_MODE`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum EsoMode {
+    /// 0: by the state's source: the paper's full ESO on an exact state, the reduced-order
+    /// ESO on an estimate. Default.
+    #[default]
+    Auto,
+    /// 1: always the full (position-fed, third-order) ESO of the paper.
+    Full,
+    /// 2: always the reduced-order (velocity-fed) ESO.
+    Reduced,
+}
+
+impl EsoMode {
+    /// The structure this mode selects for a state from `source`.
+    pub fn structure(self, source: StateSource) -> EsoStructure {
+        match (self, source) {
+            (EsoMode::Full, _) | (EsoMode::Auto, StateSource::Exact) => EsoStructure::Full,
+            (EsoMode::Reduced, _) | (EsoMode::Auto, StateSource::Estimated) => {
+                EsoStructure::Reduced
+            }
+        }
+    }
+
+    fn index(self) -> f64 {
+        match self {
+            EsoMode::Auto => 0.0,
+            EsoMode::Full => 1.0,
+            EsoMode::Reduced => 2.0,
+        }
+    }
 }
 
 /// PD gains per inertial axis, [x, y, z].
@@ -87,6 +121,14 @@ pub struct ControlConfig {
     pub eso_omega_rad_s: f64,
     /// ESO discretisation. Default current.
     pub eso_method: EsoDiscretisation,
+    /// ESO structure selection. Default auto.
+    pub eso_mode: EsoMode,
+    /// x/y ESO bandwidth on an estimated state, rad/s.
+    pub eso_omega_xy_rad_s: f64,
+    /// z ESO bandwidth on an estimated state, rad/s.
+    pub eso_omega_z_rad_s: f64,
+    /// Disturbance feed-forward low-pass on an estimated state, Hz (0 off).
+    pub eso_td_filter_hz: f64,
     /// PBC PD gains (Table 4).
     pub pbc_gains: AxisGains,
     /// PBC law. Default eqs. 34–35 corrected.
@@ -157,6 +199,14 @@ impl ControlConfig {
                 2 => EsoDiscretisation::ForwardEuler,
                 _ => EsoDiscretisation::Current,
             },
+            eso_mode: match g(P::EsoMode) as i64 {
+                1 => EsoMode::Full,
+                2 => EsoMode::Reduced,
+                _ => EsoMode::Auto,
+            },
+            eso_omega_xy_rad_s: g(P::EsoOmegaXy),
+            eso_omega_z_rad_s: g(P::EsoOmegaZ),
+            eso_td_filter_hz: g(P::EsoTdLpf),
             pbc_gains: AxisGains {
                 kp: [g(P::PbcKpX), g(P::PbcKpY), g(P::PbcKpZ)],
                 kd: [g(P::PbcKdX), g(P::PbcKdY), g(P::PbcKdZ)],
@@ -204,7 +254,7 @@ impl ControlConfig {
     }
 
     /// Every (id, value) pair this config stands for.
-    fn pairs(&self) -> [(ParamId, f64); 41] {
+    fn pairs(&self) -> [(ParamId, f64); 45] {
         use ParamId as P;
         let enum_val = |b: bool| if b { 1.0 } else { 0.0 };
         [
@@ -268,6 +318,10 @@ impl ControlConfig {
             (P::VehGravity, self.vehicle.gravity_m_s2),
             (P::PayMass, self.vehicle.payload_mass_kg),
             (P::PayCableLen, self.vehicle.cable_length_m),
+            (P::EsoMode, self.eso_mode.index()),
+            (P::EsoOmegaXy, self.eso_omega_xy_rad_s),
+            (P::EsoOmegaZ, self.eso_omega_z_rad_s),
+            (P::EsoTdLpf, self.eso_td_filter_hz),
         ]
     }
 
@@ -320,15 +374,31 @@ impl ControlConfig {
         4.0 * self.mixer.max_thrust_n
     }
 
-    /// The ADRC outer loop's configuration, with ESO sample time `sample_time_s`.
-    pub fn adrc_config(&self, sample_time_s: f64) -> AdrcConfig {
+    /// The ADRC outer loop's configuration, with ESO sample time `sample_time_s`, for a
+    /// state coming from `source`: on an exact state every axis uses `ESO_OMEGA` (the
+    /// paper's Ω) and no feed-forward filter; on an estimate x/y use `ESO_OMEGA_XY`, z
+    /// `ESO_OMEGA_Z`, and `ESO_TD_LPF`. The structure is `ESO_MODE`'s for that source.
+    pub fn adrc_config(&self, sample_time_s: f64, source: StateSource) -> AdrcConfig {
+        let (bandwidth, td_filter_hz) = match source {
+            StateSource::Exact => ([self.eso_omega_rad_s; 3], 0.0),
+            StateSource::Estimated => (
+                [
+                    self.eso_omega_xy_rad_s,
+                    self.eso_omega_xy_rad_s,
+                    self.eso_omega_z_rad_s,
+                ],
+                self.eso_td_filter_hz,
+            ),
+        };
         AdrcConfig {
             gains: AdrcGains {
                 kp: self.adrc_gains.kp,
                 kd: self.adrc_gains.kd,
             },
-            eso_bandwidth_rad_s: self.eso_omega_rad_s,
+            eso_bandwidth_rad_s: bandwidth,
             eso_discretisation: self.eso_method,
+            eso_structure: self.eso_mode.structure(source),
+            td_filter_hz,
             total_mass_kg: self.vehicle.total_mass_kg(),
             gravity_m_s2: self.vehicle.gravity_m_s2,
             sample_time_s,

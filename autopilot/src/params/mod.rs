@@ -22,7 +22,7 @@ pub mod config;
 pub mod flight;
 pub mod table;
 
-pub use config::{AxisGains, ControlConfig, LoopLambdas, OuterController, VehicleModel};
+pub use config::{AxisGains, ControlConfig, EsoMode, LoopLambdas, OuterController, VehicleModel};
 pub use table::{ParamId, PARAMS};
 
 use thiserror::Error;

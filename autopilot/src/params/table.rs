@@ -174,4 +174,13 @@ param_table! {
     NavYawRate => "NAV_YAW_RATE", Float, 0.5, 0.05, 3.0, "rad/s", "Yaw reference rate limit";
     NavLandLead => "NAV_LAND_LEAD", Float, 0.5, 0.1, 3.0, "m",
         "Landing reference kept at most this far below the vehicle";
+    // --- ESO on a state estimate (issue 9; choice and numbers in params/config.rs) ---
+    EsoMode => "ESO_MODE", Int, 0.0, 0.0, 2.0, "",
+        "ESO structure: 0 auto (full on an exact state, reduced on an estimate), 1 full (paper), 2 reduced";
+    EsoOmegaXy => "ESO_OMEGA_XY", Float, 20.0, 10.0, 1000.0, "rad/s",
+        "ESO bandwidth of x and y on an estimated state (ESO_OMEGA applies on an exact state)";
+    EsoOmegaZ => "ESO_OMEGA_Z", Float, 20.0, 1.0, 1000.0, "rad/s",
+        "ESO bandwidth of z on an estimated state (ESO_OMEGA applies on an exact state)";
+    EsoTdLpf => "ESO_TD_LPF", Float, 0.0, 0.0, 100.0, "Hz",
+        "Low-pass cut-off on the disturbance feed-forward on an estimated state (0 off)";
 }
