@@ -40,7 +40,7 @@ use crate::control::attitude::AttitudeController;
 use crate::control::mixer::{Mixer, MixerError, SaturationFlags};
 use crate::control::pbc::{Pbc, SwingEstimate};
 use crate::control::rate::RateController;
-use crate::estimation::cdkf::Cdkf;
+use crate::estimation::cdkf::{Cdkf, CdkfParams};
 use crate::params::{ControlConfig, OuterController, ParamError, ParamRegistry};
 use crate::types::{
     AttitudeSetpoint, ConfigError, PositionSetpoint, StateSource, SwingMeasurement, VehicleState,
@@ -174,7 +174,7 @@ impl FlightControl {
         let dt = cfg.control_period_s();
         let adrc = Adrc::try_new(&cfg.adrc_config(dt, StateSource::Exact))?;
         let pbc = Pbc::try_new(&cfg.pbc_config())?;
-        let cdkf = Cdkf::try_new(&cfg.cdkf_params())?;
+        let cdkf = Cdkf::try_new(&cfg.cdkf_params(StateSource::Exact))?;
         let outer = cfg.outer;
         Ok(Self {
             cfg: *cfg,
@@ -239,17 +239,13 @@ impl FlightControl {
         adrc_cfg.validate()?;
         let pbc_cfg = cfg.pbc_config();
         pbc_cfg.validate()?;
-        let cdkf_params = cfg.cdkf_params();
+        let cdkf_params = cfg.cdkf_params(self.state_source);
         cdkf_params.validate()?;
         // Every check passed: apply.
         self.adrc.set_config(&adrc_cfg)?;
         self.pbc.set_config(&pbc_cfg)?;
-        if cdkf_params != self.cfg.cdkf_params() {
-            for f in &mut self.cdkf {
-                let angle = f.angle();
-                *f = Cdkf::new(&cdkf_params);
-                f.reset(angle);
-            }
+        if cdkf_params != self.cfg.cdkf_params(self.state_source) {
+            self.restart_swing_filters(&cdkf_params);
         }
         self.mixer = mixer;
         self.cfg = *cfg;
@@ -258,24 +254,42 @@ impl FlightControl {
         Ok(())
     }
 
+    /// Restart both swing filters with `params` at their current angle estimates (the
+    /// filter has no in-place retune).
+    fn restart_swing_filters(&mut self, params: &CdkfParams) {
+        for f in &mut self.cdkf {
+            let angle = f.angle();
+            *f = Cdkf::new(params);
+            f.reset(angle);
+        }
+    }
+
     /// Declare where the states given to [`Self::tick`] come from: the exact state
-    /// (default) or an estimate. Under `ESO_MODE` auto this switches the ESO structure
-    /// (bumplessly, the observers keep their velocity and disturbance estimates) and the
-    /// bandwidths to `ESO_OMEGA_XY`/`ESO_OMEGA_Z`.
+    /// (default; the paper's tunings) or an estimate (tunings for real sensing). Under
+    /// `ESO_MODE` auto this switches the ESO structure (bumplessly: the observers keep
+    /// their velocity and disturbance estimates) and the bandwidths to `ESO_OMEGA_XY` /
+    /// `ESO_OMEGA_Z`; the swing filters restart at their angle estimates with
+    /// `CDKF_QC_EST` (`params/config.rs` has the measured reasons).
     pub fn set_state_source(&mut self, source: StateSource) {
         if source == self.state_source {
             return;
         }
         let sample_time = self.adrc.config().sample_time_s;
+        let cdkf_params = self.cfg.cdkf_params(source);
         // The config was validated when it was applied; the source only picks among its
         // validated values.
-        if self
-            .adrc
-            .set_config(&self.cfg.adrc_config(sample_time, source))
-            .is_ok()
+        if cdkf_params.validate().is_err()
+            || self
+                .adrc
+                .set_config(&self.cfg.adrc_config(sample_time, source))
+                .is_err()
         {
-            self.state_source = source;
+            return;
         }
+        if cdkf_params != self.cfg.cdkf_params(self.state_source) {
+            self.restart_swing_filters(&cdkf_params);
+        }
+        self.state_source = source;
     }
 
     /// Where the states come from (see [`Self::set_state_source`]).

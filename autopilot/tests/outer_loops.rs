@@ -10,7 +10,7 @@
 use autopilot::control::adrc::{Adrc, AdrcConfig, XInput};
 use autopilot::control::pbc::{Pbc, PbcConfig, SwingEstimate};
 use autopilot::estimation::cdkf::{Cdkf, CdkfParams};
-use autopilot::estimation::eso::EsoDiscretisation;
+use autopilot::estimation::eso::{EsoDiscretisation, EsoStructure};
 use autopilot::types::{PositionSetpoint, VehicleState};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -171,9 +171,20 @@ fn fly(ctrl: &mut dyn Outer, rate_hz: usize, gains: (f64, f64), duration_s: f64)
     out
 }
 
+/// White noise on the state the controller is given (an estimate), σ per quantity.
+#[derive(Debug, Clone, Copy)]
+struct StateNoise {
+    position_m: f64,
+    velocity_m_s: f64,
+    pitch_rad: f64,
+}
+
 struct AdrcLoop {
     adrc: Adrc,
     started: bool,
+    noise: Option<(StateNoise, ChaCha8Rng)>,
+    /// The state given to `step`, reused by `after` (as the scheduler does).
+    measured: VehicleState,
 }
 
 impl AdrcLoop {
@@ -187,13 +198,56 @@ impl AdrcLoop {
         Self {
             adrc: Adrc::try_new(&cfg).expect("valid config"),
             started: false,
+            noise: None,
+            measured: VehicleState::default(),
         }
+    }
+
+    /// The loop on an estimate: `structure` at `omega_rad_s` on every axis, with `noise`.
+    fn on_estimate(
+        rate_hz: usize,
+        method: EsoDiscretisation,
+        structure: EsoStructure,
+        omega_rad_s: f64,
+        noise: Option<StateNoise>,
+        seed: u64,
+    ) -> Self {
+        let cfg = AdrcConfig {
+            sample_time_s: 1.0 / rate_hz as f64,
+            eso_discretisation: method,
+            eso_structure: structure,
+            eso_bandwidth_rad_s: [omega_rad_s; 3],
+            ..AdrcConfig::default()
+        };
+        Self {
+            adrc: Adrc::try_new(&cfg).expect("valid config"),
+            started: false,
+            noise: noise.map(|n| (n, ChaCha8Rng::seed_from_u64(seed))),
+            measured: VehicleState::default(),
+        }
+    }
+
+    fn measure(&mut self, s: &State) -> VehicleState {
+        let mut vs = vehicle_state(s);
+        if let Some((n, rng)) = &mut self.noise {
+            let mut g = |sigma: f64| {
+                let n: f64 = rand_distr::StandardNormal.sample(rng);
+                sigma * n
+            };
+            vs.position_m[0] += g(n.position_m);
+            vs.position_m[2] += g(n.position_m);
+            vs.velocity_m_s[0] += g(n.velocity_m_s);
+            vs.velocity_m_s[2] += g(n.velocity_m_s);
+            vs.euler_rad[1] += g(n.pitch_rad);
+        }
+        vs
     }
 }
 
 impl Outer for AdrcLoop {
     fn step(&mut self, s: &State, _t: f64) -> (f64, f64) {
-        let vs = vehicle_state(s);
+        let vs = self.measure(s);
+        self.measured = vs;
         if !self.started {
             self.adrc.reset(&vs);
             self.started = true;
@@ -202,8 +256,8 @@ impl Outer for AdrcLoop {
         assert!(out.thrust_n.is_finite() && out.euler_rad.iter().all(|v| v.is_finite()));
         (out.thrust_n, out.euler_rad[1])
     }
-    fn after(&mut self, applied_u1: f64, s: &State) {
-        self.adrc.commit(applied_u1, &vehicle_state(s));
+    fn after(&mut self, applied_u1: f64, _s: &State) {
+        self.adrc.commit(applied_u1, &self.measured);
     }
     fn tdz(&self) -> f64 {
         self.adrc.total_disturbance()[2]
@@ -258,6 +312,66 @@ fn adrc_with_forward_euler_eso_at_250_hz_diverges() {
     let o = fly(&mut c, 250, (10.0, 5.0), 20.0);
     println!("ADRC Euler 250 Hz: {o:?}");
     assert!(o.lost(), "{o:?}");
+}
+
+#[test]
+fn adrc_reduced_eso_case1_settles_at_250_500_1000_hz_on_exact_and_noisy_states() {
+    // Given ADRC with the reduced-order ESO at its default bandwidth (20 rad/s), current and
+    // Tustin forms, on the exact state and on a mocap-like estimate (5 mm, 0.01 m/s, 0.5°)
+    let noisy = StateNoise {
+        position_m: 0.005,
+        velocity_m_s: 0.01,
+        pitch_rad: 0.5f64.to_radians(),
+    };
+    for rate in [250, 500, 1000] {
+        for method in [EsoDiscretisation::Current, EsoDiscretisation::Tustin] {
+            for noise in [None, Some(noisy)] {
+                let mut c = AdrcLoop::on_estimate(
+                    rate,
+                    method,
+                    EsoStructure::Reduced,
+                    20.0,
+                    noise,
+                    rate as u64,
+                );
+                // When the payload is released from 30° in hover for 40 s
+                let o = fly(&mut c, rate, (10.0, 5.0), 40.0);
+                let what = format!("{rate} Hz {method:?} noise {}: {o:?}", noise.is_some());
+                println!("{what}");
+                // Then it settles, holds position, and TD_z → −g (noise-free: to 0.02 m/s²)
+                assert!(!o.lost() && !o.pinned_last10, "{what}");
+                assert!(
+                    o.swing_last10_deg < 2.0 && o.pos_err_last10_m < 0.10,
+                    "{what}"
+                );
+                let tdz_bound = if noise.is_some() { 0.5 } else { 0.02 };
+                assert!(o.tdz_err_last10 < tdz_bound, "{what}");
+            }
+        }
+    }
+}
+
+#[test]
+fn adrc_paper_eso_on_a_noisy_state_loses_the_vehicle() {
+    // Given the paper's full ESO at Ω = 1000 rad/s fed a position with 1 mm of noise
+    let noisy = StateNoise {
+        position_m: 0.001,
+        velocity_m_s: 0.0,
+        pitch_rad: 0.0,
+    };
+    let mut c = AdrcLoop::on_estimate(
+        250,
+        EsoDiscretisation::Current,
+        EsoStructure::Full,
+        1000.0,
+        Some(noisy),
+        1,
+    );
+    // When it flies Case 1
+    let o = fly(&mut c, 250, (10.0, 5.0), 20.0);
+    println!("full ESO Ω = 1000, 1 mm noise: {o:?}");
+    // Then the loop is lost (the ESO turns 1 mm into > 100 m/s² of "disturbance")
+    assert!(o.lost() || o.pos_err_last10_m > 1.0, "{o:?}");
 }
 
 /// PBC fed with the noisy measured angle (var 0.01 rad², 100 Hz) and the CDKF rate.

@@ -7,81 +7,70 @@ fn s(v: Option<f64>) -> String {
     v.map_or("  -  ".into(), |v| format!("{v:5.2}"))
 }
 
+fn noise(name: &str) -> EstimateError {
+    match name {
+        "none" => EstimateError::none(),
+        "mocap1" => EstimateError::mocap(0.001, 0.5),
+        "mocap2" => EstimateError::mocap(0.002, 0.35),
+        "mocap5" => EstimateError::mocap(0.005, 0.5),
+        "gps1" => EstimateError::gps(1.0, 0.1, 0.5),
+        "gps5" => EstimateError::gps(5.0, 0.1, 0.5),
+        "gps5w05" => EstimateError::gps(5.0, 0.05, 0.5),
+        "gpsP" => EstimateError {
+            velocity_white_m_s: [0.0; 3],
+            euler_gm: None,
+            rate_white_rad_s: [0.0; 3],
+            ..EstimateError::gps(5.0, 0.05, 0.5)
+        },
+        "gpsV" => EstimateError {
+            position_gm: None,
+            euler_gm: None,
+            rate_white_rad_s: [0.0; 3],
+            ..EstimateError::gps(5.0, 0.05, 0.5)
+        },
+        "gpsA" => EstimateError {
+            position_gm: None,
+            velocity_white_m_s: [0.0; 3],
+            ..EstimateError::gps(5.0, 0.05, 0.5)
+        },
+        "gpsA2" => EstimateError {
+            position_gm: None,
+            velocity_white_m_s: [0.0; 3],
+            ..EstimateError::gps(5.0, 0.05, 0.2)
+        },
+        "vw10" => EstimateError {
+            velocity_white_m_s: [0.1; 3],
+            ..EstimateError::none()
+        },
+        _ => panic!("{name}"),
+    }
+}
+
 #[test]
 fn study() {
     let c1 = Scenario::find_and_load("case1").unwrap();
     let c2 = Scenario::find_and_load("case2").unwrap();
-    let noises: Vec<(&str, EstimateError)> = vec![
-        ("none", EstimateError::none()),
-        ("mocap1mm", EstimateError::mocap(0.001, 0.5)),
-        ("mocap5mm", EstimateError::mocap(0.005, 0.5)),
-        ("gps_s1_w05", EstimateError::gps(1.0, 0.05, 0.5)),
-        ("gps_s1_w10", EstimateError::gps(1.0, 0.1, 0.5)),
-        ("gps_s0.3_w10", EstimateError::gps(0.3, 0.1, 0.5)),
-        ("gps_s3_w10", EstimateError::gps(3.0, 0.1, 0.5)),
-        ("gps_s0_w10", EstimateError::gps(0.0, 0.1, 0.5)),
-        (
-            "velwhite10",
-            EstimateError {
-                velocity_white_m_s: [0.1; 3],
-                ..EstimateError::none()
-            },
-        ),
-        (
-            "velgm05",
-            EstimateError {
-                velocity_gm: Some(GaussMarkov {
-                    sigma: [0.1; 3],
-                    tau_s: 0.5,
-                    smoothing_s: 0.0,
-                }),
-                ..EstimateError::none()
-            },
-        ),
-        (
-            "velgm05s",
-            EstimateError {
-                velocity_gm: Some(GaussMarkov {
-                    sigma: [0.1; 3],
-                    tau_s: 0.5,
-                    smoothing_s: 0.2,
-                }),
-                ..EstimateError::none()
-            },
-        ),
-        (
-            "velgm5",
-            EstimateError {
-                velocity_gm: Some(GaussMarkov {
-                    sigma: [0.1; 3],
-                    tau_s: 5.0,
-                    smoothing_s: 0.0,
-                }),
-                ..EstimateError::none()
-            },
-        ),
-    ];
-    let only: Option<String> = std::env::var("ONLY").ok();
-    let noises: Vec<_> = noises
-        .into_iter()
-        .filter(|(n, _)| only.as_ref().is_none_or(|o| o.split(',').any(|x| x == *n)))
+    let env = |k: &str, d: &str| std::env::var(k).unwrap_or(d.to_string());
+    let noises: Vec<String> = env("ONLY", "none,mocap5")
+        .split(',')
+        .map(String::from)
         .collect();
-    let mut structs: Vec<(f64, f64)> = vec![];
-    let env = std::env::var("STUDY").unwrap_or_default();
-    for tok in env.split(',').filter(|t| !t.is_empty()) {
-        let (m, w) = tok.split_once(':').unwrap();
-        structs.push((m.parse().unwrap(), w.parse().unwrap()));
-    }
+    // configs: "NAME=VAL;NAME=VAL" separated by '|'
+    let configs: Vec<String> = env("CFG", "ESO_MODE=2")
+        .split('|')
+        .map(String::from)
+        .collect();
     let ctrl = if std::env::var("PBC").is_ok() {
         Controller::Pbc
     } else {
         Controller::Adrc
     };
-    let lpf: f64 = std::env::var("LPF")
-        .ok()
-        .map_or(0.0, |v| v.parse().unwrap());
-    let seed: u64 = std::env::var("SEED").ok().map_or(1, |v| v.parse().unwrap());
-    // ideal reference
+    let swn = std::env::var("SWN").is_ok();
+    let seeds: Vec<u64> = env("SEEDS", "1")
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let cases = env("CASES", "1,2");
     for (scn, name) in [(&c1, "case1"), (&c2, "case2")] {
         let mut sp = RunSpec::new(scn, ctrl, EstimateError::none());
         sp.exact_source = true;
@@ -94,56 +83,72 @@ fn study() {
             .collect();
         println!("IDEAL {name}: swing settle {w:?}");
     }
-    for (mode, w) in &structs {
-        for (nn, err) in &noises {
-            let params = vec![
-                ("ESO_MODE", *mode),
-                ("ESO_OMEGA_XY", *w),
-                ("ESO_OMEGA_Z", *w),
-                ("ESO_TD_LPF", lpf),
-            ];
-            let mut sp = RunSpec::new(&c1, ctrl, *err);
-            sp.params = params.clone();
-            sp.seed = seed;
-            let r1 = fly(&sp);
-            let h = hover_figures(&r1, 30.0, 60.0, 9.81);
-            let maxsw = r1
-                .trace
-                .iter()
-                .filter(|r| r.time_s > 30.0)
-                .map(|r| {
-                    mission::metrics::swing_angle_rad(r.swing_rad[0], r.swing_rad[1]).to_degrees()
-                })
-                .fold(0.0, f64::max);
-            let rmssw = (r1
-                .trace
-                .iter()
-                .filter(|r| r.time_s > 30.0)
-                .map(|r| {
-                    mission::metrics::swing_angle_rad(r.swing_rad[0], r.swing_rad[1])
-                        .to_degrees()
-                        .powi(2)
-                })
-                .sum::<f64>()
-                / 7500.0)
-                .sqrt();
-            println!("   c1 tail swing max {maxsw:.2} rms {rmssw:.2} deg");
-            let mut sp2 = RunSpec::new(&c2, ctrl, *err);
-            sp2.params = params;
-            sp2.seed = seed;
-            let r2 = fly(&sp2);
-            let h2 = hover_figures(&r2, 70.0, 100.0, 9.81);
-            let w2: Vec<String> = r2
-                .metrics
-                .windows
-                .iter()
-                .map(|w| s(w.swing_settle_2deg_s))
-                .collect();
-            println!(
-                "mode {mode} w {w:6.1} {nn:9}: TDx {:8.3} TDz {:8.3} | c1 settle {} posRMS {:7.4} unb {:7.4} stop {:?} | c2 settle {:?} posRMS {:7.4} unb {:7.4} stop {:?}",
-                h.td_x_rms, h.td_z_rms, s(r1.metrics.windows[0].swing_settle_2deg_s), h.position_rms_m, h.position_rms_unbiased_m, r1.stopped_at_s,
-                w2, h2.position_rms_m, h2.position_rms_unbiased_m, r2.stopped_at_s
-            );
+    let mut jobs = vec![];
+    for cfg in &configs {
+        for nn in &noises {
+            for &seed in &seeds {
+                jobs.push((cfg.clone(), nn.clone(), seed));
+            }
         }
+    }
+    let results: Vec<String> = std::thread::scope(|sc| {
+        let handles: Vec<_> = jobs
+            .chunks(jobs.len().div_ceil(2).max(1))
+            .map(|chunk| {
+                let (c1, c2, cases) = (&c1, &c2, &cases);
+                sc.spawn(move || {
+                    let mut out = vec![];
+                    for (cfg, nn, seed) in chunk {
+                        let params: Vec<(&str, f64)> = cfg
+                            .split(';')
+                            .filter(|t| !t.is_empty())
+                            .map(|t| {
+                                let (k, v) = t.split_once('=').unwrap();
+                                (k, v.parse().unwrap())
+                            })
+                            .collect();
+                        let mut line = format!("{cfg:40} {nn:8} s{seed:<3}");
+                        if cases.contains('1') {
+                            let mut sp = RunSpec::new(c1, ctrl, noise(nn));
+                            sp.params = params.clone();
+                            sp.seed = *seed;
+                            sp.swing_noise = swn;
+                            let r = fly(&sp);
+                            let h = hover_figures(&r, 20.0, 60.0, 9.81);
+                            line += &format!(
+                                "| c1 settle {} TDx {:6.3} TDz {:6.3} tilt {:5.2}° swmax {:5.2} pos {:6.3} {:?}",
+                                s(r.metrics.windows[0].swing_settle_2deg_s),
+                                h.td_x_rms, h.td_z_rms, h.tilt_cmd_rms_deg, h.swing_max_deg,
+                                h.position_rms_unbiased_m,
+                                h.position_rms_axis_m.map(|v| (v * 1000.0).round() / 1000.0)
+                            );
+                        }
+                        if cases.contains('2') {
+                            let mut sp = RunSpec::new(c2, ctrl, noise(nn));
+                            sp.params = params.clone();
+                            sp.seed = *seed;
+                            sp.swing_noise = swn;
+                            let r = fly(&sp);
+                            let h = hover_figures(&r, 80.0, 100.0, 9.81);
+                            let w: Vec<String> =
+                                r.metrics.windows.iter().map(|w| s(w.swing_settle_2deg_s)).collect();
+                            line += &format!(
+                                "| c2 settle {} {} swmax {:5.2} pos {:6.3}",
+                                w[0], w[1], h.swing_max_deg, h.position_rms_unbiased_m
+                            );
+                        }
+                        out.push(line);
+                    }
+                    out
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
+    });
+    for l in results {
+        println!("{l}");
     }
 }

@@ -137,6 +137,8 @@ pub struct ControlConfig {
     pub cdkf_meas_var_rad2: f64,
     /// CDKF process-noise spectral density q_c, rad²/s³. Default 0.25 (Table 2, ERRATA).
     pub cdkf_process_psd: f64,
+    /// CDKF process-noise density on an estimated state, rad²/s³. Default 0.02.
+    pub cdkf_process_psd_estimated: f64,
     /// CDKF model. Default fixed pivot (paper).
     pub cdkf_model: PendulumModel,
     /// CDKF initial rate variance after a reset, rad²/s². Default 1.
@@ -218,6 +220,7 @@ impl ControlConfig {
             },
             cdkf_meas_var_rad2: g(P::CdkfR),
             cdkf_process_psd: g(P::CdkfQc),
+            cdkf_process_psd_estimated: g(P::CdkfQcEst),
             cdkf_model: if g(P::CdkfModel) == 1.0 {
                 PendulumModel::FreeVehicle
             } else {
@@ -254,7 +257,7 @@ impl ControlConfig {
     }
 
     /// Every (id, value) pair this config stands for.
-    fn pairs(&self) -> [(ParamId, f64); 45] {
+    fn pairs(&self) -> [(ParamId, f64); 46] {
         use ParamId as P;
         let enum_val = |b: bool| if b { 1.0 } else { 0.0 };
         [
@@ -322,6 +325,7 @@ impl ControlConfig {
             (P::EsoOmegaXy, self.eso_omega_xy_rad_s),
             (P::EsoOmegaZ, self.eso_omega_z_rad_s),
             (P::EsoTdLpf, self.eso_td_filter_hz),
+            (P::CdkfQcEst, self.cdkf_process_psd_estimated),
         ]
     }
 
@@ -426,11 +430,16 @@ impl ControlConfig {
         }
     }
 
-    /// The swing CDKF's parameters (one filter per swing angle).
-    pub fn cdkf_params(&self) -> CdkfParams {
+    /// The swing CDKF's parameters (one filter per swing angle) for a state from `source`:
+    /// the process-noise density is `CDKF_QC` (Table 2) on an exact state, `CDKF_QC_EST` on
+    /// an estimate.
+    pub fn cdkf_params(&self, source: StateSource) -> CdkfParams {
         CdkfParams {
             measurement_variance_rad2: self.cdkf_meas_var_rad2,
-            process_noise_density: self.cdkf_process_psd,
+            process_noise_density: match source {
+                StateSource::Exact => self.cdkf_process_psd,
+                StateSource::Estimated => self.cdkf_process_psd_estimated,
+            },
             gravity_m_s2: self.vehicle.gravity_m_s2,
             cable_length_m: self.vehicle.cable_length_m,
             vehicle_mass_kg: self.vehicle.quad_mass_kg,

@@ -183,4 +183,6 @@ param_table! {
         "ESO bandwidth of z on an estimated state (ESO_OMEGA applies on an exact state)";
     EsoTdLpf => "ESO_TD_LPF", Float, 0.0, 0.0, 100.0, "Hz",
         "Low-pass cut-off on the disturbance feed-forward on an estimated state (0 off)";
+    CdkfQcEst => "CDKF_QC_EST", Float, 0.02, 1e-8, 1000.0, "rad^2/s^3",
+        "CDKF process-noise density on an estimated state (noisy swing sensor); CDKF_QC on an exact state";
 }

@@ -68,13 +68,11 @@ impl GmState {
         for (xi, s) in x.iter_mut().zip(model.sigma) {
             *xi = noise.gaussian(s * k);
         }
-        // Start the lag at the process value (its transient is short against τ).
-        Self {
-            model,
-            noise,
-            x,
-            y: x,
-        }
+        // With smoothing the output starts at zero and converges to the process over τ_s
+        // (as an estimator initialised at the truth takes in the GNSS error); without, it
+        // starts stationary.
+        let y = if model.smoothing_s > 0.0 { [0.0; 3] } else { x };
+        Self { model, noise, x, y }
     }
 
     /// Output and its time derivative (zero without smoothing, where it does not exist).
@@ -144,7 +142,7 @@ impl EstimateError {
     }
 
     /// A GNSS-fed estimate: slow position error σ 0.5 m horizontal / 0.3 m vertical
-    /// (τ = 30 s, smoothed over `smoothing_s`, whose derivative also enters the velocity:
+    /// (τ = 60 s as the `gps` profile's receiver, smoothed over `smoothing_s`, whose derivative also enters the velocity:
     /// σ ≈ σ_p/√(τ·τ_s)), velocity noise σ `vel_white` m/s white, tilt error σ `tilt_deg`
     /// (τ = 5 s; yaw 2°), gyro noise 0.005 rad/s white.
     pub fn gps(smoothing_s: f64, vel_white_m_s: f64, tilt_deg: f64) -> Self {
@@ -152,7 +150,7 @@ impl EstimateError {
         Self {
             position_gm: Some(GaussMarkov {
                 sigma: [0.5, 0.5, 0.3],
-                tau_s: 30.0,
+                tau_s: 60.0,
                 smoothing_s,
             }),
             velocity_white_m_s: [vel_white_m_s; 3],
@@ -251,10 +249,14 @@ pub struct RunSpec<'a> {
     pub exact_source: bool,
     /// Control rate, Hz.
     pub rate_hz: f64,
+    /// The swing sensor's noise (paper Table 2, σ 0.1 rad, as in every sensing profile but
+    /// `ideal`); `false` = the scenario's choice.
+    pub swing_noise: bool,
 }
 
 impl<'a> RunSpec<'a> {
-    /// Defaults: 250 Hz, seed 1, no overrides, the scenario's duration, source estimated.
+    /// Defaults: 250 Hz, seed 1, no overrides, the scenario's duration, source estimated,
+    /// swing-sensor noise as the scenario says.
     pub fn new(scenario: &'a Scenario, controller: Controller, error: EstimateError) -> Self {
         Self {
             scenario,
@@ -265,6 +267,7 @@ impl<'a> RunSpec<'a> {
             duration_s: None,
             exact_source: false,
             rate_hz: RATE_HZ,
+            swing_noise: false,
         }
     }
 }
@@ -290,7 +293,8 @@ pub fn fly(spec: &RunSpec) -> NoisyRun {
 
     let mut cfg = scn.plant.config.clone();
     cfg.seed = spec.seed;
-    cfg.sensors.noise_enabled = scn.meta.noise;
+    // Only the swing sensor's noise matters here (the state comes from the injector).
+    cfg.sensors.noise_enabled = scn.meta.noise || spec.swing_noise;
     cfg.sensors.state.rate_hz = rate;
     cfg.sensors.imu.rate_hz = rate;
     let substeps = (cfg.physics_rate_hz / rate).round() as u32;
