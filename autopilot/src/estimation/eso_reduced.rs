@@ -28,6 +28,42 @@
 //! - [`EsoDiscretisation::ForwardEuler`]: x̂ₖ₊₁ = x̂ₖ + T(Ax̂ₖ + B·b·uₖ + L(vₖ − v̂ₖ)); error
 //!   poles 1 − ΩT, double: the observer alone is unstable for ΩT > 2.
 //!
+//! ## Why this structure on an estimate (measured; `mission/tests/noisy_closed_loop_eso_choice.rs`)
+//!
+//! ADRC, Case 1 and Case 2, full model, 250 Hz, estimate error injected (white: pose σ per
+//! axis and angle, velocity 0.01 m/s; GNSS-like: Gauss–Markov position error σ 0.5/0.5/0.3 m,
+//! τ 60 s, its derivative in the velocity, plus white velocity noise and a 0.5° tilt error).
+//! TD_x and commanded-tilt RMS in hover; swing settle below 2° (ideal: 3.31 s; Case 2
+//! 17.65 / 17.65 s); position RMS in hover (estimator bias removed).
+//!
+//! | structure | Ω rad/s | error | TD_x RMS m/s² | tilt cmd RMS ° | settle Case 1 s | Case 2 s | pos RMS m |
+//! |---|---|---|---|---|---|---|---|
+//! | full (paper) | 1000 | mocap 1 mm | 137 | 35 (limit) | never | never | 17 |
+//! | full | 100 | mocap 5 mm | 13.2 | 34 | 60.0 | 49.4 / never | 0.91 |
+//! | full | 30 | mocap 5 mm | 0.685 | 5.66 | 3.02 | 17.76 / 17.76 | 0.002 |
+//! | reduced | 50 | mocap 5 mm | 0.113 | 1.00 | 3.21 | 17.70 / 17.69 | 0.002 |
+//! | **reduced** | **20** | mocap 5 mm | **0.031** | **0.32** | **3.00** | 17.78 / 17.75 | 0.002 |
+//! | reduced | 10 | mocap 5 mm | 0.014 | 0.19 | 3.94 | 19.68 / 19.62 | 0.003 |
+//! | reduced + TD LPF 5 Hz | 20 | mocap 5 mm | 0.031 | 0.22 | 2.90 | 17.81 / 19.49 | 0.003 |
+//! | full | 30 | GNSS-like, v 0.05 | 0.095 | 0.91 | 3.02 | 17.56 / 17.72 | 0.249 |
+//! | **reduced** | **20** | GNSS-like, v 0.05 | 0.167 | 1.64 | 3.04 | 17.57 / 21.18 | 0.250 |
+//! | reduced | 20 | GNSS-like, v 0.1 | 0.293 | 2.98 | 5.88 | 17.59 / 27.38 | 0.249 |
+//!
+//! - The position-fed ESO's disturbance channel grows ≈ Ω^2.5 with position noise: the
+//!   paper's Ω = 1000 loses the vehicle on 1 mm; it needs Ω ≲ 30 on mocap, and even then
+//!   commands 5.7° RMS of tilt noise on 5 mm. Fed the velocity, the same disturbance
+//!   estimate is 22× quieter at the same settle time and position error.
+//! - Ω = 20 rad/s: the fastest swing settle of the sweep (3.0 s, below the paper's 3.31 s)
+//!   at < 0.1 m/s² of TD noise. Below ≈ 4 rad/s (full: 7–10) the x/y loop goes unstable:
+//!   the payload's pull is then rejected too slowly to damp the swing
+//!   (`autopilot/tests/eso_stability.rs`), hence `ESO_OMEGA_XY` ≥ 10.
+//! - The feed-forward low-pass (`ESO_TD_LPF`) removes a third of the tilt noise but adds
+//!   lag: Case 2 settles 1.7 s later. Off by default, kept as an option.
+//! - On a GNSS-fed estimate with white velocity noise the velocity-fed ESO passes that
+//!   noise (≈ 2.9× more TD noise than the full ESO at Ω 30 with 0.05 m/s); an EKF's
+//!   velocity is the integral of the IMU between fusions and much smoother than white
+//!   noise, which the closed-loop tests on the EKF check.
+//!
 //! Calling order per control tick k, as for [`super::eso::Eso`]: `update(v_k)` → controller
 //! reads the estimate → `predict(b·u_k)`. A `predict` without a preceding `update` (missed
 //! measurement) propagates open loop; a non-finite measurement counts as missed.

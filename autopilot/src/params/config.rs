@@ -29,6 +29,26 @@ pub enum OuterController {
 }
 
 /// Which ESO structure the ADRC runs (`ESO_MODE`).
+///
+/// The state's source ([`StateSource`], set by the front-end with
+/// `FlightControl::set_state_source`) picks between two tunings:
+///
+/// | parameter | unit | range | exact state (`ideal`) | estimate (`mocap`, `gps`, `rtk`) |
+/// |---|---|---|---|---|
+/// | `ESO_MODE` (0 auto) | – | 0, 1, 2 | full (paper, position-fed) | reduced (velocity-fed) |
+/// | `ESO_OMEGA` | rad/s | [1, 10000] | 1000, all axes (Table 3) | – |
+/// | `ESO_OMEGA_XY` | rad/s | [10, 1000] | – | 20 on x, y |
+/// | `ESO_OMEGA_Z` | rad/s | [1, 1000] | – | 20 on z |
+/// | `ESO_TD_LPF` | Hz | [0, 100] | – (never) | 0 = off |
+/// | `CDKF_QC` | rad²/s³ | [1e-8, 1000] | 0.25 (Table 2) | – |
+/// | `CDKF_QC_EST` | rad²/s³ | [1e-8, 1000] | – | 0.02 |
+///
+/// `ESO_MODE` 1 or 2 forces the structure whatever the source (the bandwidths still
+/// follow the source). Measured reasons: `estimation/eso_reduced.rs` (structure,
+/// bandwidths), `CDKF_QC_EST`: with the swing sensor's paper noise (σ 0.1 rad, on in every
+/// profile but `ideal`) and q_c = 0.25, PBC's swing floor reaches 2.0–2.2° and Case 2
+/// settles in up to 49 s (ideal 20.7 s); with 0.02 the floor is ≤ 1.9° and Case 2 ≤ 25.5 s
+/// (8 seeds, 2 mm mocap-like estimate); lower values lag the swing and slow Case 1.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum EsoMode {
     /// 0: by the state's source: the paper's full ESO on an exact state, the reduced-order
