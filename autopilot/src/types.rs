@@ -51,7 +51,7 @@ pub enum StateSource {
     #[default]
     Exact,
     /// A state estimate (an EKF on mocap or GNSS, or any noisy measurement of the state).
-    Estimated,
+    Estimate,
 }
 
 /// One swing-angle measurement of the cable (paper eq. 2 convention), rad.

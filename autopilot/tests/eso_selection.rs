@@ -24,14 +24,13 @@ fn defaults_keep_the_paper_on_an_exact_state_and_select_the_reduced_eso_on_an_es
         0.25
     );
     // When the state is an estimate
-    let est = cfg.adrc_config(0.004, StateSource::Estimated);
+    let est = cfg.adrc_config(0.004, StateSource::Estimate);
     // Then the reduced-order ESO at ESO_OMEGA_XY / ESO_OMEGA_Z = 20 rad/s, CDKF_QC_EST
     assert_eq!(est.eso_structure, EsoStructure::Reduced);
     assert_eq!(est.eso_bandwidth_rad_s, [20.0; 3]);
     assert_eq!(est.td_filter_hz, 0.0);
     assert_eq!(
-        cfg.cdkf_params(StateSource::Estimated)
-            .process_noise_density,
+        cfg.cdkf_params(StateSource::Estimate).process_noise_density,
         0.02
     );
 }
@@ -50,7 +49,7 @@ fn eso_mode_forces_a_structure_and_bandwidths_follow_the_source() {
         reg.set("ESO_MODE", mode).unwrap();
         let cfg = reg.control_config();
         let exact = cfg.adrc_config(0.002, StateSource::Exact);
-        let est = cfg.adrc_config(0.002, StateSource::Estimated);
+        let est = cfg.adrc_config(0.002, StateSource::Estimate);
         assert_eq!(exact.eso_structure, exact_structure, "mode {mode}");
         assert_eq!(est.eso_structure, est_structure, "mode {mode}");
         // ESO_OMEGA (and no filter) on an exact state; the per-axis values on an estimate
@@ -129,8 +128,8 @@ fn switching_the_state_source_in_flight_is_bumpless() {
     let before = last.unwrap();
     let td_before = fc.total_disturbance();
     // When the source becomes an estimate (reduced ESO, other bandwidths, CDKF restart)
-    fc.set_state_source(StateSource::Estimated);
-    assert_eq!(fc.state_source(), StateSource::Estimated);
+    fc.set_state_source(StateSource::Estimate);
+    assert_eq!(fc.state_source(), StateSource::Estimate);
     let after = fc.tick(&ControlInput {
         time_s: t,
         state,

@@ -66,9 +66,7 @@ impl EsoMode {
     pub fn structure(self, source: StateSource) -> EsoStructure {
         match (self, source) {
             (EsoMode::Full, _) | (EsoMode::Auto, StateSource::Exact) => EsoStructure::Full,
-            (EsoMode::Reduced, _) | (EsoMode::Auto, StateSource::Estimated) => {
-                EsoStructure::Reduced
-            }
+            (EsoMode::Reduced, _) | (EsoMode::Auto, StateSource::Estimate) => EsoStructure::Reduced,
         }
     }
 
@@ -405,7 +403,7 @@ impl ControlConfig {
     pub fn adrc_config(&self, sample_time_s: f64, source: StateSource) -> AdrcConfig {
         let (bandwidth, td_filter_hz) = match source {
             StateSource::Exact => ([self.eso_omega_rad_s; 3], 0.0),
-            StateSource::Estimated => (
+            StateSource::Estimate => (
                 [
                     self.eso_omega_xy_rad_s,
                     self.eso_omega_xy_rad_s,
@@ -458,7 +456,7 @@ impl ControlConfig {
             measurement_variance_rad2: self.cdkf_meas_var_rad2,
             process_noise_density: match source {
                 StateSource::Exact => self.cdkf_process_psd,
-                StateSource::Estimated => self.cdkf_process_psd_estimated,
+                StateSource::Estimate => self.cdkf_process_psd_estimated,
             },
             gravity_m_s2: self.vehicle.gravity_m_s2,
             cable_length_m: self.vehicle.cable_length_m,

@@ -11,7 +11,7 @@
 //! sensors from the truth at t_k (the swing sensor at its 100 Hz), give the flight control
 //! the state (here: truth + estimate error), hold the rotor commands over the physics
 //! substeps. The flight control is told the state is an estimate
-//! (`FlightControl::set_state_source(StateSource::Estimated)`) unless the error model is
+//! (`FlightControl::set_state_source(StateSource::Estimate)`) unless the error model is
 //! [`EstimateError::none`] and `exact_source` is asked for.
 //!
 //! Error models (paper frames, SI units), each seeded through `sim_bridge::noise`:
@@ -288,7 +288,7 @@ pub fn fly(spec: &RunSpec) -> NoisyRun {
     }
     let mut control = FlightControl::new(&reg.control_config()).expect("control");
     if !spec.exact_source {
-        control.set_state_source(StateSource::Estimated);
+        control.set_state_source(StateSource::Estimate);
     }
 
     let mut cfg = scn.plant.config.clone();
