@@ -18,7 +18,10 @@
 //!    — the raw 0.1 rad-σ measurement would be too noisy) is a static law and is evaluated
 //!    only when `CTRL_OUTER` selects it. The ESO sample time is the latest measured dt (its
 //!    prediction in `commit` spans the next interval, which in lockstep equals the last one),
-//!    retuned only when dt changes by more than round-off (relative 1e-9).
+//!    retuned only when dt changes by more than round-off (relative 1e-9). The ESO
+//!    structure and bandwidths follow the state's [`StateSource`] (set by the front-end
+//!    with [`FlightControl::set_state_source`]; default exact, the paper's assumption) and
+//!    `ESO_MODE` ([`ControlConfig::adrc_config`]).
 //!    Because the ESOs always run with the thrust actually applied and the measured attitude,
 //!    a switch between controllers is bumpless for the observers, and the total-disturbance
 //!    telemetry is always available. (The λ pair of the angle/rate loops changes with the
@@ -37,10 +40,10 @@ use crate::control::attitude::AttitudeController;
 use crate::control::mixer::{Mixer, MixerError, SaturationFlags};
 use crate::control::pbc::{Pbc, SwingEstimate};
 use crate::control::rate::RateController;
-use crate::estimation::cdkf::Cdkf;
+use crate::estimation::cdkf::{Cdkf, CdkfParams};
 use crate::params::{ControlConfig, OuterController, ParamError, ParamRegistry};
 use crate::types::{
-    AttitudeSetpoint, ConfigError, PositionSetpoint, SwingMeasurement, VehicleState,
+    AttitudeSetpoint, ConfigError, PositionSetpoint, StateSource, SwingMeasurement, VehicleState,
 };
 use thiserror::Error;
 
@@ -131,6 +134,8 @@ pub enum FlightControlError {
 pub struct FlightControl {
     cfg: ControlConfig,
     nominal_dt_s: f64,
+    /// Where the state comes from (selects the ESO structure under `ESO_MODE` auto).
+    state_source: StateSource,
     adrc: Adrc,
     pbc: Pbc,
     /// Swing filters [θ_l, φ_l].
@@ -167,13 +172,14 @@ impl FlightControl {
     pub fn new(cfg: &ControlConfig) -> Result<Self, FlightControlError> {
         cfg.validate()?;
         let dt = cfg.control_period_s();
-        let adrc = Adrc::try_new(&cfg.adrc_config(dt))?;
+        let adrc = Adrc::try_new(&cfg.adrc_config(dt, StateSource::Exact))?;
         let pbc = Pbc::try_new(&cfg.pbc_config())?;
-        let cdkf = Cdkf::try_new(&cfg.cdkf_params())?;
+        let cdkf = Cdkf::try_new(&cfg.cdkf_params(StateSource::Exact))?;
         let outer = cfg.outer;
         Ok(Self {
             cfg: *cfg,
             nominal_dt_s: dt,
+            state_source: StateSource::Exact,
             adrc,
             pbc,
             cdkf: [cdkf.clone(), cdkf],
@@ -229,27 +235,66 @@ impl FlightControl {
         cfg.validate()?;
         let mixer = Mixer::new(&cfg.mixer)?;
         let sample_time = self.adrc.config().sample_time_s;
-        let adrc_cfg = cfg.adrc_config(sample_time);
+        let adrc_cfg = cfg.adrc_config(sample_time, self.state_source);
         adrc_cfg.validate()?;
         let pbc_cfg = cfg.pbc_config();
         pbc_cfg.validate()?;
-        let cdkf_params = cfg.cdkf_params();
+        let cdkf_params = cfg.cdkf_params(self.state_source);
         cdkf_params.validate()?;
         // Every check passed: apply.
         self.adrc.set_config(&adrc_cfg)?;
         self.pbc.set_config(&pbc_cfg)?;
-        if cdkf_params != self.cfg.cdkf_params() {
-            for f in &mut self.cdkf {
-                let angle = f.angle();
-                *f = Cdkf::new(&cdkf_params);
-                f.reset(angle);
-            }
+        if cdkf_params != self.cfg.cdkf_params(self.state_source) {
+            self.restart_swing_filters(&cdkf_params);
         }
         self.mixer = mixer;
         self.cfg = *cfg;
         self.nominal_dt_s = cfg.control_period_s();
         self.select_inner_gains(cfg.outer);
         Ok(())
+    }
+
+    /// Restart both swing filters with `params` at their current angle estimates (the
+    /// filter has no in-place retune).
+    fn restart_swing_filters(&mut self, params: &CdkfParams) {
+        for f in &mut self.cdkf {
+            let angle = f.angle();
+            *f = Cdkf::new(params);
+            f.reset(angle);
+        }
+    }
+
+    /// Declare where the states given to [`Self::tick`] come from: the exact state
+    /// (default; the paper's tunings) or an estimate (tunings for real sensing). Under
+    /// `ESO_MODE` auto this switches the ESO structure (bumplessly: the observers keep
+    /// their velocity and disturbance estimates) and the bandwidths to `ESO_OMEGA_XY` /
+    /// `ESO_OMEGA_Z`; the swing filters restart at their angle estimates with
+    /// `CDKF_QC_EST` (`params/config.rs` has the measured reasons).
+    pub fn set_state_source(&mut self, source: StateSource) {
+        if source == self.state_source {
+            return;
+        }
+        let sample_time = self.adrc.config().sample_time_s;
+        let cdkf_params = self.cfg.cdkf_params(source);
+        // The config was validated when it was applied; the source only picks among its
+        // validated values.
+        if cdkf_params.validate().is_err()
+            || self
+                .adrc
+                .set_config(&self.cfg.adrc_config(sample_time, source))
+                .is_err()
+        {
+            return;
+        }
+        if cdkf_params != self.cfg.cdkf_params(self.state_source) {
+            self.restart_swing_filters(&cdkf_params);
+        }
+        self.state_source = source;
+    }
+
+    /// Where the states come from (see [`Self::set_state_source`]).
+    pub fn state_source(&self) -> StateSource {
+        self.state_source
     }
 
     /// Apply the registry's current values (see [`Self::apply_params`]).
