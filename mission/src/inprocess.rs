@@ -149,6 +149,26 @@ pub struct RunOutput {
     pub params: Vec<(String, f64)>,
 }
 
+impl RunOutput {
+    /// Writes the run's files into `dir` (created if needed): `trace.csv`, `metrics.json`,
+    /// `params.json` (`{NAME: value}`, every autopilot parameter flown) and `report.html`.
+    pub fn write_dir(&self, dir: &std::path::Path) -> std::io::Result<()> {
+        std::fs::create_dir_all(dir)?;
+        crate::trace::write_csv_file(&dir.join("trace.csv"), &self.trace)?;
+        let json = serde_json::to_string_pretty(&self.metrics).map_err(std::io::Error::other)?;
+        std::fs::write(dir.join("metrics.json"), json + "\n")?;
+        let params: serde_json::Map<String, serde_json::Value> = self
+            .params
+            .iter()
+            .map(|(k, v)| (k.clone(), serde_json::json!(v)))
+            .collect();
+        let json = serde_json::to_string_pretty(&params).map_err(std::io::Error::other)?;
+        std::fs::write(dir.join("params.json"), json + "\n")?;
+        let run = crate::report::RunData::load(dir).map_err(std::io::Error::other)?;
+        crate::report::write_report(&run, &dir.join("report.html")).map_err(std::io::Error::other)
+    }
+}
+
 /// The stepped closed loop.
 #[derive(Debug)]
 pub struct Runner {

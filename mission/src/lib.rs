@@ -7,6 +7,7 @@
 //! - [`sitl`]: starts and stops the `sim_bridge` + `autopilot` stack; [`gcs_client`]: a
 //!   MAVLink ground station over UDP; [`sitl_trace`]: the SITL trace (sim truth + telemetry);
 //!   [`fly`]: `mission fly` (a scenario or plan flown over MAVLink).
+//! - [`sweep`]: `mission sweep` (parameter sweeps and Monte Carlo campaigns).
 
 pub mod fly;
 pub mod gcs_client;
@@ -18,5 +19,6 @@ pub mod report;
 pub mod scenario;
 pub mod sitl;
 pub mod sitl_trace;
+pub mod sweep;
 pub mod tlog;
 pub mod trace;

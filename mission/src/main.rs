@@ -35,6 +35,9 @@
 //! `DIR/pbc` (default DIR `out/fly-<name>-<model>`) and writes `DIR/report.html` comparing
 //! them, as `mission run --controller both` does.
 //!
+//! `mission sweep CAMPAIGN [--jobs N] [--out DIR] [--shard i/n] [--resume] [--keep-traces]
+//! [--ray ADDRESS] [--merge DIR...]` runs a campaign of runs (see `mission::sweep::cli`).
+//!
 //! `mission compare DIR... [--out FILE]` overlays several run directories (each with
 //! `trace.csv` and `metrics.json`) in one report (default `report.html` in the current
 //! directory).
@@ -145,6 +148,9 @@ enum Command {
     /// Fly a scenario or a mission plan over MAVLink against sim_bridge + autopilot and
     /// write flight.tlog, trace.csv, metrics.json and report.html.
     Fly(FlyArgs),
+    /// Run a campaign (parameter sweep, Monte Carlo) in-process on every core, or on a
+    /// Ray cluster; write results.csv, results.parquet and summary.html.
+    Sweep(mission::sweep::cli::SweepArgs),
     /// Overlay several run directories in one report.html.
     Compare {
         /// Run directories, each with trace.csv and metrics.json (params.json optional).
@@ -288,6 +294,7 @@ fn main() -> ExitCode {
             autopilot_args,
         }),
         Command::Fly(args) => fly_cmd(args),
+        Command::Sweep(args) => mission::sweep::cli::main(args),
         Command::Compare { dirs, out } => match compare(&dirs, &out) {
             Ok(()) => ExitCode::SUCCESS,
             Err(code) => code,
@@ -469,20 +476,7 @@ fn compare(dirs: &[PathBuf], out: &std::path::Path) -> Result<(), ExitCode> {
 }
 
 fn write_outputs(dir: &std::path::Path, o: &RunOutput) -> std::io::Result<()> {
-    std::fs::create_dir_all(dir)?;
-    mission::trace::write_csv_file(&dir.join("trace.csv"), &o.trace)?;
-    let json = serde_json::to_string_pretty(&o.metrics).map_err(std::io::Error::other)?;
-    std::fs::write(dir.join("metrics.json"), json + "\n")?;
-    // The autopilot parameters flown, {NAME: value}, for the report.
-    let params: serde_json::Map<String, serde_json::Value> = o
-        .params
-        .iter()
-        .map(|(k, v)| (k.clone(), serde_json::json!(v)))
-        .collect();
-    let json = serde_json::to_string_pretty(&params).map_err(std::io::Error::other)?;
-    std::fs::write(dir.join("params.json"), json + "\n")?;
-    let run = report::RunData::load(dir).map_err(std::io::Error::other)?;
-    report::write_report(&run, &dir.join("report.html")).map_err(std::io::Error::other)
+    o.write_dir(dir)
 }
 
 fn fmt(v: Option<f64>, digits: usize) -> String {

@@ -28,7 +28,8 @@ pub fn escape(s: &str) -> String {
     o
 }
 
-const CSS: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;\
+pub(crate) const CSS: &str =
+    "body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;\
 margin:0 auto;max-width:1000px;padding:16px;color:#222;background:#fafafa}\
 h1{font-size:1.6em;margin:.4em 0}h2{margin-top:1.6em;border-bottom:1px solid #ccc}\
 .run{display:inline-block;padding:2px 10px;margin:2px;border-radius:10px;color:#fff}\

@@ -21,7 +21,7 @@
 //! rad to degrees for display only.
 
 pub mod decimate;
-mod html;
+pub(crate) mod html;
 pub mod ordered;
 pub mod plots;
 pub mod svg;
