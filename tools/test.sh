@@ -30,5 +30,10 @@ export SLUNG_BIN_DIR="$PWD/target/ci"
 echo "== cargo test (workspace)"
 cargo test --workspace --profile ci -- --test-threads=2
 
+echo "== pyslung wheel for the Ray sweep test (maturin, profile ci) installed in .venv"
+rm -f target/wheels/pyslung-*.whl
+.venv/bin/maturin build --quiet --profile ci -m pyslung/Cargo.toml -i .venv/bin/python -o target/wheels
+.venv/bin/pip install --quiet --disable-pip-version-check --force-reinstall --no-deps target/wheels/pyslung-*.whl
+
 echo "== python end-to-end client tests (pymavlink, MAVSDK, MAVProxy against the real stack)"
 "$SLUNG_PYTHON" -m pytest tests/python -q

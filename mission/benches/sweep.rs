@@ -1,18 +1,27 @@
 //! Sweep throughput: case-1 runs per minute of `mission sweep --jobs 2` against the ideal.
 //!
-//! Ideal = jobs × 60 s ÷ T1, T1 = the closed-loop bench's time for one 60 s case-1 run
-//! (full model, 250 Hz control, 4 physics substeps, ADRC, trace recorded as in
-//! `closed_loop`'s `fly`), measured here in this process, best and median of 5, before and
-//! after the sweep. The sweep is the `mission` binary on `mission/sweeps/bench_case1.toml`
-//! (120 runs of 60 s), timed from process start to exit (campaign validation, runs, CSV
-//! rows, parquet and summary included). Printed side by side with the absolute figures;
-//! also the cost of the trace inside one run (metrics need it): a run stepped without
-//! keeping rows, and `inprocess::run` (trace + metrics, what a sweep run does).
+//! Measured side by side in one process, in this order:
+//! 1. T1 = the closed-loop bench's time for one 60 s case-1 run (full model, 250 Hz
+//!    control, 4 physics substeps, ADRC, trace recorded as `closed_loop`'s `fly` does):
+//!    best and median of 5, wall and this thread's CPU time;
+//! 2. the bare floor: the same loop on `jobs` threads for as many runs as the campaign
+//!    (no campaign, no rows, no files) — what this machine gives right now;
+//! 3. `mission sweep mission/sweeps/bench_case1.toml --jobs N` (the binary, 480 runs of
+//!    60 s), timed from process start to exit: campaign validation, runs, rows, parquet and
+//!    summary included; its CPU time from getrusage;
+//! 4. T1 again (the load of a shared machine drifts).
+//!
+//! Ideal = jobs × 60 s ÷ T1 runs per minute (the issue's definition; T1 best of before and
+//! after). Printed with the absolute figures: runs/min, ratio to the ideal, ratio to the
+//! bare floor, and CPU per run against T1's CPU (the per-run overhead whatever the load).
+//! Inside one run: stepping without keeping the trace vs keeping it vs trace + metrics
+//! (`inprocess::run`, what a sweep run does) — whether a no-trace runner would pay.
 //!
 //! Run: `cargo bench -p mission --bench sweep` (or `bash tools/bench_sweep.sh`, which adds
 //! the Ray figure). `SWEEP_BENCH_JOBS` sets the job count (default 2).
 
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use mission::inprocess::{self, RunOptions, Runner};
@@ -60,14 +69,13 @@ fn children_cpu_s() -> f64 {
     })
 }
 
-fn t1(scn: &Scenario) -> (f64, f64, f64) {
-    time5(|| {
-        let mut r = Runner::new(scn, &options()).expect("runner");
-        let mut trace = Vec::with_capacity(r.spec().ticks as usize);
-        r.run_into(&mut trace);
-        assert_eq!(trace.len(), 15_000);
-        std::hint::black_box(trace);
-    })
+/// One 60 s run as the closed-loop bench flies it.
+fn fly(scn: &Scenario) {
+    let mut r = Runner::new(scn, &options()).expect("runner");
+    let mut trace = Vec::with_capacity(r.spec().ticks as usize);
+    r.run_into(&mut trace);
+    assert_eq!(trace.len(), 15_000);
+    std::hint::black_box(trace);
 }
 
 fn main() {
@@ -76,7 +84,14 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(2);
-    let (before_best, before_med, before_cpu) = t1(&scn);
+    let campaign = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/bench_case1.toml");
+    let runs = mission::sweep::load(&campaign)
+        .expect("bench campaign")
+        .campaign
+        .total() as usize;
+
+    // 1. T1, and the trace's share of a run.
+    let (before_best, before_med, before_cpu) = time5(|| fly(&scn));
     let (_, _, steps_cpu) = time5(|| {
         let mut r = Runner::new(&scn, &options()).expect("runner");
         let mut n = 0;
@@ -89,7 +104,21 @@ fn main() {
         std::hint::black_box(inprocess::run(&scn, &options()).expect("run"));
     });
 
-    let campaign = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/bench_case1.toml");
+    // 2. The bare floor: the bench loop on `jobs` threads.
+    let next = AtomicUsize::new(0);
+    let t0 = Instant::now();
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| {
+                while next.fetch_add(1, Ordering::Relaxed) < runs {
+                    fly(&scn);
+                }
+            });
+        }
+    });
+    let floor_wall = t0.elapsed().as_secs_f64();
+
+    // 3. The sweep.
     let out = std::env::temp_dir().join(format!("slung-sweep-bench-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let (t0, c0) = (Instant::now(), children_cpu_s());
@@ -109,18 +138,23 @@ fn main() {
         .lines()
         .count()
         - 1;
+    assert_eq!(rows, runs);
     let _ = std::fs::remove_dir_all(&out);
-    let (after_best, after_med, after_cpu) = t1(&scn);
+
+    // 4. T1 again.
+    let (after_best, after_med, after_cpu) = time5(|| fly(&scn));
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
 
     let best = before_best.min(after_best);
     let med = 0.5 * (before_med + after_med);
-    let per_min = rows as f64 / wall * 60.0;
-    let ideal_best = jobs as f64 * 60.0 / best;
-    let ideal_med = jobs as f64 * 60.0 / med;
     let cpu1 = before_cpu.min(after_cpu);
+    let per_min = rows as f64 / wall * 60.0;
+    let floor_per_min = runs as f64 / floor_wall * 60.0;
+    let ideal = jobs as f64 * 60.0 / best;
+    let ideal_med = jobs as f64 * 60.0 / med;
     println!(
-        "load average now: {} (machines differ, and so does their load: ratios, side by side)",
+        "load average: {} (on a shared machine the wall figures move with it; the floor and \
+         the CPU ratio do not)",
         load.split_whitespace()
             .take(3)
             .collect::<Vec<_>>()
@@ -138,30 +172,34 @@ fn main() {
         cpu1 * 1e3
     );
     println!(
-        "inside one run (CPU, best of 5): stepping without keeping rows {:.1} ms, trace kept \
-         {:.1} ms (+{:.1} %), trace + metrics (inprocess::run, what a sweep run does) {:.1} ms \
-         (+{:.1} %)",
+        "inside one run (CPU, best of 5): stepping only {:.1} ms, trace kept {:.1} ms \
+         ({:+.1} %), trace + metrics (inprocess::run, a sweep run) {:.1} ms ({:+.1} %)",
         steps_cpu * 1e3,
         cpu1 * 1e3,
         (cpu1 / steps_cpu - 1.0) * 100.0,
         run_cpu * 1e3,
         (run_cpu / steps_cpu - 1.0) * 100.0
     );
+    println!("ideal {jobs} × 60 s / T1: {ideal:.0} runs/min (T1 best), {ideal_med:.0} (T1 median)");
     println!(
-        "mission sweep --jobs {jobs}: {rows} runs in {wall:.2} s wall = {per_min:.0} runs/min; \
-         ideal {jobs} × 60 s / T1 = {ideal_best:.0} runs/min (T1 best), {ideal_med:.0} (T1 median)"
+        "bare floor, {jobs} threads × the bench loop: {runs} runs in {floor_wall:.2} s = \
+         {floor_per_min:.0} runs/min = {:.3} × ideal",
+        floor_per_min / ideal
     );
     println!(
-        "mission sweep CPU: {sweep_cpu:.2} s for {rows} runs = {:.1} ms per run = {:.3} × T1's \
-         CPU (per-run overhead and output, whatever the load)",
+        "mission sweep --jobs {jobs}: {rows} runs in {wall:.2} s = {per_min:.0} runs/min = \
+         {:.3} × ideal (T1 best), {:.3} × ideal (T1 median), {:.3} × bare floor",
+        per_min / ideal,
+        per_min / ideal_med,
+        per_min / floor_per_min
+    );
+    println!(
+        "mission sweep CPU: {sweep_cpu:.2} s = {:.1} ms per run = {:.3} × T1's CPU",
         sweep_cpu / rows as f64 * 1e3,
         sweep_cpu / rows as f64 / cpu1
     );
     println!(
-        "SWEEP_BENCH ratio_best={:.3} ratio_median={:.3} cpu_ratio={:.3} t1_best_s={best:.6} \
-         t1_median_s={med:.6} t1_cpu_s={cpu1:.6} runs_per_min={per_min:.1}",
-        per_min / ideal_best,
-        per_min / ideal_med,
-        cpu1 / (sweep_cpu / rows as f64)
+        "SWEEP_BENCH jobs={jobs} runs={runs} t1_best_s={best:.6} t1_median_s={med:.6} \
+         ideal_per_min={ideal:.1} floor_per_min={floor_per_min:.1} sweep_per_min={per_min:.1}"
     );
 }

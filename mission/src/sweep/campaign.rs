@@ -1315,3 +1315,133 @@ impl Campaign {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CASE1: &str = include_str!("../../scenarios/case1.toml");
+
+    fn campaign(text: &str) -> Result<Campaign, CampaignError> {
+        Campaign::from_sources(
+            CampaignSources {
+                campaign_text: text.to_string(),
+                campaign_origin: "test.toml".into(),
+                scenario_text: CASE1.to_string(),
+                scenario_origin: "case1.toml".into(),
+                scenario_dir: PathBuf::new(),
+            },
+            true,
+        )
+    }
+
+    #[test]
+    fn ranges_include_stop_on_the_grid_and_are_not_accumulated() {
+        let f = |a: f64, b: f64, s: f64| -> Vec<f64> {
+            range_values(
+                &toml::Value::Float(a),
+                &toml::Value::Float(b),
+                &toml::Value::Float(s),
+            )
+            .unwrap()
+            .iter()
+            .map(|v| v.as_float().unwrap())
+            .collect()
+        };
+        // 0.3 / 0.1 = 2.9999999999999996: stop still counts; values are a + i·s.
+        assert_eq!(f(0.0, 0.3, 0.1), vec![0.0, 0.1, 0.2, 0.1 * 3.0]);
+        assert_eq!(f(1.0, 0.0, -0.5), vec![1.0, 0.5, 0.0]);
+        assert_eq!(f(0.0, 1.0, 0.4), vec![0.0, 0.4, 0.8]);
+        let i = range_values(
+            &toml::Value::Integer(10),
+            &toml::Value::Integer(40),
+            &toml::Value::Integer(15),
+        )
+        .unwrap();
+        assert_eq!(
+            i,
+            vec![
+                toml::Value::Integer(10),
+                toml::Value::Integer(25),
+                toml::Value::Integer(40)
+            ]
+        );
+        let l = linspace_values(
+            &toml::Value::Float(0.5),
+            &toml::Value::Float(2.0),
+            &toml::Value::Integer(4),
+        )
+        .unwrap();
+        assert_eq!(l.last(), Some(&toml::Value::Float(2.0)));
+        assert_eq!(l.len(), 4);
+    }
+
+    #[test]
+    fn runs_are_numbered_controller_innermost_and_draws_are_common_random_numbers() {
+        let c = campaign(
+            r#"
+[campaign]
+name = "t"
+scenario = "case1"
+seed = 9
+controllers = ["adrc", "pbc"]
+seeds = 2
+samples = 3
+[[axis]]
+key = "plant.physical.payload_mass_kg"
+values = [0.25, 0.5]
+[[axis]]
+key = "plant.physical.cable_length_m"
+distribution = "uniform"
+low = 0.5
+high = 1.0
+"#,
+        )
+        .unwrap();
+        assert_eq!((c.total(), c.points()), (2 * 3 * 2 * 2, 6));
+        // A grid value's block: 3 samples × 2 seeds × 2 controllers = 12 runs.
+        let p = c.point(15); // grid 1, sample 0, replicate 1, pbc
+        assert_eq!((p.point, p.sample, p.replicate), (3, 0, 1));
+        assert_eq!(p.controller.as_deref(), Some("pbc"));
+        assert_eq!(p.values[0], toml::Value::Float(0.5));
+        // Sample 0's draw and seed are the same at both grid points and for both controllers.
+        let q = c.point(1); // grid 0, sample 0, replicate 0, pbc
+        let r = c.point(2); // grid 0, sample 0, replicate 1, adrc
+        assert_eq!(p.values[1], q.values[1]);
+        assert_eq!(p.seed, r.seed);
+        assert_ne!(c.point(0).seed, c.point(2).seed, "replicates differ");
+        assert_ne!(c.point(0).values[1], c.point(4).values[1], "samples differ");
+        // The scenario flown carries every override, bit for bit.
+        let scn = p.scenario.as_ref().unwrap();
+        let drawn = p.values[1].as_float().unwrap();
+        assert_eq!(
+            scn.plant.config.physical.cable_length_m.to_bits(),
+            drawn.to_bits()
+        );
+        assert_eq!(scn.plant.config.physical.payload_mass_kg, 0.5);
+        assert_eq!(scn.plant.config.seed, p.seed);
+        assert_eq!(scn.meta.controller, Controller::Pbc);
+    }
+
+    #[test]
+    fn a_campaign_is_rebuilt_identically_from_its_sources() {
+        let text = "[campaign]\nname = \"t\"\nscenario = \"case1\"\nseed = 4\nsamples = 2\n\
+                    [[axis]]\nkey = \"params.ADRC_KP_X\"\ndistribution = \"normal\"\nmean = 2.0\nstd = 0.3\n";
+        let a = campaign(text).unwrap();
+        let b = Campaign::from_sources(a.sources.clone(), false).unwrap();
+        for i in 0..a.total() {
+            assert_eq!(a.point(i).values, b.point(i).values);
+            assert_eq!(a.point(i).seed, b.point(i).seed);
+        }
+        assert_eq!(a.sources.hash(), b.sources.hash());
+    }
+
+    #[test]
+    fn toml_messages_lose_the_generated_snippet() {
+        let m = "case1.toml: TOML parse error at line 20, column 1\n   |\n20 | payload_mas_kg = 0.5\n   | ^^^^\nunknown field `payload_mas_kg`";
+        assert_eq!(
+            message_tail(m),
+            "case1.toml: unknown field `payload_mas_kg`"
+        );
+    }
+}

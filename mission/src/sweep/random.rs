@@ -98,6 +98,41 @@ pub enum Distribution {
     Choice(Vec<toml::Value>),
 }
 
+impl std::fmt::Display for Distribution {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Distribution::Uniform { low, high } => write!(f, "uniform on [{low}, {high})"),
+            Distribution::LogUniform { low, high } => write!(f, "log-uniform on [{low}, {high})"),
+            Distribution::Normal {
+                mean,
+                std,
+                low,
+                high,
+            } => {
+                write!(f, "normal, mean {mean}, std {std}")?;
+                match (low, high) {
+                    (None, None) => Ok(()),
+                    (l, h) => write!(
+                        f,
+                        ", truncated to [{}, {}]",
+                        l.map_or("-inf".into(), |x| x.to_string()),
+                        h.map_or("inf".into(), |x| x.to_string())
+                    ),
+                }
+            }
+            Distribution::Integer { low, high } => write!(f, "integers {low}..={high}, uniform"),
+            Distribution::Choice(v) => write!(
+                f,
+                "one of {}",
+                v.iter()
+                    .map(ToString::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        }
+    }
+}
+
 impl Distribution {
     /// One draw from `s`.
     pub fn sample(&self, s: &mut Stream) -> toml::Value {

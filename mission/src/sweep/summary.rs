@@ -19,8 +19,9 @@
 //!   band, one colour per group; a random axis is binned into ≤ 10 equal-width bins; a text
 //!   axis is plotted by value number, listed under the plot), a heat map over two axes per
 //!   group (`plot-heat-<metric>-<group>`: `[summary] heatmap`, default the first two axes
-//!   with several values; mean per cell; one colour scale per metric), and the
-//!   distribution over seeds and samples (`plot-dist-<metric>`: a histogram per group);
+//!   with several values; a random axis in ≤ 6 bins; mean per cell; one colour scale per
+//!   metric), and the distribution over seeds and samples (`plot-dist-<metric>`: a
+//!   histogram per group);
 //! - the runs that are not `ok` (`id="failed-table"`, the first 200): run, group, status,
 //!   error.
 
@@ -35,8 +36,10 @@ use crate::report::format_number;
 use crate::report::html::{escape, CSS};
 use crate::report::svg::{self, PlotSpec, Series, PALETTE};
 
-/// Most bins of a continuous (random) axis.
+/// Most bins of a continuous (random) axis in a plot against it.
 pub const MAX_BINS: usize = 10;
+/// Most bins of a continuous (random) axis in a heat map (cells must hold several runs).
+pub const MAX_HEAT_BINS: usize = 6;
 /// Histogram bins.
 pub const HIST_BINS: usize = 20;
 /// Most failed runs listed.
@@ -151,12 +154,27 @@ impl Placement {
     fn label(&self, x: f64) -> String {
         match self {
             Placement::Categories(names) => names.get(x as usize).cloned().unwrap_or_default(),
-            _ => format_number(x),
+            _ => {
+                // Grid values as written (0.25, not 0.2500) unless that is long.
+                let s = format!("{x}");
+                if s.len() <= 7 {
+                    s
+                } else {
+                    format_number(x)
+                }
+            }
         }
     }
 }
 
-fn placement(c: &Campaign, axis: usize, col: usize, kind: ValueKind, rows: &[Row]) -> Placement {
+fn placement(
+    c: &Campaign,
+    axis: usize,
+    col: usize,
+    kind: ValueKind,
+    rows: &[Row],
+    max_bins: usize,
+) -> Placement {
     let random = matches!(c.axes[axis].values, AxisValues::Random(_));
     match kind {
         ValueKind::Int | ValueKind::Float => {
@@ -164,10 +182,10 @@ fn placement(c: &Campaign, axis: usize, col: usize, kind: ValueKind, rows: &[Row
             let mut distinct = xs.clone();
             distinct.sort_by(f64::total_cmp);
             distinct.dedup();
-            if random && distinct.len() > MAX_BINS {
+            if random && distinct.len() > max_bins {
                 let (lo, hi) = (distinct[0], distinct[distinct.len() - 1]);
-                let w = (hi - lo) / MAX_BINS as f64;
-                Placement::Binned(lo, w, MAX_BINS)
+                let w = (hi - lo) / max_bins as f64;
+                Placement::Binned(lo, w, max_bins)
             } else {
                 Placement::Exact
             }
@@ -354,7 +372,7 @@ pub fn render(c: &Campaign, schema: &Schema, rows: &[Row], manifest: &Manifest) 
                     if v.len() > 12 { ", …" } else { "" }
                 )
             }
-            AxisValues::Random(d) => format!("random: {d:?}"),
+            AxisValues::Random(d) => format!("random, a draw per sample: {d}"),
         };
         kv(&format!("axis {}", a.key), desc);
     }
@@ -445,7 +463,11 @@ pub fn render(c: &Campaign, schema: &Schema, rows: &[Row], manifest: &Manifest) 
         .collect();
     let placements: Vec<Placement> = axis_cols
         .iter()
-        .map(|(ai, ci, k, _)| placement(c, *ai, *ci, *k, rows))
+        .map(|(ai, ci, k, _)| placement(c, *ai, *ci, *k, rows, MAX_BINS))
+        .collect();
+    let heat_placements: Vec<Placement> = axis_cols
+        .iter()
+        .map(|(ai, ci, k, _)| placement(c, *ai, *ci, *k, rows, MAX_HEAT_BINS))
         .collect();
     let heat_axes: Option<(usize, usize)> = match &c.summary.heatmap {
         Some([a, b]) => {
@@ -541,7 +563,7 @@ pub fn render(c: &Campaign, schema: &Schema, rows: &[Row], manifest: &Manifest) 
         }
         // Heat maps.
         if let Some((ax, ay)) = heat_axes {
-            let (px, py) = (&placements[ax], &placements[ay]);
+            let (px, py) = (&heat_placements[ax], &heat_placements[ay]);
             let (cx, cy) = (axis_cols[ax].1, axis_cols[ay].1);
             let xs = distinct_xs(rows, cx, px);
             let ys = distinct_xs(rows, cy, py);
