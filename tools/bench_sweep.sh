@@ -77,8 +77,10 @@ echo "== mission sweep $CAMPAIGN --ray $ADDRESS"
 OUT="$(mktemp -d)"
 T0=$(date +%s.%N)
 SLUNG_PYTHON="$PWD/.venv/bin/python" RAY_USAGE_STATS_ENABLED=0 \
-  "$MISSION" sweep "$CAMPAIGN" --ray "$ADDRESS" --out "$OUT/ray" --no-progress | tail -2
+  "$MISSION" sweep "$CAMPAIGN" --ray "$ADDRESS" --out "$OUT/ray" --no-progress | tee "$OUT/ray.log" | tail -2
 T1=$(date +%s.%N)
+# The driver's own figure: from connected to the cluster to the last row.
+RAY_CONNECTED_S="$(sed -nE 's/.* runs in ([0-9.]+) s: .*/\1/p' "$OUT/ray.log" | tail -1)"
 
 echo "== mission sweep $CAMPAIGN --jobs $JOBS (again, after Ray)"
 T2=$(date +%s.%N)
@@ -87,11 +89,12 @@ T3=$(date +%s.%N)
 cmp -s "$OUT/ray/results.csv" "$OUT/local/results.csv" && SAME="identical" || SAME="DIFFERENT"
 rm -rf "$OUT"
 
-.venv/bin/python - "$RUNS" "$IDEAL" "$FLOOR" "$LOCAL" "$T0" "$T1" "$T2" "$T3" "$SAME" "$(cut -d' ' -f1-3 /proc/loadavg)" <<'EOF'
+.venv/bin/python - "$RUNS" "$IDEAL" "$FLOOR" "$LOCAL" "$T0" "$T1" "$T2" "$T3" "$SAME" "$(cut -d' ' -f1-3 /proc/loadavg)" "$RAY_CONNECTED_S" <<'EOF'
 import sys
 runs, ideal, floor, local = (float(x) for x in sys.argv[1:5])
 t0, t1, t2, t3 = (float(x) for x in sys.argv[5:9])
 same, load = sys.argv[9], sys.argv[10]
+ray_connected = runs / float(sys.argv[11]) * 60
 ray = runs / (t1 - t0) * 60
 local2 = runs / (t3 - t2) * 60
 print()
@@ -99,7 +102,8 @@ print(f"summary ({int(runs)} case-1 runs of 60 s, 2 jobs; load average at the en
 print(f"  ideal 2 x 60 s / T1        {ideal:8.0f} runs/min")
 print(f"  bare floor (2 threads)     {floor:8.0f} runs/min  {floor / ideal:6.3f} x ideal")
 print(f"  mission sweep --jobs 2     {local:8.0f} runs/min  {local / ideal:6.3f} x ideal  {local / floor:6.3f} x floor")
-print(f"  mission sweep --ray        {ray:8.0f} runs/min  {ray / ideal:6.3f} x ideal  {ray / floor:6.3f} x floor")
+print(f"  mission sweep --ray        {ray:8.0f} runs/min  {ray / ideal:6.3f} x ideal  {ray / floor:6.3f} x floor   (command start to exit)")
+print(f"    counted from connection  {ray_connected:8.0f} runs/min  {ray_connected / ideal:6.3f} x ideal  {ray_connected / floor:6.3f} x floor")
 print(f"  mission sweep --jobs 2 (after Ray) {local2:.0f} runs/min  {local2 / ideal:.3f} x ideal")
 print(f"  results.csv local vs Ray: {same}")
 EOF

@@ -99,6 +99,17 @@ def main(argv=None):
     info = json.loads(pyslung.campaign_info(job))
     out = args.out or default_out(info["name"], args.shard)
     try:
+        import ray
+    except ImportError as e:
+        print(f"error: ray is not installed ({e})", file=sys.stderr)
+        return 1
+    try:
+        ray.init(address=args.address, log_to_driver=True, logging_level="warning")
+    except Exception as e:  # noqa: BLE001 - any failure to connect is reported the same way
+        print(f"error: cannot connect to the Ray cluster at {args.address}: {e}", file=sys.stderr)
+        return 1
+    # The results directory once the cluster is reached: a failed connection writes nothing.
+    try:
         results = pyslung.Results(out, job, args.shard[0], args.shard[1], args.resume)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
@@ -113,17 +124,6 @@ def main(argv=None):
             + (" (a last line cut short was dropped: that run runs again)" if dropped else "")
         )
     pending = results.pending()
-
-    try:
-        import ray
-    except ImportError as e:
-        print(f"error: ray is not installed ({e})", file=sys.stderr)
-        return 1
-    try:
-        ray.init(address=args.address, log_to_driver=True, logging_level="warning")
-    except Exception as e:  # noqa: BLE001 - any failure to connect is reported the same way
-        print(f"error: cannot connect to the Ray cluster at {args.address}: {e}", file=sys.stderr)
-        return 1
     cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
     # Tasks of ~4 per CPU over the sweep: long enough to amortise Ray's per-task cost,
     # short enough to balance the load and to lose little when a worker dies.

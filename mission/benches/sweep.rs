@@ -6,7 +6,7 @@
 //!    best and median of 5, wall and this thread's CPU time;
 //! 2. the bare floor: the same loop on `jobs` threads for as many runs as the campaign
 //!    (no campaign, no rows, no files) — what this machine gives right now;
-//! 3. `mission sweep mission/sweeps/bench_case1.toml --jobs N` (the binary, 480 runs of
+//! 3. `mission sweep mission/sweeps/bench_case1.toml --jobs N` (the binary, 960 runs of
 //!    60 s), timed from process start to exit: campaign validation, runs, rows, parquet and
 //!    summary included; its CPU time from getrusage;
 //! 4. T1 again (the load of a shared machine drifts).
@@ -32,8 +32,9 @@ fn options() -> RunOptions {
         controller: Some(Controller::Adrc),
         model: Some(Model::Full),
         rate_hz: Some(250.0),
-        noise: Some(false),
         duration_s: Some(60.0),
+        // Sensor noise (and whatever else): the scenario's (case1: ideal sensors).
+        ..RunOptions::default()
     }
 }
 

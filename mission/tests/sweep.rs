@@ -437,3 +437,35 @@ std = 0.3
     assert!(html.contains("id=\"failed-table\""));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn keep_traces_writes_each_runs_files_and_the_same_rows() {
+    let d = scratch("traces");
+    let campaign = d.join("t.toml");
+    std::fs::write(
+        &campaign,
+        "[campaign]\nname = \"t\"\nscenario = \"case1\"\ncontrollers = [\"adrc\", \"pbc\"]\n\
+         [set]\n\"scenario.duration_s\" = 2.0\n\"metrics.window[0].end_s\" = 2.0\n",
+    )
+    .unwrap();
+    let c = campaign.to_str().unwrap();
+    let (with, without) = (d.join("with"), d.join("without"));
+    ok(&sweep(&[
+        c,
+        "--keep-traces",
+        "--out",
+        with.to_str().unwrap(),
+    ]));
+    ok(&sweep(&[c, "--out", without.to_str().unwrap()]));
+    for run in ["run-000000", "run-000001"] {
+        for f in ["trace.csv", "metrics.json", "params.json", "report.html"] {
+            assert!(with.join("traces").join(run).join(f).is_file(), "{run}/{f}");
+        }
+    }
+    assert!(!without.join("traces").exists());
+    assert!(read(&with.join("results.csv")) == read(&without.join("results.csv")));
+    // The trace has the run's 2 s at 250 Hz.
+    let trace = String::from_utf8(read(&with.join("traces/run-000001/trace.csv"))).unwrap();
+    assert_eq!(trace.lines().count(), 1 + 500);
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -155,15 +155,12 @@ pub struct CampaignSources {
 }
 
 impl CampaignSources {
-    /// A stable 64-bit hash of all of it (a results directory records it: `--resume` and
-    /// `--merge` refuse results of another campaign).
+    /// A stable 64-bit hash of the campaign and scenario texts (a results directory records
+    /// it: `--resume` and `--merge` refuse results of another campaign). Paths are left out:
+    /// shards run on machines with different checkouts merge.
     pub fn hash(&self) -> u64 {
         let mut bytes = Vec::new();
-        for part in [
-            self.campaign_text.as_bytes(),
-            self.scenario_text.as_bytes(),
-            self.scenario_dir.to_string_lossy().as_bytes(),
-        ] {
+        for part in [self.campaign_text.as_bytes(), self.scenario_text.as_bytes()] {
             bytes.extend_from_slice(&(part.len() as u64).to_le_bytes());
             bytes.extend_from_slice(part);
         }
@@ -771,6 +768,8 @@ impl Campaign {
         } else {
             scenario::resolve(arg).map_err(|e| invalid("campaign.scenario", e.to_string()))?
         };
+        // Absolute, so the runs (and a worker elsewhere) resolve a plan path the same way.
+        let scenario_path = scenario_path.canonicalize().unwrap_or(scenario_path);
         let scenario_text = std::fs::read_to_string(&scenario_path).map_err(|e| {
             invalid(
                 "campaign.scenario",

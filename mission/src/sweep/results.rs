@@ -143,7 +143,13 @@ impl Manifest {
     /// Reads `dir/sweep.json`.
     pub fn read(dir: &Path) -> Result<Manifest, SweepError> {
         let path = dir.join(MANIFEST);
-        let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
+        let text = std::fs::read_to_string(&path).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => SweepError::Mismatch {
+                dir: dir.display().to_string(),
+                reason: format!("no {MANIFEST}: not the results directory of a sweep"),
+            },
+            _ => io_err(&path)(e),
+        })?;
         serde_json::from_str(&text).map_err(|e| SweepError::Mismatch {
             dir: dir.display().to_string(),
             reason: format!("{MANIFEST} is not a sweep manifest: {e}"),
@@ -230,6 +236,18 @@ pub fn unique_rows(rows: Vec<Row>) -> Result<BTreeMap<u64, Row>, u64> {
     Ok(by_index)
 }
 
+/// True if `csv` exists with at least one line after its header (a header alone, left by
+/// a sweep stopped before its first row, holds nothing to keep).
+fn holds_rows(csv: &Path) -> bool {
+    use std::io::BufRead;
+    let Ok(f) = File::open(csv) else {
+        return false;
+    };
+    let mut lines = std::io::BufReader::new(f).split(b'\n');
+    let _header = lines.next();
+    lines.any(|l| l.map_or(true, |l| !l.is_empty()))
+}
+
 /// An open results directory.
 #[derive(Debug)]
 pub struct ResultsDir {
@@ -257,9 +275,7 @@ impl ResultsDir {
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
         let csv = dir.join(RESULTS_CSV);
         let expected = Manifest::of(c, schema, shard);
-        let has_rows = std::fs::metadata(&csv)
-            .map(|m| m.len() > 0)
-            .unwrap_or(false);
+        let has_rows = holds_rows(&csv);
         let mut done = std::collections::BTreeSet::new();
         let mut resumed_rows = 0;
         let mut dropped_partial = false;
@@ -513,11 +529,7 @@ pub fn merge(
     })?;
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     let csv = out.join(RESULTS_CSV);
-    if std::fs::metadata(&csv)
-        .map(|m| m.len() > 0)
-        .unwrap_or(false)
-        && !dirs.iter().any(|d| same_dir(d, out))
-    {
+    if holds_rows(&csv) && !dirs.iter().any(|d| same_dir(d, out)) {
         return Err(SweepError::Exists {
             dir: out.display().to_string(),
         });
