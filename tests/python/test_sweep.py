@@ -89,10 +89,10 @@ def test_csv_and_parquet_are_the_same_table(tmp_path):
                 assert bits(x) == bits(y), (col, x, y)
             else:
                 assert x == y, (col, x, y)
-    # ADRC-only fields are null for PBC; the sensing column is null (not chosen).
+    # ADRC-only fields are null for PBC; sensing not chosen: the scenario's (ideal).
     pbc = par[par["controller"] == "pbc"]
     assert pbc["all.td_z_final"].isna().all()
-    assert par["sensing"].isna().all()
+    assert (par["sensing"] == "ideal").all()
     assert (par["initial.swing_deg"].unique() == ["[0.0, 20.0]", "[10.0, 20.0]"]).all()
 
 

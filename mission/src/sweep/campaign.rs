@@ -42,6 +42,7 @@ use super::overrides::KeyPath;
 use super::random::{derive, fnv1a, Distribution, Stream};
 use crate::inprocess::{self, RunOptions};
 use crate::scenario::{self, Controller, Scenario};
+use sim_bridge::sensors::profile::SensingProfile;
 
 /// The pseudo-key of the control rate (`mission run --rate`): not a scenario key.
 pub const RATE_KEY: &str = "run.rate_hz";
@@ -252,7 +253,7 @@ struct CampaignTable {
     #[serde(default)]
     controllers: Option<toml::Value>,
     #[serde(default)]
-    sensing: Option<Vec<String>>,
+    sensing: Option<toml::Value>,
     #[serde(default)]
     seeds: Option<toml::Value>,
     #[serde(default)]
@@ -858,11 +859,31 @@ impl Campaign {
                 ))
             }
         };
-        let sensing = match c.sensing {
-            Some(v) if v.is_empty() => {
+        let sensing: Vec<String> = match &c.sensing {
+            None => Vec::new(),
+            Some(toml::Value::String(s)) if s == "all" => SensingProfile::ALL
+                .iter()
+                .map(|p| p.name().to_string())
+                .collect(),
+            Some(toml::Value::Array(a)) if !a.is_empty() => a
+                .iter()
+                .map(|v| match v {
+                    toml::Value::String(s) => Ok(s.clone()),
+                    other => Err(invalid(
+                        "campaign.sensing",
+                        format!("must be sensing profile names, got {other}"),
+                    )),
+                })
+                .collect::<Result<_, _>>()?,
+            Some(toml::Value::Array(_)) => {
                 return Err(invalid("campaign.sensing", "empty list".into()))
             }
-            v => v.unwrap_or_default(),
+            Some(v) => {
+                return Err(invalid(
+                    "campaign.sensing",
+                    format!("must be a list of sensing profile names or \"all\", got {v}"),
+                ))
+            }
         };
         for (key, list) in [
             ("campaign.controllers", &controllers),

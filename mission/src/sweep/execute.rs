@@ -145,7 +145,16 @@ fn coordinate_cells(c: &Campaign, schema: &Schema, p: &RunPoint) -> Vec<Value> {
         Value::Int(p.index as i64),
         Value::Int(p.point as i64),
         Value::text(controller),
-        Value::text(p.sensing.clone().unwrap_or_default()),
+        // Asked for, else the base scenario's (the campaign's `sensing` is the only source
+        // of `scenario.sensing`), else the in-process default.
+        Value::text(p.sensing.clone().unwrap_or_else(|| {
+            c.base_scenario()
+                .meta
+                .sensing
+                .unwrap_or_default()
+                .name()
+                .to_string()
+        })),
         Value::Int(p.sample as i64),
         Value::Int(p.replicate as i64),
         Value::Int(p.seed as i64),

@@ -14,7 +14,7 @@
 //!                                # relative to this file
 //! seed = 2026                    # campaign seed (random axes, derived run seeds); default 0
 //! controllers = ["adrc", "pbc"]  # or "all"; default: the scenario's controller
-//! sensing = ["ideal", "gps"]     # optional: sets `[scenario] sensing` per run
+//! sensing = ["ideal", "mocap"]   # optional, or "all": sets `[scenario] sensing` per run
 //! seeds = 3                      # runs per point with different seeds (plant.seed), or a
 //!                                # list of seeds: [1, 2, 3]; default 1
 //! samples = 20                   # Monte Carlo draws per grid point (random axes only)

@@ -11,7 +11,7 @@
 //! | `index` | int | run number in the whole campaign (0-based; see `campaign`) |
 //! | `point` | int | number of the (grid, sample) point: runs sharing it differ only by controller, sensing or seed |
 //! | `controller` | text | the controller asked for (or the scenario's) |
-//! | `sensing` | text | the sensing profile asked for (empty: the scenario's own) |
+//! | `sensing` | text | the sensing profile asked for, else the scenario's (`ideal` by default) |
 //! | `sample` | int | Monte Carlo sample of the random axes |
 //! | `replicate` | int | seed replicate |
 //! | `seed` | int | the run's `plant.seed` (sensor noise, random gusts) |
