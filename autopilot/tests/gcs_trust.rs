@@ -1,0 +1,105 @@
+//! Ground-station findings of issue 12 at the level of the pure parts (codec, vehicle):
+//! regression tests written before their fixes.
+//!
+//! - A PARAM_SET with `param_type` 0 or 255 (not a `MAV_PARAM_TYPE`) was dropped by the codec
+//!   with no answer; it must reach the parameter service, which refuses it with a STATUSTEXT
+//!   and echoes the current value (PX4 answers a type mismatch the same way).
+
+use autopilot::gcs::messages::{GcsInbound, GcsOutbound};
+use autopilot::link::gcs_codec::GcsCodec;
+use autopilot::params::ParamRegistry;
+use autopilot::vehicle::{Vehicle, VehicleConfig};
+use mavlink::dialects::common::{MavMessage, PARAM_SET_DATA};
+use mavlink::MessageData;
+
+/// A MAVLink 2 PARAM_SET frame from 255/190 built from its byte layout (common.xml:
+/// param_value f32, target_system, target_component, param_id[16], param_type u8), so any
+/// `param_type` byte can be sent.
+fn param_set_frame(name: &str, value: f32, param_type: u8) -> Vec<u8> {
+    let mut p = Vec::with_capacity(23);
+    p.extend_from_slice(&value.to_le_bytes());
+    p.push(1);
+    p.push(1);
+    let mut id = [0u8; 16];
+    id[..name.len()].copy_from_slice(name.as_bytes());
+    p.extend_from_slice(&id);
+    p.push(param_type);
+    while p.len() > 1 && p[p.len() - 1] == 0 {
+        p.pop();
+    }
+    let msg_id = PARAM_SET_DATA::ID.to_le_bytes();
+    let mut b = vec![
+        0xFD,
+        p.len() as u8,
+        0,
+        0,
+        3,
+        255,
+        190,
+        msg_id[0],
+        msg_id[1],
+        msg_id[2],
+    ];
+    b.extend_from_slice(&p);
+    let crc = mavlink::calculate_crc(
+        &b[1..],
+        <MavMessage as mavlink::Message>::extra_crc(PARAM_SET_DATA::ID),
+    );
+    b.extend_from_slice(&crc.to_le_bytes());
+    b
+}
+
+#[test]
+fn a_param_set_with_type_0_or_255_is_answered_with_the_current_value_and_a_refusal() {
+    for bad_type in [0u8, 255] {
+        // Given a vehicle with its default ADRC_KP_X, and the bytes of a PARAM_SET of
+        // ADRC_KP_X = 3.5 whose param_type is not a MAV_PARAM_TYPE
+        let mut vehicle =
+            Vehicle::new(ParamRegistry::new(), &VehicleConfig::default()).expect("defaults");
+        let old = vehicle.registry().value("ADRC_KP_X").expect("exists");
+        let bytes = param_set_frame("ADRC_KP_X", 3.5, bad_type);
+
+        // When the codec decodes it and the vehicle handles it
+        let mut codec = GcsCodec::new(1, 1);
+        let mut frames = Vec::new();
+        codec.decode_datagram(&bytes, |r| frames.push(r));
+        assert_eq!(frames.len(), 1, "type {bad_type}");
+        let decoded = frames[0]
+            .as_ref()
+            .unwrap_or_else(|e| panic!("type {bad_type}: dropped by the codec: {e}"));
+        assert!(
+            matches!(decoded.msg, GcsInbound::ParamSet { param_type, .. } if param_type == bad_type),
+            "{:?}",
+            decoded.msg
+        );
+        let out: Vec<_> = vehicle
+            .on_gcs_message(1.0, &decoded.on_link(1))
+            .map(|(_, m)| m)
+            .collect();
+
+        // Then nothing changed, the current value is echoed and a STATUSTEXT says why
+        assert_eq!(vehicle.registry().value("ADRC_KP_X"), Some(old));
+        let echoed: Vec<f32> = out
+            .iter()
+            .filter_map(|m| match m {
+                GcsOutbound::ParamValue(p) if p.name.as_str() == "ADRC_KP_X" => Some(p.value),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(echoed, vec![old as f32], "type {bad_type}: {out:?}");
+        let texts: Vec<String> = out
+            .iter()
+            .filter_map(|m| match m {
+                GcsOutbound::StatusText(t) => Some(t.as_str().to_owned()),
+                _ => None,
+            })
+            .collect();
+        assert!(
+            texts
+                .iter()
+                .any(|t| t.contains("ADRC_KP_X") && t.contains("type")),
+            "type {bad_type}: {texts:?}"
+        );
+        assert!(!vehicle.take_params_changed());
+    }
+}
