@@ -17,6 +17,13 @@
 //! Telemetry rates run on the simulation clock; while the simulator is stalled the clock
 //! given to the GCS services keeps advancing with the wall clock, so heartbeats continue.
 //!
+//! Threads: the control loop (this thread) owns the pure `Vehicle` and the HIL socket,
+//! answers each sensor frame first, then handles at most a small budget of queued
+//! ground-station frames (32, or 0.5 ms) before waiting for the next frame. GCS socket I/O,
+//! decoding and encoding run on the `gcs-io` thread ([`autopilot::link::gcs_io`]), disk
+//! writes on the `saver` thread ([`autopilot::gcs::saver`]); bounded queues in between, so
+//! neither a ground-station flood nor a slow disk delays a reply to the simulator.
+//!
 //! Setpoints: by default the vehicle starts disarmed on the ground and waits for a ground
 //! station (arm, takeoff, modes, missions, offboard). `--hold-at-start` arms on the first
 //! frame and holds the first measured position and yaw; `--scenario FILE` arms on the first
@@ -26,19 +33,23 @@
 //! Parameters: loaded at start from `--params-file` (default `autopilot.params` in
 //! `--data-dir`, default `$XDG_DATA_HOME/slung-sitl`, `$HOME/.local/share/slung-sitl`, or
 //! `.`), then the scenario's `[params]`, `--controller`, `--param`. Every accepted PARAM_SET
-//! is saved there atomically (write-then-rename, QGroundControl `.params` format).
+//! is saved there atomically (write-then-rename with fsyncs, QGroundControl `.params`
+//! format, on the saver thread), and echoed (PARAM_VALUE) only once saved.
 //! `--scenario` runs do not read or write the file unless `--params-file` is given (a
 //! scenario is reproducible from its file alone).
 //!
 //! No frame for more than `--sim-timeout-ms` of wall clock → "simulator not responding"
-//! (once), motors off, a CRITICAL STATUSTEXT; keep waiting and heartbeating. Ctrl-C exits
-//! cleanly, logging the counters (also every few seconds at `debug`). `RUST_LOG` selects the
+//! (once), motors off, a CRITICAL STATUSTEXT; keep waiting and heartbeating. Ctrl-C (or
+//! SIGTERM) exits cleanly: pending parameter saves finish, the counters are logged (also
+//! every few seconds at `debug`). `RUST_LOG` selects the
 //! log level (default `info`).
 
 use autopilot::gcs::forward::{self, PendingForwards};
 use autopilot::gcs::messages::GcsOutbound;
+use autopilot::gcs::saver::Saver;
 use autopilot::gcs::{persist, GcsConfig};
-use autopilot::link::gcs_socket::{GcsLink, GcsLinkConfig, UdpEndpoint};
+use autopilot::link::gcs_io::{GcsIo, GcsIoConfig};
+use autopilot::link::gcs_socket::{GcsLinkConfig, UdpEndpoint};
 use autopilot::link::hil_socket::HilSocket;
 use autopilot::link::hil_sync::{FrameAction, FrameSync};
 use autopilot::navigator::GeoOrigin;
@@ -414,59 +425,21 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     }
-    let runtime = match tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-    {
+    // The control loop runs on this thread; its socket calls never suspend, so a runtime
+    // without drivers executes it (the GCS link has its own thread and runtime, `gcs_io`).
+    let runtime = match tokio::runtime::Builder::new_current_thread().build() {
         Ok(r) => r,
         Err(e) => {
             error!("cannot start the runtime: {e}");
             return ExitCode::FAILURE;
         }
     };
-    match runtime.block_on(run(cli, setup)) {
+    let stop = Arc::new(AtomicBool::new(false));
+    match runtime.block_on(run(cli, setup, stop)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             error!("{e}");
             ExitCode::FAILURE
-        }
-    }
-}
-
-/// Start the GCS link; default ports that are taken fall back (ephemeral UDP port, no TCP)
-/// with a warning, so several stacks can run side by side.
-async fn start_gcs_link(setup: &Setup) -> Result<GcsLink, String> {
-    let mut cfg = setup.link.clone();
-    loop {
-        match GcsLink::start(&cfg, 1, 1).await {
-            Ok(l) => return Ok(l),
-            Err(e) => {
-                // Find which socket failed by trying each one (cheap, start-up only).
-                let mut fixed = false;
-                for ep in cfg.udp.iter_mut() {
-                    if ep.bind.port() != 0 && std::net::UdpSocket::bind(ep.bind).is_err() {
-                        if setup.binds_explicit {
-                            return Err(format!("cannot bind GCS UDP {}: {e}", ep.bind));
-                        }
-                        warn!("GCS UDP {} is taken: using an ephemeral port", ep.bind);
-                        ep.bind.set_port(0);
-                        fixed = true;
-                    }
-                }
-                if let Some(t) = cfg.tcp_listen {
-                    if std::net::TcpListener::bind(t).is_err() {
-                        if setup.tcp_explicit {
-                            return Err(format!("cannot listen on TCP {t}: {e}"));
-                        }
-                        warn!("TCP {t} is taken: no TCP server");
-                        cfg.tcp_listen = None;
-                        fixed = true;
-                    }
-                }
-                if !fixed {
-                    return Err(format!("cannot start the GCS link: {e}"));
-                }
-            }
         }
     }
 }
@@ -481,35 +454,83 @@ fn unix_us() -> u64 {
 #[derive(Debug, Default)]
 struct LoopCounters {
     sync: autopilot::link::hil_sync::SyncCounters,
+    /// Ground-station frames handled by the control loop.
+    gcs_handled: u64,
+    /// Times the per-pass ground-station budget was used up with frames still queued.
+    gcs_deferred: u64,
 }
 
-fn send_gcs(
-    link: &mut GcsLink,
-    out: impl Iterator<Item = (autopilot::gcs::Destination, GcsOutbound)>,
-) {
+/// Ground-station frames the control loop handles per pass at most, and the wall time it
+/// may spend on them: the rest waits in the bounded inbound queue for the next pass, so a
+/// flood or a burst of PARAM_SETs never holds the loop away from the simulator's next frame.
+const GCS_FRAMES_PER_PASS: usize = 32;
+const GCS_TIME_PER_PASS: Duration = Duration::from_micros(500);
+
+/// Send what the vehicle produced (queued for the GCS thread; never blocks).
+fn send_gcs(gcs: &GcsIo, out: impl Iterator<Item = (autopilot::gcs::Destination, GcsOutbound)>) {
     for (dest, msg) in out {
-        if let GcsOutbound::StatusText(t) = &msg {
-            info!("STATUSTEXT [{}] {}", t.severity, t.as_str());
-        }
-        link.send(dest, &msg);
+        gcs.send(dest, msg);
     }
 }
 
-fn save_params(vehicle: &Vehicle, path: Option<&Path>) {
-    let Some(path) = path else { return };
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if let Err(e) = std::fs::create_dir_all(dir) {
-            warn!("cannot create {}: {e}", dir.display());
-            return;
+/// The control loop's connections: the simulator socket, the GCS thread, the saver.
+struct Shell {
+    socket: HilSocket,
+    gcs: GcsIo,
+    saver: Saver,
+    encoder: ActuatorEncoder,
+    /// Ground-station commands forwarded to the simulator (1/51), waiting for its ACK.
+    forwards: PendingForwards,
+    counters: LoopCounters,
+    /// Parameter generation of the newest save requested.
+    save_requested: u64,
+    /// Parameter generation of the newest save finished.
+    save_done: u64,
+}
+
+impl Shell {
+    /// Handle queued ground-station frames within the per-pass budget.
+    async fn handle_gcs(&mut self, vehicle: &mut Vehicle, gcs_now: f64) {
+        let began = Instant::now();
+        for n in 0.. {
+            if n >= GCS_FRAMES_PER_PASS || began.elapsed() >= GCS_TIME_PER_PASS {
+                self.counters.gcs_deferred += 1;
+                break;
+            }
+            let Some(f) = self.gcs.try_recv() else { break };
+            self.counters.gcs_handled += 1;
+            // A command for the simulator component goes out on the HIL link (gcs::forward).
+            if let Some(cmd) = forward::sim_command(&f, AUTOPILOT_SYSTEM_ID) {
+                self.forwards.record(gcs_now, f.from, cmd.command);
+                let wire = forward::hil_command(cmd, (SIM_SYSTEM_ID, SIM_COMPONENT_ID));
+                let bytes = self.encoder.encode_command(&wire).to_vec();
+                self.socket.send(&bytes).await;
+                continue;
+            }
+            let out = vehicle.on_gcs_message(gcs_now, &f);
+            send_gcs(&self.gcs, out);
         }
     }
-    match persist::save(path, vehicle.registry(), 1, 1) {
-        Ok(()) => debug!("parameters saved to {}", path.display()),
-        Err(e) => warn!("cannot save parameters: {e}"),
+
+    /// Hand accepted parameter changes to the saver; release the echoes of finished saves.
+    fn persist_params(&mut self, vehicle: &mut Vehicle) {
+        while let Some(done) = self.saver.try_result() {
+            self.save_done = self.save_done.max(done.generation);
+            let out = vehicle.params_saved(
+                done.generation,
+                done.result.as_ref().map(|_| ()).map_err(String::as_str),
+            );
+            send_gcs(&self.gcs, out);
+        }
+        if vehicle.take_params_changed() {
+            self.save_requested = vehicle.params_generation();
+            self.saver
+                .save_params(self.save_requested, vehicle.registry().clone());
+        }
     }
 }
 
-async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
+async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String> {
     let mut socket = HilSocket::bind(cli.hil_bind, cli.sim)
         .map_err(|e| format!("cannot bind {}: {e}", cli.hil_bind))?;
     socket.set_cpu_policy(cli.cpu);
@@ -518,54 +539,59 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
         "autopilot HIL link on udp://{local} → simulator udp://{}",
         cli.sim
     );
-    let mut link = start_gcs_link(&setup).await?;
-    for (ep, a) in setup.link.udp.iter().zip(link.udp_addrs()) {
+    let gcs = GcsIo::start(
+        GcsIoConfig {
+            link: setup.link.clone(),
+            udp_fallback: !setup.binds_explicit,
+            tcp_fallback: !setup.tcp_explicit,
+            system_id: AUTOPILOT_SYSTEM_ID,
+            component_id: 1,
+        },
+        stop.clone(),
+    )?;
+    for (ep, a) in setup.link.udp.iter().zip(gcs.udp_addrs()) {
         if let Some(r) = ep.default_remote {
             info!("GCS link udp://{a} → udp://{r}");
         }
     }
-    if let Some(t) = link.tcp_addr() {
+    if let Some(t) = gcs.tcp_addr() {
         info!("GCS link tcp://{t} (server)");
     }
-    let params_path = setup.params_path.clone();
+    let saver = Saver::start(setup.params_path.clone(), AUTOPILOT_SYSTEM_ID, 1)
+        .map_err(|e| format!("cannot start the saver thread: {e}"))?;
     let mut vehicle = setup.vehicle;
-
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        tokio::spawn(async move {
-            if tokio::signal::ctrl_c().await.is_ok() {
-                stop.store(true, Ordering::Relaxed);
-            }
-        });
-    }
+    // With a parameter file, a PARAM_VALUE echo means "stored".
+    vehicle.set_durable_param_echo(setup.params_path.is_some());
+    let mut shell = Shell {
+        socket,
+        gcs,
+        saver,
+        encoder: ActuatorEncoder::default(),
+        forwards: PendingForwards::new(),
+        counters: LoopCounters::default(),
+        save_requested: 0,
+        save_done: 0,
+    };
 
     let spin = Duration::from_micros(cli.spin_us);
     let sim_timeout = Duration::from_millis(cli.sim_timeout_ms.max(1));
     let period_us = (vehicle_period_s(&vehicle) * 1e6).round().max(1.0) as u64;
     let mut sync = FrameSync::new(period_us);
-    let mut encoder = ActuatorEncoder::default();
-    // Ground-station commands forwarded to the simulator (1/51), waiting for its ACK.
-    let mut forwards = PendingForwards::new();
     let mut reply: Vec<u8> = Vec::with_capacity(128);
     let mut last_answer = ActuatorFrame::default();
     let mut armed = false;
     let started = Instant::now();
     let mut next_heartbeat = Instant::now();
     let mut next_stats = Instant::now() + Duration::from_secs(5);
-    // Yield on the first pass: the HIL socket never suspends, and the Ctrl-C task must be
-    // polled once (installing the SIGINT handler) before a short lockstep run ends.
-    let mut next_yield = Instant::now();
     let mut next_idle_poll = Instant::now();
     let mut last_frame: Option<Instant> = None;
     let mut sim_lost = false;
     let mut intervals = IntervalHistogram::new();
     let mut last_step: Option<Instant> = None;
-    let mut counters = LoopCounters::default();
 
     loop {
         if stop.load(Ordering::Relaxed) {
-            info!("Ctrl-C: stopping");
+            info!("stopping (signal)");
             break;
         }
         let now = Instant::now();
@@ -576,24 +602,11 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
             Some(t) => vehicle.clock_s() + now.duration_since(t).as_secs_f64(),
             None => now.duration_since(started).as_secs_f64(),
         };
-        while let Some(f) = link.try_recv() {
-            // A command for the simulator component goes out on the HIL link (gcs::forward).
-            if let Some(cmd) = forward::sim_command(&f, AUTOPILOT_SYSTEM_ID) {
-                forwards.record(gcs_now, f.from, cmd.command);
-                let wire = forward::hil_command(cmd, (SIM_SYSTEM_ID, SIM_COMPONENT_ID));
-                let bytes = encoder.encode_command(&wire).to_vec();
-                socket.send(&bytes).await;
-                continue;
-            }
-            let out = vehicle.on_gcs_message(gcs_now, &f);
-            send_gcs(&mut link, out);
-        }
-        if vehicle.take_params_changed() {
-            save_params(&vehicle, params_path.as_deref());
-        }
+        shell.handle_gcs(&mut vehicle, gcs_now).await;
+        shell.persist_params(&mut vehicle);
         if now >= next_heartbeat {
-            let hb = encoder.encode_heartbeat(armed).to_vec();
-            socket.send(&hb).await;
+            let hb = shell.encoder.encode_heartbeat(armed).to_vec();
+            shell.socket.send(&hb).await;
             // 1 Hz while frames flow; 10 Hz while waiting for a simulator, so that one that
             // starts (or restarts) after us is found within 0.1 s.
             let waiting = last_frame.is_none() || sim_lost;
@@ -605,9 +618,9 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                 };
         }
         let deadline = next_heartbeat.min(now + Duration::from_millis(20));
-        if let Some(frame) = socket.recv_frame(deadline, spin).await {
+        if let Some(frame) = shell.socket.recv_frame(deadline, spin).await {
             let action = sync.on_frame(frame.time_usec, frame.reset);
-            if action == FrameAction::Start && counters.sync.stepped > 0 {
+            if action == FrameAction::Start && shell.counters.sync.stepped > 0 {
                 vehicle.restart();
             }
             if action != FrameAction::Repeat {
@@ -619,10 +632,11 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                     lockstep: true,
                 };
             }
-            counters.sync = *sync.counters();
+            shell.counters.sync = *sync.counters();
+            // The reply first: everything below waits for it.
             reply.clear();
-            reply.extend_from_slice(encoder.encode_actuator(&last_answer));
-            socket.send(&reply).await;
+            reply.extend_from_slice(shell.encoder.encode_actuator(&last_answer));
+            shell.socket.send(&reply).await;
             let received = Instant::now();
             last_frame = Some(received);
             if action != FrameAction::Repeat {
@@ -631,9 +645,10 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                 }
                 last_step = Some(received);
                 vehicle.set_unix_time_us(unix_us());
-                vehicle.set_comm_errors(link.decode_errors().min(u64::from(u32::MAX)) as u32);
+                let errors = shell.gcs.stats().decode_errors();
+                vehicle.set_comm_errors(errors.min(u64::from(u32::MAX)) as u32);
                 let out = vehicle.poll_gcs(vehicle.clock_s());
-                send_gcs(&mut link, out);
+                send_gcs(&shell.gcs, out);
             }
             if sim_lost {
                 info!(
@@ -666,9 +681,9 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
             }
         }
         // The simulator's answers to forwarded commands go back to the peer that asked.
-        while let Some(ack) = socket.take_command_ack() {
-            match forwards.resolve(gcs_now, &ack) {
-                Some((dest, msg)) => link.send(dest, &msg),
+        while let Some(ack) = shell.socket.take_command_ack() {
+            match shell.forwards.resolve(gcs_now, &ack) {
+                Some((dest, msg)) => shell.gcs.send(dest, msg),
                 None => debug!(
                     "COMMAND_ACK {} from the simulator: nobody waiting",
                     ack.command
@@ -702,24 +717,37 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
             };
             vehicle.set_unix_time_us(unix_us());
             let out = vehicle.poll_gcs(t);
-            send_gcs(&mut link, out);
+            send_gcs(&shell.gcs, out);
         }
         if wall >= next_stats {
             next_stats = wall + Duration::from_secs(5);
-            debug!("{}", stats_line(&counters, &vehicle, &socket, &link));
-        }
-        if wall >= next_yield {
-            // Let the runtime poll its drivers (Ctrl-C, GCS sockets) even when frames never
-            // make us wait.
-            next_yield = wall + Duration::from_millis(5);
-            tokio::task::yield_now().await;
+            debug!("{}", stats_line(&shell, &vehicle));
         }
     }
-    if vehicle.take_params_changed() {
-        save_params(&vehicle, params_path.as_deref());
+    // Pending parameter changes are saved before we exit; their echoes go out.
+    shell.persist_params(&mut vehicle);
+    if shell.save_requested > shell.save_done {
+        match shell
+            .saver
+            .wait_for(shell.save_requested, Duration::from_secs(10))
+        {
+            Some(done) => {
+                let out = vehicle.params_saved(
+                    done.generation,
+                    done.result.as_ref().map(|_| ()).map_err(String::as_str),
+                );
+                send_gcs(&shell.gcs, out);
+            }
+            None => warn!("the last parameter save did not finish within 10 s"),
+        }
     }
-    info!("{}", stats_line(&counters, &vehicle, &socket, &link));
+    info!("{}", stats_line(&shell, &vehicle));
     info!("{}", intervals.summary());
+    let Shell { gcs, saver, .. } = shell;
+    if let Err(e) = gcs.shutdown() {
+        warn!("{e}");
+    }
+    saver.finish();
     Ok(())
 }
 
@@ -780,11 +808,13 @@ impl IntervalHistogram {
     }
 }
 
-fn stats_line(c: &LoopCounters, v: &Vehicle, socket: &HilSocket, link: &GcsLink) -> String {
+fn stats_line(shell: &Shell, v: &Vehicle) -> String {
+    let c = &shell.counters;
     let vc = v.counters();
-    let s = socket.counters();
+    let s = shell.socket.counters();
+    let g = shell.gcs.stats();
     format!(
-        "counters: frames_stepped={} repeats={} resets={} skipped={} ticks={} faults={} datagrams_sent={} datagrams_received={} malformed={} foreign={} send_errors={} gcs_peers={} gcs_decode_errors={} gcs_tcp_dropped={}",
+        "counters: frames_stepped={} repeats={} resets={} skipped={} ticks={} faults={} datagrams_sent={} datagrams_received={} malformed={} foreign={} send_errors={} gcs_peers={} gcs_decode_errors={} gcs_tcp_dropped={} gcs_handled={} gcs_deferred={} gcs_out_dropped={}",
         c.sync.stepped,
         c.sync.repeats,
         c.sync.resets,
@@ -796,8 +826,11 @@ fn stats_line(c: &LoopCounters, v: &Vehicle, socket: &HilSocket, link: &GcsLink)
         s.malformed,
         s.foreign,
         s.send_errors,
-        link.peer_count(),
-        link.decode_errors(),
-        link.tcp_dropped(),
+        g.peer_count(),
+        g.decode_errors(),
+        g.tcp_dropped(),
+        c.gcs_handled,
+        c.gcs_deferred,
+        shell.gcs.dropped(),
     )
 }

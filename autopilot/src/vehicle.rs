@@ -42,7 +42,9 @@
 //! Parameters: an accepted PARAM_SET is applied at once — control gains through
 //! [`FlightControl::apply_registry`] (refused, and the old value restored, if the core cannot
 //! run with it), the commander's and navigator's through their `set_params`;
-//! [`Vehicle::take_params_changed`] tells the shell to persist the registry.
+//! [`Vehicle::take_params_changed`] tells the shell to persist the registry; with
+//! [`Vehicle::set_durable_param_echo`] the PARAM_VALUE echo waits for
+//! [`Vehicle::params_saved`].
 
 use crate::commander::command::{mav_cmd, Command, CommandOutcome};
 use crate::commander::offboard::OffboardSetpoint;
@@ -287,6 +289,26 @@ impl Vehicle {
     /// True (once) after an accepted PARAM_SET: the shell persists [`Self::registry`].
     pub fn take_params_changed(&mut self) -> bool {
         self.gcs.take_params_changed()
+    }
+
+    /// With a parameter file: hold each PARAM_SET's echo until [`Self::params_saved`]
+    /// reports that the registry holding it was stored (an echo is an acknowledgement).
+    pub fn set_durable_param_echo(&mut self, on: bool) {
+        self.gcs.set_durable_param_echo(on);
+    }
+
+    /// Accepted PARAM_SETs so far: a save of [`Self::registry`] taken now covers them.
+    pub fn params_generation(&self) -> u64 {
+        self.gcs.params_generation()
+    }
+
+    /// The registry as of `generation` was saved (or not: `Err(why)`): the echoes to send.
+    pub fn params_saved(
+        &mut self,
+        generation: u64,
+        result: Result<(), &str>,
+    ) -> std::vec::Drain<'_, (Destination, GcsOutbound)> {
+        self.gcs.params_saved(&self.registry, generation, result)
     }
 
     /// The simulator restarted (its time went backwards): fresh control core on the new

@@ -103,3 +103,61 @@ fn a_param_set_with_type_0_or_255_is_answered_with_the_current_value_and_a_refus
         assert!(!vehicle.take_params_changed());
     }
 }
+
+fn set_frame(name: &str, value: f32) -> autopilot::gcs::messages::InboundFrame {
+    let mut codec = GcsCodec::new(1, 1);
+    let mut frames = Vec::new();
+    codec.decode_datagram(&param_set_frame(name, value, 9), |r| frames.push(r));
+    frames.remove(0).expect("decodes").on_link(1)
+}
+
+fn echoes(out: &[GcsOutbound]) -> Vec<(String, f32)> {
+    out.iter()
+        .filter_map(|m| match m {
+            GcsOutbound::ParamValue(p) => Some((p.name.as_str().to_owned(), p.value)),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn with_a_parameter_file_the_echo_waits_for_the_save_that_covers_it() {
+    // Given a vehicle whose PARAM_SET echoes mean "stored"
+    let mut v = Vehicle::new(ParamRegistry::new(), &VehicleConfig::default()).expect("defaults");
+    v.set_durable_param_echo(true);
+
+    // When ADRC_KP_X is set twice and ADRC_KP_Z once before any save finished
+    let mut out: Vec<GcsOutbound> = Vec::new();
+    for (name, value) in [("ADRC_KP_X", 2.5), ("ADRC_KP_X", 2.75), ("ADRC_KP_Z", 3.0)] {
+        out.extend(
+            v.on_gcs_message(1.0, &set_frame(name, value))
+                .map(|(_, m)| m),
+        );
+    }
+    // Then the values are live but nothing is acknowledged yet
+    assert!(echoes(&out).is_empty(), "{out:?}");
+    assert_eq!(v.registry().value("ADRC_KP_X"), Some(2.75));
+    assert!(v.take_params_changed());
+    assert_eq!(v.params_generation(), 3);
+
+    // When a save taken before the last set finishes: only what it covers is echoed
+    let early: Vec<_> = v.params_saved(2, Ok(())).map(|(_, m)| m).collect();
+    assert_eq!(echoes(&early), vec![("ADRC_KP_X".to_owned(), 2.75)]);
+    // When the save covering the rest fails: the rest is echoed with a CRITICAL warning
+    let late: Vec<_> = v
+        .params_saved(3, Err("disk full"))
+        .map(|(_, m)| m)
+        .collect();
+    assert_eq!(echoes(&late), vec![("ADRC_KP_Z".to_owned(), 3.0)]);
+    assert!(late.iter().any(|m| matches!(m,
+        GcsOutbound::StatusText(t) if t.severity == 2 && t.as_str().contains("not saved: disk full"))));
+    // And nothing is left to release
+    assert_eq!(v.params_saved(3, Ok(())).count(), 0);
+
+    // A refused set is answered at once (nothing to store)
+    let refused: Vec<_> = v
+        .on_gcs_message(1.0, &set_frame("ADRC_KP_X", f32::NAN))
+        .map(|(_, m)| m)
+        .collect();
+    assert_eq!(echoes(&refused), vec![("ADRC_KP_X".to_owned(), 2.75)]);
+}

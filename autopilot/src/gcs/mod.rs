@@ -4,7 +4,8 @@
 //! [`VehicleSnapshot`] per control tick, with the simulation time. Outputs:
 //! `(Destination, GcsOutbound)` pairs that `link::gcs_codec` encodes and
 //! `link::gcs_socket` sends. No sockets, clocks or files here except [`persist`], which
-//! the shell calls to load and save parameters.
+//! the shell calls to load and save parameters, and [`saver`], the shell's thread that
+//! runs those saves off the control loop.
 //!
 //! Files: [`messages`] (typed messages), [`identity`] (HEARTBEAT, AUTOPILOT_VERSION,
 //! SYS_STATUS, EXTENDED_SYS_STATE, HOME_POSITION), [`telemetry`] (the snapshot and the
@@ -35,6 +36,7 @@ pub mod messages;
 pub mod params_service;
 pub mod persist;
 pub mod router;
+pub mod saver;
 pub mod streams;
 pub mod telemetry;
 

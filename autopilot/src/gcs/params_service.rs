@@ -11,8 +11,14 @@
 //!   the same link restarts its list; several links may download at once.
 //! - PARAM_REQUEST_READ: `param_index` ≥ 0 reads by index, −1 by name; the answer always
 //!   carries the real index (never 65535, see DESIGN.md). Unknown → STATUSTEXT.
-//! - PARAM_SET: the new value is echoed to every link as PARAM_VALUE. Refused (nothing
-//!   changes, STATUSTEXT with the reason, the OLD value echoed): unknown name (text only),
+//! - PARAM_SET: the new value is echoed to every link as PARAM_VALUE. With a parameter file
+//!   ([`ParamsService::set_durable_echo`]) the echo is an acknowledgement that the value is
+//!   stored: it is held until the shell reports the atomic, fsync'd save of that change
+//!   ([`ParamsService::saved`]; each accepted set bumps [`ParamsService::generation`], a
+//!   newer held echo of the same parameter replaces the older one), so a crash after the
+//!   echo never loses the value; a failed save releases the echoes with a CRITICAL
+//!   STATUSTEXT (the value is live but not stored). Refused (nothing changes, STATUSTEXT
+//!   with the reason, the OLD value echoed at once): unknown name (text only),
 //!   NaN/inf, outside [min, max], non-integer for an integer parameter, a wire type that
 //!   does not match the parameter (REAL32 for an integer parameter or an integer type for a
 //!   real one, as PX4 does), or a value the running controllers reject
@@ -116,13 +122,23 @@ struct ListTransfer {
     started_us: i64,
 }
 
-/// The parameter protocol state: the running list transfers.
+/// An echo held until its change is saved.
+#[derive(Debug, Clone, Copy)]
+struct HeldEcho {
+    generation: u64,
+    index: usize,
+}
+
+/// The parameter protocol state: the running list transfers, the echoes awaiting a save.
 #[derive(Debug, Clone)]
 pub struct ParamsService {
     lists: Vec<ListTransfer>,
     rate_hz: f64,
     max_per_poll: usize,
     changed: bool,
+    durable_echo: bool,
+    generation: u64,
+    held: Vec<HeldEcho>,
 }
 
 fn param_value(reg: &ParamRegistry, index: usize) -> Option<GcsOutbound> {
@@ -152,12 +168,68 @@ impl ParamsService {
             },
             max_per_poll: max_per_poll.max(1),
             changed: false,
+            durable_echo: false,
+            generation: 0,
+            held: Vec::new(),
         }
     }
 
-    /// True (once) after an accepted set: the shell should persist the registry.
+    /// True (once) after an accepted set: the shell should persist the registry (as of
+    /// [`Self::generation`]).
     pub fn take_changed(&mut self) -> bool {
         core::mem::take(&mut self.changed)
+    }
+
+    /// Hold every accepted set's echo until [`Self::saved`] reports its save (the shell
+    /// persists the registry). Off by default (no parameter file: echo at once).
+    pub fn set_durable_echo(&mut self, on: bool) {
+        self.durable_echo = on;
+    }
+
+    /// Number of accepted sets so far: a save of the registry taken now covers every set
+    /// up to this generation.
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
+    /// Echoes waiting for a save.
+    pub fn held_echoes(&self) -> usize {
+        self.held.len()
+    }
+
+    /// The registry as of `generation` was saved (`Ok`) or could not be (`Err(why)`):
+    /// release the echoes of the sets it covers (current values, to every link); a failure
+    /// adds a CRITICAL STATUSTEXT.
+    pub fn saved(
+        &mut self,
+        reg: &ParamRegistry,
+        generation: u64,
+        result: Result<(), &str>,
+        mut out: impl FnMut(Destination, GcsOutbound),
+    ) {
+        let mut released = false;
+        self.held.retain(|h| {
+            if h.generation <= generation {
+                if let Some(m) = param_value(reg, h.index) {
+                    out(Destination::All, m);
+                }
+                released = true;
+                false
+            } else {
+                true
+            }
+        });
+        if let Err(why) = result {
+            if released {
+                out(
+                    Destination::All,
+                    GcsOutbound::StatusText(StatusText::fmt(
+                        severity::CRITICAL,
+                        format_args!("Parameters not saved: {why}"),
+                    )),
+                );
+            }
+        }
     }
 
     /// True while a list is being streamed.
@@ -271,6 +343,17 @@ impl ParamsService {
                 Ok(change) => match host.apply_param_change(&change) {
                     Ok(()) => {
                         self.changed = true;
+                        self.generation += 1;
+                        if self.durable_echo {
+                            // Acknowledged once stored; a newer set of the same parameter
+                            // supersedes an older held echo.
+                            self.held.retain(|h| h.index != index);
+                            self.held.push(HeldEcho {
+                                generation: self.generation,
+                                index,
+                            });
+                            return;
+                        }
                         None
                     }
                     Err(text) => {

@@ -157,6 +157,31 @@ impl GcsServices {
         self.params.take_changed()
     }
 
+    /// Hold PARAM_SET echoes until the shell reports the save ([`Self::params_saved`]).
+    pub fn set_durable_param_echo(&mut self, on: bool) {
+        self.params.set_durable_echo(on);
+    }
+
+    /// Accepted PARAM_SETs so far (a save taken now covers them all).
+    pub fn params_generation(&self) -> u64 {
+        self.params.generation()
+    }
+
+    /// The registry as of `generation` was saved, or not (`Err(why)`): the PARAM_VALUE
+    /// echoes it covers (and a CRITICAL STATUSTEXT on failure), to send now.
+    pub fn params_saved(
+        &mut self,
+        reg: &ParamRegistry,
+        generation: u64,
+        result: Result<(), &str>,
+    ) -> std::vec::Drain<'_, (Destination, GcsOutbound)> {
+        self.out.clear();
+        let out = &mut self.out;
+        self.params
+            .saved(reg, generation, result, |d, m| out.push((d, m)));
+        self.out.drain(..)
+    }
+
     /// The simulated battery.
     pub fn battery(&self) -> &Battery {
         &self.battery

@@ -155,6 +155,30 @@ impl Shared {
     }
 }
 
+/// The link's counters, readable from any thread.
+#[derive(Debug, Clone)]
+pub struct GcsLinkStats {
+    shared: Arc<Shared>,
+}
+
+impl GcsLinkStats {
+    /// Number of live UDP peers plus TCP connections.
+    pub fn peer_count(&self) -> usize {
+        let t = self.shared.tables();
+        t.udp.len() + t.tcp.len()
+    }
+
+    /// Malformed frames received so far (all links).
+    pub fn decode_errors(&self) -> u64 {
+        self.shared.counters.decode_errors.load(Ordering::Relaxed)
+    }
+
+    /// Messages dropped because a TCP client could not keep up.
+    pub fn tcp_dropped(&self) -> u64 {
+        self.shared.counters.tcp_dropped.load(Ordering::Relaxed)
+    }
+}
+
 /// The running GCS link: sockets, peer table, reader tasks.
 #[derive(Debug)]
 pub struct GcsLink {
@@ -253,6 +277,20 @@ impl GcsLink {
     /// Messages dropped because a TCP client could not keep up.
     pub fn tcp_dropped(&self) -> u64 {
         self.shared.counters.tcp_dropped.load(Ordering::Relaxed)
+    }
+
+    /// A handle on the counters, for another thread.
+    pub fn stats(&self) -> GcsLinkStats {
+        GcsLinkStats {
+            shared: self.shared.clone(),
+        }
+    }
+
+    /// Hand the inbound queue to another thread (the control loop); [`Self::recv`] and
+    /// [`Self::try_recv`] then see nothing.
+    pub fn take_inbound(&mut self) -> mpsc::Receiver<InboundFrame> {
+        let (_, closed) = mpsc::channel(1);
+        std::mem::replace(&mut self.rx, closed)
     }
 
     /// Wait for the next inbound message (`None` when every reader has stopped).

@@ -12,9 +12,12 @@
 //! - [`hil_socket`]: the blocking UDP socket (no rust-mavlink `udpin`, `DESIGN.md`), decoding
 //!   with [`hil_wire::SensorDecoder`] and pinning with `hil_wire::affinity`.
 //!
-//! Ground-station link: [`gcs_codec`], [`gcs_socket`].
+//! Ground-station links: [`gcs_codec`] (pure: bytes ↔ typed messages), [`gcs_socket`] (the
+//! tokio UDP endpoints, peer table and TCP server), [`gcs_io`] (the thread that runs them,
+//! with bounded queues to and from the control loop).
 
 pub mod gcs_codec;
+pub mod gcs_io;
 pub mod gcs_socket;
 pub mod hil_session;
 pub mod hil_socket;

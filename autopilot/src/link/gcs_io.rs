@@ -1,0 +1,273 @@
+//! # The ground-station I/O thread (shell)
+//!
+//! Runs the GCS link ([`super::gcs_socket`]: UDP endpoints, TCP server, decoding, encoding)
+//! on a thread of its own with its own tokio runtime, so that nothing a ground station
+//! sends — a flood, a burst of requests — runs on the control loop's thread, which only
+//! steps the pure `Vehicle` and answers the simulator.
+//!
+//! Between the two threads, bounded queues:
+//! - inbound decoded frames ([`GcsIo::try_recv`]): `GcsLinkConfig::inbound_capacity`
+//!   (1024); when full the socket readers wait, the kernel's socket buffer fills and drops
+//!   datagrams — a flood cannot grow memory or reach the control loop faster than it
+//!   drains them;
+//! - outbound typed messages ([`GcsIo::send`]): [`OUTBOUND_CAPACITY`]; never blocks the
+//!   control loop: when full the message is dropped and counted ([`GcsIo::dropped`]).
+//!   Encoding, per-peer budgets and the system calls happen here, on the I/O thread.
+//!
+//! Start-up: default ports that are taken fall back (an ephemeral UDP port, no TCP server)
+//! with a warning, so several stacks can run side by side; explicitly given ones are an
+//! error. The thread also turns SIGINT / SIGTERM into the `stop` flag the control loop
+//! polls. STATUSTEXTs sent are logged here (`info`), not on the control thread.
+
+use std::io;
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+
+use tokio::sync::{mpsc, oneshot};
+use tracing::{info, warn};
+
+use super::gcs_socket::{GcsLink, GcsLinkConfig, GcsLinkStats};
+use crate::gcs::messages::{Destination, GcsOutbound, InboundFrame};
+
+/// Outbound queue length, messages (a few seconds of telemetry).
+pub const OUTBOUND_CAPACITY: usize = 4096;
+
+/// How to start the link.
+#[derive(Debug, Clone)]
+pub struct GcsIoConfig {
+    /// Sockets.
+    pub link: GcsLinkConfig,
+    /// A UDP bind address that is taken falls back to an ephemeral port (else: error).
+    pub udp_fallback: bool,
+    /// A TCP address that is taken means no TCP server (else: error).
+    pub tcp_fallback: bool,
+    /// Our MAVLink system and component ids.
+    pub system_id: u8,
+    /// Component id.
+    pub component_id: u8,
+}
+
+/// The running I/O thread, seen from the control loop.
+#[derive(Debug)]
+pub struct GcsIo {
+    inbound: mpsc::Receiver<InboundFrame>,
+    outbound: mpsc::Sender<(Destination, GcsOutbound)>,
+    stats: GcsLinkStats,
+    dropped: Arc<AtomicU64>,
+    udp_addrs: Vec<SocketAddr>,
+    tcp_addr: Option<SocketAddr>,
+    shutdown: Option<oneshot::Sender<()>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+struct Ready {
+    inbound: mpsc::Receiver<InboundFrame>,
+    stats: GcsLinkStats,
+    udp_addrs: Vec<SocketAddr>,
+    tcp_addr: Option<SocketAddr>,
+}
+
+/// Start the link; default ports that are taken fall back (see the module docs).
+async fn start_link(cfg: &GcsIoConfig) -> Result<GcsLink, String> {
+    let mut link_cfg = cfg.link.clone();
+    loop {
+        match GcsLink::start(&link_cfg, cfg.system_id, cfg.component_id).await {
+            Ok(l) => return Ok(l),
+            Err(e) => {
+                // Find which socket failed by trying each one (cheap, start-up only).
+                let mut fixed = false;
+                for ep in link_cfg.udp.iter_mut() {
+                    if ep.bind.port() != 0 && std::net::UdpSocket::bind(ep.bind).is_err() {
+                        if !cfg.udp_fallback {
+                            return Err(format!("cannot bind GCS UDP {}: {e}", ep.bind));
+                        }
+                        warn!("GCS UDP {} is taken: using an ephemeral port", ep.bind);
+                        ep.bind.set_port(0);
+                        fixed = true;
+                    }
+                }
+                if let Some(t) = link_cfg.tcp_listen {
+                    if std::net::TcpListener::bind(t).is_err() {
+                        if !cfg.tcp_fallback {
+                            return Err(format!("cannot listen on TCP {t}: {e}"));
+                        }
+                        warn!("TCP {t} is taken: no TCP server");
+                        link_cfg.tcp_listen = None;
+                        fixed = true;
+                    }
+                }
+                if !fixed {
+                    return Err(format!("cannot start the GCS link: {e}"));
+                }
+            }
+        }
+    }
+}
+
+fn log_sent(msg: &GcsOutbound) {
+    if let GcsOutbound::StatusText(t) = msg {
+        info!("STATUSTEXT [{}] {}", t.severity, t.as_str());
+    }
+}
+
+impl GcsIo {
+    /// Bind every socket on a new thread and start serving; `stop` is raised on SIGINT or
+    /// SIGTERM. Returns once the sockets are bound (or failed to).
+    pub fn start(cfg: GcsIoConfig, stop: Arc<AtomicBool>) -> Result<Self, String> {
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<Ready, String>>();
+        let (out_tx, mut out_rx) = mpsc::channel::<(Destination, GcsOutbound)>(OUTBOUND_CAPACITY);
+        let (shutdown_tx, mut shutdown_rx) = oneshot::channel::<()>();
+        let thread = std::thread::Builder::new()
+            .name("gcs-io".into())
+            .spawn(move || {
+                let runtime = match tokio::runtime::Builder::new_current_thread()
+                    .enable_all()
+                    .build()
+                {
+                    Ok(r) => r,
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(format!("cannot start the GCS runtime: {e}")));
+                        return;
+                    }
+                };
+                runtime.block_on(async move {
+                    let mut link = match start_link(&cfg).await {
+                        Ok(l) => l,
+                        Err(e) => {
+                            let _ = ready_tx.send(Err(e));
+                            return;
+                        }
+                    };
+                    #[cfg(unix)]
+                    let signals = {
+                        use tokio::signal::unix::{signal, SignalKind};
+                        (
+                            signal(SignalKind::interrupt()),
+                            signal(SignalKind::terminate()),
+                        )
+                    };
+                    #[cfg(unix)]
+                    let (mut sigint, mut sigterm) = match signals {
+                        (Ok(i), Ok(t)) => (i, t),
+                        (Err(e), _) | (_, Err(e)) => {
+                            let _ = ready_tx.send(Err(format!("cannot listen for signals: {e}")));
+                            return;
+                        }
+                    };
+                    let ready = Ready {
+                        inbound: link.take_inbound(),
+                        stats: link.stats(),
+                        udp_addrs: link.udp_addrs().to_vec(),
+                        tcp_addr: link.tcp_addr(),
+                    };
+                    if ready_tx.send(Ok(ready)).is_err() {
+                        return;
+                    }
+                    loop {
+                        #[cfg(unix)]
+                        tokio::select! {
+                            m = out_rx.recv() => match m {
+                                Some((dest, msg)) => {
+                                    log_sent(&msg);
+                                    link.send(dest, &msg);
+                                }
+                                None => break,
+                            },
+                            _ = &mut shutdown_rx => break,
+                            _ = sigint.recv() => stop.store(true, Ordering::Relaxed),
+                            _ = sigterm.recv() => stop.store(true, Ordering::Relaxed),
+                        }
+                        #[cfg(not(unix))]
+                        tokio::select! {
+                            m = out_rx.recv() => match m {
+                                Some((dest, msg)) => {
+                                    log_sent(&msg);
+                                    link.send(dest, &msg);
+                                }
+                                None => break,
+                            },
+                            _ = &mut shutdown_rx => break,
+                            r = tokio::signal::ctrl_c() => if r.is_ok() {
+                                stop.store(true, Ordering::Relaxed)
+                            },
+                        }
+                    }
+                    // Whatever the control loop queued before stopping still goes out.
+                    while let Ok((dest, msg)) = out_rx.try_recv() {
+                        log_sent(&msg);
+                        link.send(dest, &msg);
+                    }
+                });
+            })
+            .map_err(|e| format!("cannot start the GCS thread: {e}"))?;
+        let ready = ready_rx
+            .recv()
+            .map_err(|_| "the GCS thread ended during start-up".to_string())??;
+        Ok(Self {
+            inbound: ready.inbound,
+            outbound: out_tx,
+            stats: ready.stats,
+            dropped: Arc::new(AtomicU64::new(0)),
+            udp_addrs: ready.udp_addrs,
+            tcp_addr: ready.tcp_addr,
+            shutdown: Some(shutdown_tx),
+            thread: Some(thread),
+        })
+    }
+
+    /// The next decoded inbound frame, if one is waiting. Never blocks.
+    pub fn try_recv(&mut self) -> Option<InboundFrame> {
+        self.inbound.try_recv().ok()
+    }
+
+    /// Queue `msg` for `dest`. Never blocks: a full queue drops it (counted).
+    pub fn send(&self, dest: Destination, msg: GcsOutbound) {
+        if self.outbound.try_send((dest, msg)).is_err() {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    /// Messages dropped because the outbound queue was full.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+
+    /// The link's counters.
+    pub fn stats(&self) -> &GcsLinkStats {
+        &self.stats
+    }
+
+    /// Local addresses of the UDP endpoints (in configuration order).
+    pub fn udp_addrs(&self) -> &[SocketAddr] {
+        &self.udp_addrs
+    }
+
+    /// Local address of the TCP server.
+    pub fn tcp_addr(&self) -> Option<SocketAddr> {
+        self.tcp_addr
+    }
+
+    /// Send what is queued, close the sockets and join the thread.
+    pub fn shutdown(mut self) -> io::Result<()> {
+        self.stop_thread()
+    }
+
+    fn stop_thread(&mut self) -> io::Result<()> {
+        if let Some(s) = self.shutdown.take() {
+            let _ = s.send(());
+        }
+        if let Some(t) = self.thread.take() {
+            t.join()
+                .map_err(|_| io::Error::other("the GCS thread panicked"))?;
+        }
+        Ok(())
+    }
+}
+
+impl Drop for GcsIo {
+    fn drop(&mut self) {
+        let _ = self.stop_thread();
+    }
+}
