@@ -467,7 +467,10 @@ const GCS_FRAMES_PER_PASS: usize = 32;
 const GCS_TIME_PER_PASS: Duration = Duration::from_micros(500);
 
 /// Send what the vehicle produced (queued for the GCS thread; never blocks).
-fn send_gcs(gcs: &GcsIo, out: impl Iterator<Item = (autopilot::gcs::Destination, GcsOutbound)>) {
+fn send_gcs(
+    gcs: &mut GcsIo,
+    out: impl Iterator<Item = (autopilot::gcs::Destination, GcsOutbound)>,
+) {
     for (dest, msg) in out {
         gcs.send(dest, msg);
     }
@@ -508,7 +511,7 @@ impl Shell {
                 continue;
             }
             let out = vehicle.on_gcs_message(gcs_now, &f);
-            send_gcs(&self.gcs, out);
+            send_gcs(&mut self.gcs, out);
         }
     }
 
@@ -520,7 +523,7 @@ impl Shell {
                 done.generation,
                 done.result.as_ref().map(|_| ()).map_err(String::as_str),
             );
-            send_gcs(&self.gcs, out);
+            send_gcs(&mut self.gcs, out);
         }
         if vehicle.take_params_changed() {
             self.save_requested = vehicle.params_generation();
@@ -617,6 +620,8 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
                     Duration::from_secs(1)
                 };
         }
+        // Hand this pass's messages to the GCS thread before waiting.
+        shell.gcs.flush();
         let deadline = next_heartbeat.min(now + Duration::from_millis(20));
         if let Some(frame) = shell.socket.recv_frame(deadline, spin).await {
             let action = sync.on_frame(frame.time_usec, frame.reset);
@@ -648,7 +653,7 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
                 let errors = shell.gcs.stats().decode_errors();
                 vehicle.set_comm_errors(errors.min(u64::from(u32::MAX)) as u32);
                 let out = vehicle.poll_gcs(vehicle.clock_s());
-                send_gcs(&shell.gcs, out);
+                send_gcs(&mut shell.gcs, out);
             }
             if sim_lost {
                 info!(
@@ -717,7 +722,7 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
             };
             vehicle.set_unix_time_us(unix_us());
             let out = vehicle.poll_gcs(t);
-            send_gcs(&shell.gcs, out);
+            send_gcs(&mut shell.gcs, out);
         }
         if wall >= next_stats {
             next_stats = wall + Duration::from_secs(5);
@@ -736,7 +741,7 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
                     done.generation,
                     done.result.as_ref().map(|_| ()).map_err(String::as_str),
                 );
-                send_gcs(&shell.gcs, out);
+                send_gcs(&mut shell.gcs, out);
             }
             None => warn!("the last parameter save did not finish within 10 s"),
         }

@@ -10,9 +10,11 @@
 //!   (1024); when full the socket readers wait, the kernel's socket buffer fills and drops
 //!   datagrams — a flood cannot grow memory or reach the control loop faster than it
 //!   drains them;
-//! - outbound typed messages ([`GcsIo::send`]): [`OUTBOUND_CAPACITY`]; never blocks the
-//!   control loop: when full the message is dropped and counted ([`GcsIo::dropped`]).
-//!   Encoding, per-peer budgets and the system calls happen here, on the I/O thread.
+//! - outbound typed messages ([`GcsIo::send`] collects them, [`GcsIo::flush`] hands them over
+//!   as one batch: one wake-up of the I/O thread per control pass, not one per message):
+//!   [`OUTBOUND_BATCHES`] batches; never blocks the control loop: when full the batch is
+//!   dropped and its messages counted ([`GcsIo::dropped`]). Encoding, per-peer budgets and
+//!   the system calls happen on the I/O thread.
 //!
 //! Start-up: default ports that are taken fall back (an ephemeral UDP port, no TCP server)
 //! with a warning, so several stacks can run side by side; explicitly given ones are an
@@ -31,8 +33,11 @@ use tracing::{info, warn};
 use super::gcs_socket::{GcsLink, GcsLinkConfig, GcsLinkStats};
 use crate::gcs::messages::{Destination, GcsOutbound, InboundFrame};
 
-/// Outbound queue length, messages (a few seconds of telemetry).
-pub const OUTBOUND_CAPACITY: usize = 4096;
+/// Outbound queue length, batches (one per control pass: about a quarter of a second of
+/// real-time passes).
+pub const OUTBOUND_BATCHES: usize = 64;
+
+type Batch = Vec<(Destination, GcsOutbound)>;
 
 /// How to start the link.
 #[derive(Debug, Clone)]
@@ -53,7 +58,8 @@ pub struct GcsIoConfig {
 #[derive(Debug)]
 pub struct GcsIo {
     inbound: mpsc::Receiver<InboundFrame>,
-    outbound: mpsc::Sender<(Destination, GcsOutbound)>,
+    outbound: mpsc::Sender<Batch>,
+    batch: Batch,
     stats: GcsLinkStats,
     dropped: Arc<AtomicU64>,
     udp_addrs: Vec<SocketAddr>,
@@ -106,9 +112,12 @@ async fn start_link(cfg: &GcsIoConfig) -> Result<GcsLink, String> {
     }
 }
 
-fn log_sent(msg: &GcsOutbound) {
-    if let GcsOutbound::StatusText(t) = msg {
-        info!("STATUSTEXT [{}] {}", t.severity, t.as_str());
+fn send_batch(link: &mut GcsLink, batch: &Batch) {
+    for (dest, msg) in batch {
+        if let GcsOutbound::StatusText(t) = msg {
+            info!("STATUSTEXT [{}] {}", t.severity, t.as_str());
+        }
+        link.send(*dest, msg);
     }
 }
 
@@ -117,7 +126,7 @@ impl GcsIo {
     /// SIGTERM. Returns once the sockets are bound (or failed to).
     pub fn start(cfg: GcsIoConfig, stop: Arc<AtomicBool>) -> Result<Self, String> {
         let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<Ready, String>>();
-        let (out_tx, mut out_rx) = mpsc::channel::<(Destination, GcsOutbound)>(OUTBOUND_CAPACITY);
+        let (out_tx, mut out_rx) = mpsc::channel::<Batch>(OUTBOUND_BATCHES);
         let (shutdown_tx, mut shutdown_rx) = oneshot::channel::<()>();
         let thread = std::thread::Builder::new()
             .name("gcs-io".into())
@@ -168,11 +177,8 @@ impl GcsIo {
                     loop {
                         #[cfg(unix)]
                         tokio::select! {
-                            m = out_rx.recv() => match m {
-                                Some((dest, msg)) => {
-                                    log_sent(&msg);
-                                    link.send(dest, &msg);
-                                }
+                            b = out_rx.recv() => match b {
+                                Some(batch) => send_batch(&mut link, &batch),
                                 None => break,
                             },
                             _ = &mut shutdown_rx => break,
@@ -181,11 +187,8 @@ impl GcsIo {
                         }
                         #[cfg(not(unix))]
                         tokio::select! {
-                            m = out_rx.recv() => match m {
-                                Some((dest, msg)) => {
-                                    log_sent(&msg);
-                                    link.send(dest, &msg);
-                                }
+                            b = out_rx.recv() => match b {
+                                Some(batch) => send_batch(&mut link, &batch),
                                 None => break,
                             },
                             _ = &mut shutdown_rx => break,
@@ -195,9 +198,8 @@ impl GcsIo {
                         }
                     }
                     // Whatever the control loop queued before stopping still goes out.
-                    while let Ok((dest, msg)) = out_rx.try_recv() {
-                        log_sent(&msg);
-                        link.send(dest, &msg);
+                    while let Ok(batch) = out_rx.try_recv() {
+                        send_batch(&mut link, &batch);
                     }
                 });
             })
@@ -208,6 +210,7 @@ impl GcsIo {
         Ok(Self {
             inbound: ready.inbound,
             outbound: out_tx,
+            batch: Vec::with_capacity(64),
             stats: ready.stats,
             dropped: Arc::new(AtomicU64::new(0)),
             udp_addrs: ready.udp_addrs,
@@ -222,10 +225,25 @@ impl GcsIo {
         self.inbound.try_recv().ok()
     }
 
-    /// Queue `msg` for `dest`. Never blocks: a full queue drops it (counted).
-    pub fn send(&self, dest: Destination, msg: GcsOutbound) {
-        if self.outbound.try_send((dest, msg)).is_err() {
-            self.dropped.fetch_add(1, Ordering::Relaxed);
+    /// Add `msg` for `dest` to the batch [`Self::flush`] hands over.
+    pub fn send(&mut self, dest: Destination, msg: GcsOutbound) {
+        self.batch.push((dest, msg));
+    }
+
+    /// Hand the collected messages to the I/O thread. Never blocks: a full queue drops
+    /// them (counted).
+    pub fn flush(&mut self) {
+        if self.batch.is_empty() {
+            return;
+        }
+        let batch = std::mem::replace(&mut self.batch, Vec::with_capacity(64));
+        if let Err(e) = self.outbound.try_send(batch) {
+            let n = match e {
+                mpsc::error::TrySendError::Full(b) | mpsc::error::TrySendError::Closed(b) => {
+                    b.len()
+                }
+            };
+            self.dropped.fetch_add(n as u64, Ordering::Relaxed);
         }
     }
 
@@ -255,6 +273,7 @@ impl GcsIo {
     }
 
     fn stop_thread(&mut self) -> io::Result<()> {
+        self.flush();
         if let Some(s) = self.shutdown.take() {
             let _ = s.send(());
         }

@@ -11,10 +11,11 @@
 //! - sends to its default remote from the start (127.0.0.1:14550 for ground stations —
 //!   QGroundControl waits for the vehicle to speak first — and 127.0.0.1:14540 for MAVSDK /
 //!   offboard), and
-//! - answers every peer that talks to it: a peer table (address → link id, last seen) holds
-//!   several peers at once; a peer silent for `peer_timeout_s` (wall clock: this is a
-//!   network concern, not simulation) is dropped. Broadcasts go to every peer and to the
-//!   default remote (once, if that remote is also a peer).
+//! - answers every peer that talks to it: a peer table ([`super::gcs_peers`]: address →
+//!   link id, per-peer byte budgets and datagram rates, a cap on peers, silent ones
+//!   forgotten; wall clock: this is a network concern, not simulation) holds several peers
+//!   at once. Broadcasts go to the default remote and to every peer with the budget for
+//!   them (once, if a peer is also the default remote); replies go to the one peer.
 //!
 //! The TCP server (127.0.0.1:5760, for MAVProxy and pymavlink `tcp:`) gives every
 //! connection its own link id and its own [`FrameStream`], so a MAVLink frame split across
@@ -34,6 +35,7 @@ use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 
 use super::gcs_codec::{DecodeError, DecodedFrame, FrameStream, GcsCodec};
+use super::gcs_peers::{PeerCounters, PeerLimits, PeerTable};
 use crate::gcs::messages::{Destination, GcsOutbound, InboundFrame};
 
 /// One UDP endpoint.
@@ -56,6 +58,11 @@ pub struct GcsLinkConfig {
     pub tcp_listen: Option<SocketAddr>,
     /// Drop a UDP peer silent for this long, s (wall clock). Default 10.
     pub peer_timeout_s: f64,
+    /// Budgets and limits of the UDP peer table (`peer_timeout_s` overrides its
+    /// `timeout_s`).
+    pub peers: PeerLimits,
+    /// Most TCP connections at once. Default 16.
+    pub max_tcp: usize,
     /// Inbound queue length, messages. Default 1024.
     pub inbound_capacity: usize,
 }
@@ -81,17 +88,11 @@ impl Default for GcsLinkConfig {
             ],
             tcp_listen: Some(addr("127.0.0.1:5760")),
             peer_timeout_s: 10.0,
+            peers: PeerLimits::default(),
+            max_tcp: 16,
             inbound_capacity: 1024,
         }
     }
-}
-
-#[derive(Debug, Clone, Copy)]
-struct UdpPeer {
-    link: u16,
-    socket: usize,
-    addr: SocketAddr,
-    last_seen: Instant,
 }
 
 #[derive(Debug)]
@@ -100,36 +101,17 @@ struct TcpConn {
     tx: mpsc::Sender<Vec<u8>>,
 }
 
-#[derive(Debug, Default)]
+#[derive(Debug)]
 struct Tables {
-    udp: Vec<UdpPeer>,
+    udp: PeerTable,
     tcp: Vec<TcpConn>,
     next_link: u16,
 }
 
 impl Tables {
-    fn new_link(&mut self) -> u16 {
-        self.next_link = self.next_link.wrapping_add(1).max(1);
-        self.next_link
-    }
-
-    fn touch_udp(&mut self, socket: usize, addr: SocketAddr, now: Instant) -> u16 {
-        if let Some(p) = self
-            .udp
-            .iter_mut()
-            .find(|p| p.socket == socket && p.addr == addr)
-        {
-            p.last_seen = now;
-            return p.link;
-        }
-        let link = self.new_link();
-        self.udp.push(UdpPeer {
-            link,
-            socket,
-            addr,
-            last_seen: now,
-        });
-        link
+    fn new_link(next_link: &mut u16) -> u16 {
+        *next_link = next_link.wrapping_add(1).max(1);
+        *next_link
     }
 }
 
@@ -145,13 +127,25 @@ struct Shared {
     sockets: Vec<(Arc<UdpSocket>, Option<SocketAddr>)>,
     tables: Mutex<Tables>,
     counters: Counters,
-    peer_timeout: Duration,
+    max_tcp: usize,
+    /// Origin of the wall clock given to the peer table.
+    origin: Instant,
 }
 
 impl Shared {
     fn tables(&self) -> MutexGuard<'_, Tables> {
         // A panicking holder cannot leave the tables inconsistent: recover them.
         self.tables.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn now_s(&self) -> f64 {
+        self.origin.elapsed().as_secs_f64()
+    }
+
+    fn is_default_remote(&self, socket: usize, addr: SocketAddr) -> bool {
+        self.sockets
+            .get(socket)
+            .is_some_and(|(_, r)| *r == Some(addr))
     }
 }
 
@@ -165,7 +159,7 @@ impl GcsLinkStats {
     /// Number of live UDP peers plus TCP connections.
     pub fn peer_count(&self) -> usize {
         let t = self.shared.tables();
-        t.udp.len() + t.tcp.len()
+        t.udp.peers().len() + t.tcp.len()
     }
 
     /// Malformed frames received so far (all links).
@@ -176,6 +170,11 @@ impl GcsLinkStats {
     /// Messages dropped because a TCP client could not keep up.
     pub fn tcp_dropped(&self) -> u64 {
         self.shared.counters.tcp_dropped.load(Ordering::Relaxed)
+    }
+
+    /// The UDP peer table's counters (rate-limited, refused, evicted, over budget).
+    pub fn peer_counters(&self) -> PeerCounters {
+        self.shared.tables().udp.counters()
     }
 }
 
@@ -223,16 +222,21 @@ impl GcsLink {
             Some(l) => Some(l.local_addr()?),
             None => None,
         };
-        let timeout = if cfg.peer_timeout_s.is_finite() && cfg.peer_timeout_s > 0.0 {
-            Duration::from_secs_f64(cfg.peer_timeout_s)
-        } else {
-            Duration::from_secs(10)
-        };
+        let mut limits = cfg.peers;
+        if cfg.peer_timeout_s.is_finite() && cfg.peer_timeout_s > 0.0 {
+            limits.timeout_s = cfg.peer_timeout_s;
+            limits.probation_timeout_s = limits.probation_timeout_s.min(cfg.peer_timeout_s);
+        }
         let shared = Arc::new(Shared {
             sockets,
-            tables: Mutex::new(Tables::default()),
+            tables: Mutex::new(Tables {
+                udp: PeerTable::new(limits),
+                tcp: Vec::new(),
+                next_link: 0,
+            }),
             counters: Counters::default(),
-            peer_timeout: timeout,
+            max_tcp: cfg.max_tcp.max(1),
+            origin: Instant::now(),
         });
         let (tx, rx) = mpsc::channel(cfg.inbound_capacity.max(16));
         let mut tasks = Vec::new();
@@ -265,8 +269,7 @@ impl GcsLink {
 
     /// Number of live UDP peers plus TCP connections.
     pub fn peer_count(&self) -> usize {
-        let t = self.shared.tables();
-        t.udp.len() + t.tcp.len()
+        self.stats().peer_count()
     }
 
     /// Malformed frames received so far (all links).
@@ -306,28 +309,27 @@ impl GcsLink {
     /// Encode `msg` once and send it to `dest`. Never blocks.
     pub fn send(&mut self, dest: Destination, msg: &GcsOutbound) {
         let bytes = self.codec.encode(msg);
-        let now = Instant::now();
         let shared = &self.shared;
+        let now_s = shared.now_s();
         let targets = &mut self.scratch;
         targets.clear();
         let mut tcp_fail = 0u64;
         {
             let mut t = shared.tables();
-            let timeout = shared.peer_timeout;
-            t.udp.retain(|p| now.duration_since(p.last_seen) <= timeout);
             t.tcp.retain(|c| !c.tx.is_closed());
             match dest {
                 Destination::All => {
-                    for p in &t.udp {
-                        targets.push((p.socket, p.addr));
-                    }
                     for (i, (_, remote)) in shared.sockets.iter().enumerate() {
                         if let Some(r) = remote {
-                            if !t.udp.iter().any(|p| p.socket == i && p.addr == *r) {
-                                targets.push((i, *r));
-                            }
+                            targets.push((i, *r));
                         }
                     }
+                    t.udp.broadcast(
+                        bytes.len(),
+                        now_s,
+                        |i, a| shared.is_default_remote(i, a),
+                        |i, a| targets.push((i, a)),
+                    );
                     for c in &t.tcp {
                         if c.tx.try_send(bytes.to_vec()).is_err() {
                             tcp_fail += 1;
@@ -335,7 +337,8 @@ impl GcsLink {
                     }
                 }
                 Destination::Peer(peer) => {
-                    if let Some(p) = t.udp.iter().find(|p| p.link == peer.link) {
+                    t.udp.expire(now_s);
+                    if let Some(p) = t.udp.by_link(peer.link) {
                         targets.push((p.socket, p.addr));
                     } else if let Some(c) = t.tcp.iter().find(|c| c.link == peer.link) {
                         if c.tx.try_send(bytes.to_vec()).is_err() {
@@ -383,6 +386,15 @@ async fn udp_reader(shared: Arc<Shared>, index: usize, tx: mpsc::Sender<InboundF
                 continue;
             }
         };
+        // A known peer over its datagram rate is dropped before decoding.
+        if shared
+            .tables()
+            .udp
+            .rate_check(index, from, shared.now_s())
+            .is_err()
+        {
+            continue;
+        }
         frames.clear();
         codec.decode_datagram(&buf[..n], |r| {
             count_error(&shared, &r);
@@ -393,7 +405,14 @@ async fn udp_reader(shared: Arc<Shared>, index: usize, tx: mpsc::Sender<InboundF
         if frames.is_empty() {
             continue;
         }
-        let link = shared.tables().touch_udp(index, from, Instant::now());
+        let admitted = {
+            let mut t = shared.tables();
+            let Tables { udp, next_link, .. } = &mut *t;
+            udp.on_datagram(index, from, n, shared.now_s(), || {
+                Tables::new_link(next_link)
+            })
+        };
+        let Ok(link) = admitted else { continue };
         for f in &frames {
             if tx.send(f.on_link(link)).await.is_err() {
                 return;
@@ -414,8 +433,14 @@ async fn tcp_acceptor(shared: Arc<Shared>, listener: TcpListener, tx: mpsc::Send
         let (wtx, mut wrx) = mpsc::channel::<Vec<u8>>(256);
         let link = {
             let mut t = shared.tables();
-            let link = t.new_link();
-            t.tcp.push(TcpConn { link, tx: wtx });
+            t.tcp.retain(|c| !c.tx.is_closed());
+            if t.tcp.len() >= shared.max_tcp {
+                // Dropping the stream closes the connection.
+                continue;
+            }
+            let Tables { tcp, next_link, .. } = &mut *t;
+            let link = Tables::new_link(next_link);
+            tcp.push(TcpConn { link, tx: wtx });
             link
         };
         tokio::spawn(async move {

@@ -18,6 +18,7 @@
 
 pub mod gcs_codec;
 pub mod gcs_io;
+pub mod gcs_peers;
 pub mod gcs_socket;
 pub mod hil_session;
 pub mod hil_socket;
