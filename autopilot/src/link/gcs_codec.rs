@@ -20,7 +20,9 @@
 //!   base fields by size, then extensions in declaration order), CRC_EXTRA from the
 //!   crate. Likewise COMMAND_*/MISSION_* are decoded from their bytes, so that an unknown
 //!   command id can still be answered with UNSUPPORTED and `mission_type` is read whether
-//!   or not the crate was built with `mav2-message-extensions`.
+//!   or not the crate was built with `mav2-message-extensions`, and PARAM_SET, so that a
+//!   `param_type` outside `MAV_PARAM_TYPE` (0, 255) still reaches the parameter service,
+//!   which refuses it with an answer.
 //! - Frames: SET_POSITION_TARGET_LOCAL_NED is converted NED → paper with
 //!   `hil_wire::frames` (x = N, y = −E, z = −D, ψ = −yaw); nothing else is converted here.
 
@@ -215,6 +217,7 @@ impl Payload<'_> {
 }
 
 mod id {
+    pub const PARAM_SET: u32 = 23;
     pub const MISSION_ITEM: u32 = 39;
     pub const MISSION_REQUEST: u32 = 40;
     pub const MISSION_SET_CURRENT: u32 = 41;
@@ -274,6 +277,16 @@ fn decode_payload(
     let t2 = |a: usize| Some((p.u8(a), p.u8(a + 1)));
     let mission = |target, m| Ok((target, GcsInbound::Mission(m)));
     match msg_id {
+        // From its bytes: `param_type` may be any byte (0 and 255 are not MAV_PARAM_TYPEs,
+        // which the crate's enum refuses); the parameter service answers a wrong type.
+        id::PARAM_SET => Ok((
+            t2(4),
+            GcsInbound::ParamSet {
+                name: WireName(p.bytes::<16>(6)),
+                value: p.f32(0),
+                param_type: p.u8(22),
+            },
+        )),
         id::COMMAND_LONG => {
             let mut cmd = Command::long(p.u16(28), p.f32s::<7>(0));
             cmd.source_system = 0;
@@ -351,11 +364,6 @@ fn decode_payload(
                 MavMessage::PARAM_REQUEST_READ(r) => GcsInbound::ParamRequestRead {
                     name: WireName(*r.param_id),
                     index: r.param_index,
-                },
-                MavMessage::PARAM_SET(s) => GcsInbound::ParamSet {
-                    name: WireName(*s.param_id),
-                    value: s.param_value,
-                    param_type: s.param_type as u8,
                 },
                 // Deprecated, but older QGroundControl versions still send it.
                 #[allow(deprecated)]
