@@ -314,8 +314,24 @@ fn build(cli: &Cli) -> Result<Setup, String> {
             Ok(persist::LoadOutcome::NotFound) => {
                 info!("parameters: defaults ({} not found yet)", path.display())
             }
-            Ok(outcome) => info!("parameters: {outcome:?} from {}", path.display()),
-            Err(e) => return Err(format!("parameter file: {e}")),
+            Ok(persist::LoadOutcome::Loaded(n)) => {
+                info!("parameters: {n} loaded from {}", path.display())
+            }
+            Ok(persist::LoadOutcome::Partial { loaded, skipped }) => {
+                for e in &skipped {
+                    warn!(
+                        "parameter file {}: {e}: skipped (default kept)",
+                        path.display()
+                    );
+                }
+                warn!(
+                    "parameters: {loaded} loaded from {}, {} bad line(s) skipped; the next save rewrites the file",
+                    path.display(),
+                    skipped.len()
+                );
+            }
+            // Unreadable (permissions, a directory): start on the defaults, say so.
+            Err(e) => warn!("parameter file: {e}: starting with the defaults"),
         }
     }
     if let Some(part) = &part {

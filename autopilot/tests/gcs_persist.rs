@@ -77,28 +77,75 @@ fn a_crash_mid_write_leaves_the_old_file() {
 }
 
 #[test]
-fn a_corrupt_file_is_a_clear_error_and_the_registry_is_untouched() {
+fn a_corrupt_or_stale_file_keeps_its_good_lines_and_names_each_bad_one() {
+    // Given a saved file with PBC_KP_X = 2 and ADRC_KP_X = 2.5, then a stale parameter (a
+    // name that no longer exists), a line with 4 fields, a value out of range, a type that
+    // does not match, a line that is not UTF-8, and a good line after all of them
     let dir = tmp_dir("corrupt");
     let path = dir.join("params.params");
     let mut good = ParamRegistry::new();
     good.set("PBC_KP_X", 2.0).expect("ok");
-    let mut text = export_qgc(&good, 1, 1);
-    text.push_str("1\t1\tPBC_KD_X\t0.7\n"); // 4 fields
-    std::fs::write(&path, &text).expect("write");
+    good.set("ADRC_KP_X", 2.5).expect("ok");
+    let mut bytes = export_qgc(&good, 1, 1).into_bytes();
+    let first_bad = bytes.iter().filter(|&&b| b == b'\n').count() + 1;
+    bytes.extend_from_slice(b"1\t1\tOLD_RENAMED\t3\t9\n");
+    bytes.extend_from_slice(b"1\t1\tPBC_KD_X\t0.7\n");
+    bytes.extend_from_slice(b"1\t1\tADRC_KP_Z\t1e9\t9\n");
+    bytes.extend_from_slice(b"1\t1\tADRC_KP_Y\t2\t6\n");
+    bytes.extend_from_slice(&[0xff, 0xfe, b'\t', 0x41, b'\n']);
+    bytes.extend_from_slice(b"1\t1\tPBC_KD_Z\t0.75\t9\n");
+    std::fs::write(&path, &bytes).expect("write");
+
+    // When it is loaded
     let mut reg = ParamRegistry::new();
-    let err = load(&path, &mut reg).expect_err("corrupt");
-    let msg = err.to_string();
-    let bad_line = text.lines().count();
-    assert!(msg.contains(&format!("line {bad_line}")), "{msg}");
-    assert!(msg.contains("params.params"), "{msg}");
-    // All-or-nothing: the good lines before the bad one were not applied.
-    assert_eq!(reg, ParamRegistry::new());
-    // Binary junk is corrupt too, not a panic.
+    let outcome = load(&path, &mut reg).expect("a bad line is not a failure");
+
+    // Then the good values are applied, each bad line is reported by number, and the
+    // parameters of the bad lines keep their defaults
+    let LoadOutcome::Partial { loaded, skipped } = outcome else {
+        panic!("expected a partial load, got {outcome:?}");
+    };
+    assert_eq!(
+        loaded,
+        reg.len() + 1,
+        "every saved line and the last good one"
+    );
+    let lines: Vec<usize> = skipped
+        .iter()
+        .map(|e| match e {
+            ImportError::UnknownName { line, .. }
+            | ImportError::FieldCount { line, .. }
+            | ImportError::Refused { line, .. }
+            | ImportError::WrongType { line, .. }
+            | ImportError::NotTextLine { line } => *line,
+            other => panic!("unexpected {other:?}"),
+        })
+        .collect();
+    assert_eq!(lines, (first_bad..first_bad + 5).collect::<Vec<_>>());
+    let msgs: Vec<String> = skipped.iter().map(|e| e.to_string()).collect();
+    assert!(
+        msgs[0].contains("OLD_RENAMED") && msgs[0].contains(&format!("line {first_bad}")),
+        "{msgs:?}"
+    );
+    assert!(msgs[4].contains("not UTF-8"), "{msgs:?}");
+    assert_eq!(reg.value("PBC_KP_X"), Some(2.0));
+    assert_eq!(reg.value("ADRC_KP_X"), Some(2.5));
+    assert_eq!(reg.value("PBC_KD_Z"), Some(0.75));
+    let defaults = ParamRegistry::new();
+    for name in ["PBC_KD_X", "ADRC_KP_Z", "ADRC_KP_Y"] {
+        assert_eq!(reg.value(name), defaults.value(name), "{name}");
+    }
+
+    // Binary junk: every line reported, nothing applied, no panic
     std::fs::write(&path, [0xff, 0xfe, 0x00, 0x41]).expect("write");
-    assert!(matches!(
-        load(&path, &mut reg),
-        Err(PersistError::Corrupt { .. })
-    ));
+    let mut reg = ParamRegistry::new();
+    match load(&path, &mut reg).expect("not a failure") {
+        LoadOutcome::Partial { loaded, skipped } => {
+            assert_eq!((loaded, skipped.len()), (0, 1));
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(reg, ParamRegistry::new());
 }
 
 #[test]

@@ -286,3 +286,45 @@ fn heartbeat_frames_parse() {
     ));
     assert_eq!(frames(&hb)[0].msg_id, id::HEARTBEAT);
 }
+
+#[test]
+fn a_corrupt_parameter_file_is_reported_by_line_and_its_good_values_kept() {
+    // Given a parameter file with a good ADRC_KP_X, a renamed parameter and a broken line
+    let dir = scratch_dir("corrupt-params");
+    std::fs::write(
+        dir.join("autopilot.params"),
+        "# saved\n1\t1\tADRC_KP_X\t2.75\t9\n1\t1\tNO_LONGER_THERE\t1\t9\n1\t1\tgarbage\n",
+    )
+    .expect("write");
+    // When the autopilot starts on it
+    let mut gcs = Gcs::bind();
+    let mut ap = autopilot_alone(&gcs, &dir, &[]);
+    gcs.wait_vehicle(Duration::from_secs(20));
+    // Then it runs with the good value
+    let mut got = None;
+    for _ in 0..5 {
+        let seq = gcs.seq();
+        gcs.send(&param_request_read(seq, "ADRC_KP_X"));
+        got = gcs.wait_for(Duration::from_secs(1), |f| {
+            f.param_value()
+                .filter(|(n, _)| n == "ADRC_KP_X")
+                .map(|(_, v)| v)
+        });
+        if got.is_some() {
+            break;
+        }
+    }
+    assert!(ap.interrupt(), "{}", ap.log());
+    assert_eq!(got, Some(2.75), "{}", ap.log());
+    // And its log names each bad line
+    let log = ap.log();
+    assert!(
+        log.contains("line 3: unknown parameter \"NO_LONGER_THERE\""),
+        "{log}"
+    );
+    assert!(
+        log.contains("line 4: expected 5 tab-separated fields"),
+        "{log}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,7 +1,8 @@
 //! # Parameter persistence and QGroundControl `.params` import/export
 //!
 //! Inputs: a [`ParamRegistry`], a file path or text. Outputs: the file / text, or the
-//! registry updated all-or-nothing.
+//! registry updated (an import is all-or-nothing; loading the persisted file keeps every
+//! good line and reports the others).
 //!
 //! File format: QGroundControl's `.params` text (QGC `ParameterManager`
 //! `writeParametersToStream` / `readParametersFromStream`): lines starting with `#` are
@@ -14,15 +15,20 @@
 //! text (`0.224999994039535522`) loads as the value a PARAM_SET would give (0.225); any
 //! other value keeps its f64 digits.
 //!
-//! Import rules (stricter than QGC, which skips bad lines): a wrong field count, a
-//! non-numeric id/value/type, an unknown name or a type that does not match the
-//! parameter is an error naming the line, and so is a value the registry refuses; nothing
-//! changes unless every line is good. Vehicle and component ids are read but not checked
-//! (a file from another system id loads).
+//! Line rules: a wrong field count, a non-numeric id/value/type, an unknown name (a
+//! parameter renamed or removed since the file was written), a type that does not match
+//! the parameter, a value the registry refuses (e.g. a range that changed) or text that is
+//! not UTF-8 is an error naming the line. [`import_qgc`] (a file a user imports) is
+//! all-or-nothing: nothing changes unless every line is good. [`load`] (the persisted file
+//! at start-up) keeps every good line, reports each bad one
+//! ([`LoadOutcome::Partial`]) and leaves those parameters at their defaults: a corrupt or
+//! partly stale file never stops the autopilot from starting, and never loses the good
+//! values. Vehicle and component ids are read but not checked (a file from another system
+//! id loads).
 //!
 //! Persistence is atomic: write `<file>.tmp`, fsync it, rename it over the file, fsync
 //! the directory. A crash at any point leaves either the old or the new file, never a
-//! partial one. A missing file is not an error (defaults); a corrupt one is, and the
+//! partial one. A missing file is not an error (defaults); an unreadable one is, and the
 //! registry keeps its values.
 
 use std::fs::{self, File};
@@ -76,6 +82,12 @@ pub enum ImportError {
     /// The file is not UTF-8 text.
     #[error("not a text file")]
     NotText,
+    /// A line is not UTF-8 text.
+    #[error("line {line}: not UTF-8 text")]
+    NotTextLine {
+        /// 1-based line number.
+        line: usize,
+    },
     /// The registry refused the value.
     #[error("line {line}: {source}")]
     Refused {
@@ -126,72 +138,102 @@ pub fn export_qgc(reg: &ParamRegistry, system_id: u8, component_id: u8) -> Strin
     s
 }
 
-/// Parse `.params` text into (name, value) pairs, checking names, types and values.
+/// One `.params` line (1-based number `line`): `Ok(None)` for a comment or blank line.
+fn parse_line(line: usize, raw: &str) -> Result<Option<(&'static str, f64)>, ImportError> {
+    let l = raw.trim_end_matches('\r');
+    if l.trim().is_empty() || l.trim_start().starts_with('#') {
+        return Ok(None);
+    }
+    let f: Vec<&str> = l.split('\t').collect();
+    if f.len() != 5 {
+        return Err(ImportError::FieldCount {
+            line,
+            found: f.len(),
+        });
+    }
+    let num = |field: &'static str, t: &str| ImportError::NotANumber {
+        line,
+        field,
+        text: t.to_owned(),
+    };
+    f[0].trim()
+        .parse::<u32>()
+        .map_err(|_| num("vehicle id", f[0]))?;
+    f[1].trim()
+        .parse::<u32>()
+        .map_err(|_| num("component id", f[1]))?;
+    let name = f[2].trim();
+    let value: f64 = f[3].trim().parse().map_err(|_| num("value", f[3]))?;
+    let t: u32 = f[4].trim().parse().map_err(|_| num("type", f[4]))?;
+    let Some(def) = ParamRegistry::index_of(name).map(|i| &PARAMS[i]) else {
+        return Err(ImportError::UnknownName {
+            line,
+            name: name.to_owned(),
+        });
+    };
+    let expected = match def.kind {
+        ParamKind::Float => param_type::REAL32,
+        ParamKind::Int => param_type::INT32,
+    };
+    let type_ok = match def.kind {
+        ParamKind::Float => t == u32::from(param_type::REAL32),
+        // QGC may write any integer width for an integer parameter.
+        ParamKind::Int => (1..=6).contains(&t),
+    };
+    if !type_ok {
+        return Err(ImportError::WrongType {
+            line,
+            name: name.to_owned(),
+            got: t,
+            expected,
+        });
+    }
+    // A value that is exactly a float32 (QGC prints f32 with 18 digits) is read as the
+    // f32 it was; any other text keeps its full f64 value (our own exact saves).
+    let value = match def.kind {
+        ParamKind::Float if value.is_finite() && f64::from(value as f32) == value => {
+            widen_f32(value as f32)
+        }
+        _ => value,
+    };
+    def.check(value)
+        .map_err(|source| ImportError::Refused { line, source })?;
+    Ok(Some((def.name, value)))
+}
+
+/// Parse `.params` text into (name, value) pairs, checking names, types and values; the
+/// first bad line is the error.
 pub fn parse_qgc(text: &str) -> Result<Vec<(&'static str, f64)>, ImportError> {
     let mut out = Vec::new();
     for (i, raw) in text.lines().enumerate() {
-        let line = i + 1;
-        let l = raw.trim_end_matches('\r');
-        if l.trim().is_empty() || l.trim_start().starts_with('#') {
-            continue;
+        if let Some(pair) = parse_line(i + 1, raw)? {
+            out.push(pair);
         }
-        let f: Vec<&str> = l.split('\t').collect();
-        if f.len() != 5 {
-            return Err(ImportError::FieldCount {
-                line,
-                found: f.len(),
-            });
-        }
-        let num = |field: &'static str, t: &str| ImportError::NotANumber {
-            line,
-            field,
-            text: t.to_owned(),
-        };
-        f[0].trim()
-            .parse::<u32>()
-            .map_err(|_| num("vehicle id", f[0]))?;
-        f[1].trim()
-            .parse::<u32>()
-            .map_err(|_| num("component id", f[1]))?;
-        let name = f[2].trim();
-        let value: f64 = f[3].trim().parse().map_err(|_| num("value", f[3]))?;
-        let t: u32 = f[4].trim().parse().map_err(|_| num("type", f[4]))?;
-        let Some(def) = ParamRegistry::index_of(name).map(|i| &PARAMS[i]) else {
-            return Err(ImportError::UnknownName {
-                line,
-                name: name.to_owned(),
-            });
-        };
-        let expected = match def.kind {
-            ParamKind::Float => param_type::REAL32,
-            ParamKind::Int => param_type::INT32,
-        };
-        let type_ok = match def.kind {
-            ParamKind::Float => t == u32::from(param_type::REAL32),
-            // QGC may write any integer width for an integer parameter.
-            ParamKind::Int => (1..=6).contains(&t),
-        };
-        if !type_ok {
-            return Err(ImportError::WrongType {
-                line,
-                name: name.to_owned(),
-                got: t,
-                expected,
-            });
-        }
-        // A value that is exactly a float32 (QGC prints f32 with 18 digits) is read as the
-        // f32 it was; any other text keeps its full f64 value (our own exact saves).
-        let value = match def.kind {
-            ParamKind::Float if value.is_finite() && f64::from(value as f32) == value => {
-                widen_f32(value as f32)
-            }
-            _ => value,
-        };
-        def.check(value)
-            .map_err(|source| ImportError::Refused { line, source })?;
-        out.push((def.name, value));
     }
     Ok(out)
+}
+
+/// Parse `.params` bytes line by line: the good (name, value) pairs and an error for each
+/// bad line (a line that is not UTF-8 included).
+pub fn parse_qgc_lenient(bytes: &[u8]) -> (Vec<(&'static str, f64)>, Vec<ImportError>) {
+    let mut good = Vec::new();
+    let mut bad = Vec::new();
+    let body = bytes.strip_suffix(b"\n").unwrap_or(bytes);
+    if body.is_empty() {
+        return (good, bad);
+    }
+    for (i, raw) in body.split(|&b| b == b'\n').enumerate() {
+        let line = i + 1;
+        match std::str::from_utf8(raw) {
+            Err(_) => bad.push(ImportError::NotTextLine { line }),
+            Ok(text) => match parse_line(line, text) {
+                Ok(Some(pair)) => good.push(pair),
+                Ok(None) => {}
+                Err(e) => bad.push(e),
+            },
+        }
+    }
+    (good, bad)
 }
 
 /// Import `.params` text into the registry, all-or-nothing; returns the number of values.
@@ -258,28 +300,42 @@ pub fn save(
 }
 
 /// What [`load`] found.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum LoadOutcome {
     /// No file: the registry keeps its defaults.
     NotFound,
-    /// This many values were loaded.
+    /// This many values were loaded; every line was good.
     Loaded(usize),
+    /// Some lines were bad: the good values were loaded, the parameters of the bad lines
+    /// keep their current (default) values.
+    Partial {
+        /// Values loaded.
+        loaded: usize,
+        /// One error per bad line, naming it.
+        skipped: Vec<ImportError>,
+    },
 }
 
-/// Load `path` into the registry. A missing file leaves the registry as is; a corrupt
-/// file is an error and leaves it as is too.
+/// Load `path` into the registry: every good line is applied, every bad line is reported
+/// ([`LoadOutcome::Partial`]). A missing file leaves the registry as is; an unreadable one
+/// is an error and leaves it as is too.
 pub fn load(path: &Path, reg: &mut ParamRegistry) -> Result<LoadOutcome, PersistError> {
     let bytes = match fs::read(path) {
         Ok(t) => t,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(LoadOutcome::NotFound),
         Err(e) => return Err(io_err(path, e)),
     };
-    let corrupt = |source| PersistError::Corrupt {
-        path: path.to_owned(),
-        source,
-    };
-    let text = String::from_utf8(bytes).map_err(|_| corrupt(ImportError::NotText))?;
-    import_qgc(&text, reg)
-        .map(LoadOutcome::Loaded)
-        .map_err(corrupt)
+    let (good, skipped) = parse_qgc_lenient(&bytes);
+    // Every value was checked line by line, so this cannot refuse; map it anyway.
+    let loaded = reg
+        .set_all(good.iter().copied())
+        .map_err(|source| PersistError::Corrupt {
+            path: path.to_owned(),
+            source: ImportError::Refused { line: 0, source },
+        })?;
+    Ok(if skipped.is_empty() {
+        LoadOutcome::Loaded(loaded)
+    } else {
+        LoadOutcome::Partial { loaded, skipped }
+    })
 }
