@@ -509,7 +509,7 @@ struct Shell {
 
 impl Shell {
     /// Handle queued ground-station frames within the per-pass budget.
-    async fn handle_gcs(&mut self, vehicle: &mut Vehicle, gcs_now: f64) {
+    async fn handle_gcs(&mut self, vehicle: &mut Vehicle, gcs_now: f64, link_now: f64) {
         let began = Instant::now();
         for n in 0.. {
             if n >= GCS_FRAMES_PER_PASS || began.elapsed() >= GCS_TIME_PER_PASS {
@@ -520,7 +520,8 @@ impl Shell {
             self.counters.gcs_handled += 1;
             // A command for the simulator component goes out on the HIL link (gcs::forward).
             if let Some(cmd) = forward::sim_command(&f, AUTOPILOT_SYSTEM_ID) {
-                self.forwards.record(gcs_now, f.from, cmd.command);
+                // The wait for the simulator's ACK counts wall time (link clock).
+                self.forwards.record(link_now, f.from, cmd.command);
                 let wire = forward::hil_command(cmd, (SIM_SYSTEM_ID, SIM_COMPONENT_ID));
                 let bytes = self.encoder.encode_command(&wire).to_vec();
                 self.socket.send(&bytes).await;
@@ -614,6 +615,9 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
             break;
         }
         let now = Instant::now();
+        // The link clock (wall time since start): ground-station timeouts count it.
+        let link_now = now.duration_since(started).as_secs_f64();
+        vehicle.set_link_clock_s(link_now);
         // The GCS clock: the vehicle's (sim) clock, advanced by the wall clock while no
         // frame arrives (before the first frame: wall time since start).
         let gcs_now = match last_frame {
@@ -621,7 +625,7 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
             Some(t) => vehicle.clock_s() + now.duration_since(t).as_secs_f64(),
             None => now.duration_since(started).as_secs_f64(),
         };
-        shell.handle_gcs(&mut vehicle, gcs_now).await;
+        shell.handle_gcs(&mut vehicle, gcs_now, link_now).await;
         shell.persist_params(&mut vehicle);
         if now >= next_heartbeat {
             let hb = shell.encoder.encode_heartbeat(armed).to_vec();
@@ -645,6 +649,7 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
                 vehicle.restart();
             }
             if action != FrameAction::Repeat {
+                vehicle.set_link_clock_s(started.elapsed().as_secs_f64());
                 let d = vehicle.on_sensor_frame(frame.time_usec as f64 * 1e-6, &frame);
                 last_answer = ActuatorFrame {
                     time_usec: frame.time_usec,
@@ -703,7 +708,10 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
         }
         // The simulator's answers to forwarded commands go back to the peer that asked.
         while let Some(ack) = shell.socket.take_command_ack() {
-            match shell.forwards.resolve(gcs_now, &ack) {
+            match shell
+                .forwards
+                .resolve(started.elapsed().as_secs_f64(), &ack)
+            {
                 Some((dest, msg)) => shell.gcs.send(dest, msg),
                 None => debug!(
                     "COMMAND_ACK {} from the simulator: nobody waiting",
@@ -722,6 +730,7 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
                     sim_timeout.as_secs_f64()
                 );
                 let lost_at = vehicle.clock_s() + wall.duration_since(t).as_secs_f64();
+                vehicle.set_link_clock_s(wall.duration_since(started).as_secs_f64());
                 vehicle.on_sim_link_lost(lost_at);
                 if armed {
                     armed = false;
@@ -737,6 +746,7 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
                 None => wall.duration_since(started).as_secs_f64(),
             };
             vehicle.set_unix_time_us(unix_us());
+            vehicle.set_link_clock_s(wall.duration_since(started).as_secs_f64());
             let out = vehicle.poll_gcs(t);
             send_gcs(&mut shell.gcs, out);
         }

@@ -28,6 +28,10 @@
 //! mission protocol run on a monotonic vehicle clock = sim time + an offset that grows when
 //! the simulator restarts (time going backwards: fresh control core, the stack keeps its
 //! mission, parameters and home). The GCS services run on the clock the shell passes.
+//! Timeouts towards ground stations (`FS_GCS_TIMEOUT`, the mission protocol's retries and
+//! transfer timeout) count the link clock ([`Vehicle::set_link_clock_s`]: the shell's wall
+//! clock), so a client talking at wall-clock pace is never timed out by a racing
+//! simulation.
 //!
 //! External setpoint sources (`--hold-at-start`, `--scenario`, [`ExternalSource`]): armed
 //! from the first frame with a state, flying either the first measured position and yaw or
@@ -183,6 +187,7 @@ pub struct Vehicle {
     last_sim_s: Option<f64>,
     clock_offset_s: f64,
     now_s: f64,
+    link_clock_s: Option<f64>,
     unix_time_us: u64,
     snapshot: VehicleSnapshot,
     counters: VehicleCounters,
@@ -214,6 +219,7 @@ impl Vehicle {
             last_sim_s: None,
             clock_offset_s: 0.0,
             now_s: 0.0,
+            link_clock_s: None,
             unix_time_us: 0,
             snapshot: VehicleSnapshot::at_rest(),
             counters: VehicleCounters::default(),
@@ -274,6 +280,18 @@ impl Vehicle {
     /// The external source is flying.
     pub fn external_active(&self) -> bool {
         self.external_active && !self.external_stopped
+    }
+
+    /// The link clock, s (any origin; the shell passes its monotonic wall clock, and sets
+    /// it before each call): ground-station timeouts — the GCS-loss failsafe
+    /// (`FS_GCS_TIMEOUT`), the mission protocol's item retries and transfer timeout — count
+    /// it, because ground stations live in wall time whatever the simulation speed. Until
+    /// it is set (in-process runs) the vehicle's own clocks serve as the link clock.
+    pub fn set_link_clock_s(&mut self, t: f64) {
+        if t.is_finite() {
+            self.link_clock_s = Some(t);
+            self.gcs.set_link_clock_s(t);
+        }
     }
 
     /// Unix time for SYSTEM_TIME, µs (the shell knows it; 0 = unknown).
@@ -370,6 +388,7 @@ impl Vehicle {
             state_valid,
             sim_link_alive: true,
             gcs_last_seen_s: self.gcs.gcs_last_seen_s(),
+            link_now_s: self.link_clock_s,
             mission_count: self.mission.store().count(),
             nav: self.nav_status,
         };
@@ -482,6 +501,7 @@ impl Vehicle {
             state_valid: self.state.is_some_and(|s| state_finite(&s)),
             sim_link_alive: false,
             gcs_last_seen_s: self.gcs.gcs_last_seen_s(),
+            link_now_s: self.link_clock_s,
             mission_count: self.mission.store().count(),
             nav: self.nav_status,
         };
@@ -536,7 +556,7 @@ impl Vehicle {
     /// Due telemetry, queued texts and mission-protocol retries at `now_s` (call once per
     /// control tick, and with an advancing clock while the simulator is stalled).
     pub fn poll_gcs(&mut self, now_s: f64) -> std::vec::Drain<'_, (Destination, GcsOutbound)> {
-        let replies = self.mission.poll(now_s);
+        let replies = self.mission.poll(self.gcs.link_clock_s(now_s));
         self.gcs.forward_mission(&replies);
         self.fill_snapshot(now_s);
         self.gcs.poll(now_s, &self.snapshot, &self.registry)

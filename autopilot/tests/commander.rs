@@ -713,6 +713,7 @@ fn full_flight_upload_arm_mission_return_land_and_auto_disarm() {
             state_valid: true,
             sim_link_alive: true,
             gcs_last_seen_s: Some(t),
+            link_now_s: None,
             mission_count: proto.store().count(),
             nav: nav_status,
         };

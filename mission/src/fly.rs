@@ -28,10 +28,9 @@
 //!
 //! The autopilot starts before the simulator so that the client is connected and the
 //! telemetry rates are set before simulated time starts (at `--speed 0` a 60 s case takes
-//! well under a second of wall time). At `--speed 0` the GCS-loss failsafe is switched off
-//! (`--param FS_GCS_ACTION=0`, unless the scenario sets it): heartbeats go out every 0.5 s
-//! of simulated time, but a loaded machine can starve the client for longer than the
-//! longest `FS_GCS_TIMEOUT` (60 s simulated ≈ 0.2–0.5 s of wall time there). Both processes are stopped (SIGINT, then SIGKILL) at
+//! well under a second of wall time). The GCS-loss failsafe stays on at every speed: the
+//! autopilot counts `FS_GCS_TIMEOUT` in wall seconds (ground-station timeouts run on the
+//! wall clock), and the client heartbeats at least once per wall second. Both processes are stopped (SIGINT, then SIGKILL) at
 //! the end, on Ctrl-C / SIGTERM ([`StopSignal`]) and when either dies; the outputs written
 //! from what was recorded are kept in every case, and the error says what happened.
 
@@ -415,14 +414,9 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
     let scn = target.scenario();
     let controller = opt.controller.unwrap_or(scn.meta.controller);
     let model = opt.model.unwrap_or(scn.meta.model);
-    // At --speed 0 a simulated second lasts a few wall milliseconds: no ground station can
-    // promise a heartbeat every FS_GCS_TIMEOUT (≤ 60 s simulated, a fraction of a wall
-    // second) on a loaded machine, and a spurious link loss would put the vehicle in hold.
-    // So lockstep flights switch the GCS-loss failsafe off unless the scenario sets it.
-    let mut cli_params: Vec<(String, f64)> = Vec::new();
-    if opt.speed == 0.0 && !scn.params.iter().any(|(k, _)| k == "FS_GCS_ACTION") {
-        cli_params.push(("FS_GCS_ACTION".into(), 0.0));
-    }
+    // No parameter overrides at any speed: the GCS-loss failsafe counts wall time in the
+    // autopilot, so a lockstep flight keeps it on like a real-time one.
+    let cli_params: Vec<(String, f64)> = Vec::new();
     let mut params = flight_params(scn, controller)?;
     for (k, v) in &cli_params {
         if let Some(p) = params.iter_mut().find(|(n, _)| n == k) {
@@ -482,14 +476,7 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
     let mut stack = Stack::start_only(&spec, AUTOPILOT_BIN)?;
 
     let wall0 = Instant::now();
-    let mut notes = Vec::new();
-    if !cli_params.is_empty() {
-        notes.push(
-            "--speed 0: GCS-loss failsafe off (FS_GCS_ACTION = 0); heartbeats still go out \
-             every 0.5 s of simulated time"
-                .into(),
-        );
-    }
+    let mut notes: Vec<String> = Vec::new();
     let mut progress = Progress::new(opt.progress);
     let flown = run_flight(
         target,

@@ -24,9 +24,10 @@
 //! vehicle stamps telemetry with a clock following the wall clock) clears the telemetry
 //! series, so they hold one simulation run.
 //!
-//! Heartbeat: 1 Hz of *simulated* time (the vehicle's GCS-loss failsafe `FS_GCS_TIMEOUT`
-//! counts simulated seconds, and at `--speed 0` a simulated second lasts a few wall
-//! milliseconds), and at least 1 Hz of wall time (a paused or slow simulation). The
+//! Heartbeat: 1 Hz of *simulated* time and at least 1 Hz of wall time (a paused or slow
+//! simulation). The vehicle's GCS-loss failsafe counts `FS_GCS_TIMEOUT` in wall seconds, so
+//! the wall-clock beat is what keeps the link; the simulated-time beat keeps the tlog's
+//! heartbeat density what a real-time client's would be. The
 //! simulated time is the newest `time_boot_ms`/`time_usec` seen in the vehicle's telemetry.
 //!
 //! Parameters: a PARAM_SET carries the wire type the vehicle announced for that name in a

@@ -1,11 +1,20 @@
 //! # Ground-station link-loss failsafe monitor
 //!
-//! Input each step: sim-clock time, the time the last message from any ground station was
-//! received (`None` = never connected: no failsafe, so an in-process run without a ground
-//! station flies undisturbed), whether the vehicle is flying, and the parameters.
-//! Output: a [`GcsLossEvent`] on each transition: lost → the commander holds; still lost
-//! after `FS_GCS_DELAY` → it returns or lands (`FS_GCS_ACTION`); regained → it reports it
-//! and stays in its current mode (as PX4 does: the pilot decides what next).
+//! Input each step: the vehicle-clock time, the link-clock time and the link-clock time the
+//! last message from any ground station was received (`None` = never connected: no
+//! failsafe, so an in-process run without a ground station flies undisturbed), whether the
+//! vehicle is flying, and the parameters. Output: a [`GcsLossEvent`] on each transition:
+//! lost → the commander holds; still lost after `FS_GCS_DELAY` → it returns or lands
+//! (`FS_GCS_ACTION`); regained → it reports it and stays in its current mode (as PX4 does:
+//! the pilot decides what next).
+//!
+//! Clocks: the link is judged on the **link clock** — the wall clock in SITL, because a
+//! ground station lives in wall time: at `--speed 0` a simulated second lasts a few wall
+//! milliseconds, and a client heartbeating at 1 Hz of wall time must never look lost
+//! (`FS_GCS_TIMEOUT` counts wall seconds). Once lost, the hold before the action
+//! (`FS_GCS_DELAY`) is a flight phase and counts vehicle-clock seconds, like every other
+//! flight behaviour (reproducible in lockstep). In-process runs pass the vehicle clock as
+//! the link clock (a simulated ground station lives in simulated time).
 
 use super::params::{CommanderParams, GcsLossAction};
 
@@ -33,16 +42,18 @@ impl GcsLossMonitor {
         self.lost_since_s.is_some()
     }
 
-    /// Update; returns at most one event.
+    /// Update at vehicle-clock `now_s` and link-clock `link_now_s`, with the link-clock
+    /// time of the last ground-station message; returns at most one event.
     pub fn update(
         &mut self,
         now_s: f64,
+        link_now_s: f64,
         gcs_last_seen_s: Option<f64>,
         flying: bool,
         p: &CommanderParams,
     ) -> Option<GcsLossEvent> {
         let lost = match gcs_last_seen_s {
-            Some(t) if t.is_finite() => now_s - t > p.gcs_timeout_s,
+            Some(t) if t.is_finite() => link_now_s - t > p.gcs_timeout_s,
             _ => false,
         };
         if !lost {

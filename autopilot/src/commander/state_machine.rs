@@ -90,8 +90,11 @@ pub struct CommanderInputs {
     pub state_valid: bool,
     /// HIL sensor messages are arriving.
     pub sim_link_alive: bool,
-    /// Sim-clock time of the last message from any ground station (`None` = never).
+    /// Link-clock time of the last message from any ground station (`None` = never).
     pub gcs_last_seen_s: Option<f64>,
+    /// Link-clock time now (the wall clock in SITL: ground-station timeouts count wall
+    /// time, see [`super::failsafe`]); `None` = the step's own clock.
+    pub link_now_s: Option<f64>,
     /// Number of items in the stored mission.
     pub mission_count: u16,
     /// The navigator's status from its previous step.
@@ -461,10 +464,13 @@ impl Commander {
         }
         // Ground-station link.
         let flying = !self.landed;
-        match self
-            .gcs
-            .update(now, inputs.gcs_last_seen_s, flying, &self.params)
-        {
+        match self.gcs.update(
+            now,
+            inputs.link_now_s.unwrap_or(now),
+            inputs.gcs_last_seen_s,
+            flying,
+            &self.params,
+        ) {
             Some(GcsLossEvent::Lost) => {
                 self.failsafe = Some(Failsafe::GcsLoss);
                 if matches!(self.mode, FlightMode::Return | FlightMode::Land) {

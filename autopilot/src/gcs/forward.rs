@@ -1,8 +1,10 @@
 //! # Forwarding ground-station commands to the simulator component (pure routing)
 //!
-//! Inputs: a decoded ground-station [`InboundFrame`] (and the sim time, s); the simulator's
-//! COMMAND_ACK ([`CommandAck`], decoded by `hil_wire`). Outputs: the command to send on
-//! the HIL link ([`sim_command`], as the wire's [`SimCommand`] by [`hil_command`]), and the COMMAND_ACK for the ground station that asked
+//! Inputs: a decoded ground-station [`InboundFrame`] (and the link-clock time, s: the wall
+//! clock in SITL, so the wait for an ACK is never cut short by a racing simulation); the
+//! simulator's COMMAND_ACK ([`CommandAck`], decoded by `hil_wire`). Outputs: the command to
+//! send on the HIL link ([`sim_command`], as the wire's [`SimCommand`] by [`hil_command`]),
+//! and the COMMAND_ACK for the ground station that asked
 //! ([`PendingForwards::resolve`]).
 //!
 //! Standard MAVLink routing, as PX4's mavlink module forwards to the other components of
@@ -24,7 +26,7 @@ use hil_wire::{CommandAck, CommandLocation, SimCommand};
 
 /// Forwarded commands remembered at once (a further one replaces the oldest).
 pub const MAX_PENDING: usize = 8;
-/// A forwarded command is forgotten after this long without an ACK, s.
+/// A forwarded command is forgotten after this long without an ACK, s (link clock).
 pub const PENDING_TIMEOUT_S: f64 = 10.0;
 
 /// The command in `frame` if it is one for the simulator: COMMAND_LONG / COMMAND_INT with

@@ -44,7 +44,8 @@ use crate::scheduler::FlightControl;
 pub trait VehicleContext: ParamHost {
     /// A COMMAND_LONG / COMMAND_INT the services do not answer themselves.
     fn handle_command(&mut self, now_s: f64, cmd: &Command) -> CommandOutcome;
-    /// A mission-protocol message.
+    /// A mission-protocol message at link-clock time `now_s` (the wall clock in SITL: its
+    /// retries and timeouts wait for a peer that lives in wall time).
     fn handle_mission(&mut self, now_s: f64, peer: PeerId, msg: &MissionMsg) -> MissionReplies;
     /// An offboard setpoint (paper frame).
     fn handle_offboard(&mut self, now_s: f64, sp: OffboardSetpoint);
@@ -121,6 +122,7 @@ pub struct GcsServices {
     pending: Vec<(Destination, GcsOutbound)>,
     last_poll_s: Option<f64>,
     gcs_last_seen_s: Option<f64>,
+    link_clock_s: Option<f64>,
     comm_errors: u32,
     last_home: Option<[f64; 3]>,
 }
@@ -142,14 +144,28 @@ impl GcsServices {
             pending: Vec::with_capacity(32),
             last_poll_s: None,
             gcs_last_seen_s: None,
+            link_clock_s: None,
             comm_errors: 0,
             last_home: None,
         }
     }
 
-    /// Sim time of the last message from any ground station (commander's link monitor).
+    /// Link-clock time of the last message from any ground station (the commander's link
+    /// monitor).
     pub fn gcs_last_seen_s(&self) -> Option<f64> {
         self.gcs_last_seen_s
+    }
+
+    /// The link clock (s, any origin: the wall clock in SITL) for what follows: the time of
+    /// the last ground-station message and the mission protocol's timeouts count it. Until
+    /// it is set, the clock passed to [`Self::on_message`] is the link clock.
+    pub fn set_link_clock_s(&mut self, t: f64) {
+        self.link_clock_s = t.is_finite().then_some(t);
+    }
+
+    /// The link clock at `now_s` (the services' clock when none was set).
+    pub fn link_clock_s(&self, now_s: f64) -> f64 {
+        self.link_clock_s.unwrap_or(now_s)
     }
 
     /// True (once) after an accepted PARAM_SET: persist the registry.
@@ -236,8 +252,9 @@ impl GcsServices {
         if own || !self.ours(frame.target) {
             return self.out.drain(..);
         }
-        if now_s.is_finite() {
-            self.gcs_last_seen_s = Some(now_s);
+        let link_now = self.link_clock_s(now_s);
+        if link_now.is_finite() {
+            self.gcs_last_seen_s = Some(link_now);
         }
         let out = &mut self.out;
         match frame.msg {
@@ -272,7 +289,8 @@ impl GcsServices {
                 }
             }
             GcsInbound::Mission(m) => {
-                let replies = ctx.handle_mission(now_s, from, &m);
+                // The mission protocol's retries and timeouts count the link clock.
+                let replies = ctx.handle_mission(link_now, from, &m);
                 for r in replies.iter() {
                     out.push(mission_reply(r));
                 }

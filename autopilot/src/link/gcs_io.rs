@@ -12,8 +12,9 @@
 //!   drains them;
 //! - outbound typed messages ([`GcsIo::send`] collects them, [`GcsIo::flush`] hands them over
 //!   as one batch: one wake-up of the I/O thread per control pass, not one per message):
-//!   [`OUTBOUND_BATCHES`] batches; never blocks the control loop: when full the batch is
-//!   dropped and its messages counted ([`GcsIo::dropped`]). Encoding, per-peer budgets and
+//!   [`OUTBOUND_BATCHES`] batches; never blocks the control loop: when full, the batch's
+//!   broadcast telemetry is dropped and counted ([`GcsIo::dropped`]), its replies and
+//!   STATUSTEXTs wait for the next flush. Encoding, per-peer budgets and
 //!   the system calls happen on the I/O thread.
 //!
 //! Start-up: default ports that are taken fall back (an ephemeral UDP port, no TCP server)
@@ -36,6 +37,10 @@ use crate::gcs::messages::{Destination, GcsOutbound, InboundFrame};
 /// Outbound queue length, batches (one per control pass: about a quarter of a second of
 /// real-time passes).
 pub const OUTBOUND_BATCHES: usize = 64;
+
+/// Replies and STATUSTEXTs kept while the outbound queue is full, messages (the oldest go
+/// first beyond it).
+pub const MAX_HELD: usize = 4096;
 
 type Batch = Vec<(Destination, GcsOutbound)>;
 

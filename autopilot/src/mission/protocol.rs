@@ -1,7 +1,10 @@
 //! # The MAVLink mission protocol (vehicle side), as a pure state machine
 //!
-//! Inputs: [`MissionMsg`]s decoded by the shell, each with the sim-clock time and the
-//! [`PeerId`] that sent it; [`MissionProtocol::poll`] every tick for timeouts.
+//! Inputs: [`MissionMsg`]s decoded by the shell, each with the link-clock time and the
+//! [`PeerId`] that sent it; [`MissionProtocol::poll`] every tick for timeouts. Time is only
+//! used for retries and timeouts, which wait for a peer: in SITL the caller passes the wall
+//! clock (a client uploading at wall-clock pace is never timed out by a simulation racing
+//! at `--speed 0`), in-process runs and tests any monotonic clock.
 //! Outputs: [`MissionReply`]s to send (MISSION_REQUEST_INT, MISSION_COUNT,
 //! MISSION_ITEM_INT, MISSION_ACK to one peer; MISSION_CURRENT and STATUSTEXT to all), in a
 //! fixed-size [`MissionReplies`] outbox (no allocation).
@@ -296,7 +299,7 @@ impl MissionProtocol {
         }
     }
 
-    /// Handle one message from `peer` at sim time `now_s`.
+    /// Handle one message from `peer` at link-clock time `now_s`.
     pub fn on_message(&mut self, now_s: f64, peer: PeerId, msg: &MissionMsg) -> MissionReplies {
         let mut out = MissionReplies::new();
         let now_s = if now_s.is_finite() { now_s } else { 0.0 };
@@ -528,7 +531,8 @@ impl MissionProtocol {
         }
     }
 
-    /// Timeouts: re-send requests, cancel stalled transfers. Call every tick.
+    /// Timeouts at link-clock time `now_s`: re-send requests, cancel stalled transfers.
+    /// Call every tick.
     pub fn poll(&mut self, now_s: f64) -> MissionReplies {
         let mut out = MissionReplies::new();
         if !now_s.is_finite() {

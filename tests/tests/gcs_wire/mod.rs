@@ -15,6 +15,11 @@ pub mod id {
     pub const PARAM_REQUEST_READ: u32 = 20;
     pub const PARAM_VALUE: u32 = 22;
     pub const PARAM_SET: u32 = 23;
+    pub const ATTITUDE: u32 = 30;
+    pub const MISSION_COUNT: u32 = 44;
+    pub const MISSION_ACK: u32 = 47;
+    pub const MISSION_REQUEST_INT: u32 = 51;
+    pub const MISSION_ITEM_INT: u32 = 73;
     pub const COMMAND_LONG: u32 = 76;
     pub const COMMAND_ACK: u32 = 77;
     pub const STATUSTEXT: u32 = 253;
@@ -74,6 +79,28 @@ pub fn command_long(seq: u8, command: u16, params: [f32; 7]) -> Vec<u8> {
     frame_v2(255, 190, seq, id::COMMAND_LONG, &p)
 }
 
+/// MISSION_COUNT (mission type 0) to 1/1.
+pub fn mission_count(seq: u8, count: u16) -> Vec<u8> {
+    let c = count.to_le_bytes();
+    frame_v2(255, 190, seq, id::MISSION_COUNT, &[c[0], c[1], 1, 1, 0])
+}
+
+/// MISSION_ITEM_INT: a NAV_WAYPOINT (16) in GLOBAL_RELATIVE_ALT_INT (6) to 1/1.
+pub fn mission_waypoint(seq: u8, item: u16, lat_e7: i32, lon_e7: i32, alt_m: f32) -> Vec<u8> {
+    let mut p = vec![0u8; 38];
+    p[16..20].copy_from_slice(&lat_e7.to_le_bytes());
+    p[20..24].copy_from_slice(&lon_e7.to_le_bytes());
+    p[24..28].copy_from_slice(&alt_m.to_le_bytes());
+    p[28..30].copy_from_slice(&item.to_le_bytes());
+    p[30..32].copy_from_slice(&16u16.to_le_bytes());
+    p[32] = 1;
+    p[33] = 1;
+    p[34] = 6;
+    p[35] = 0;
+    p[36] = 1;
+    frame_v2(255, 190, seq, id::MISSION_ITEM_INT, &p)
+}
+
 /// A frame found in a datagram.
 #[derive(Debug, Clone)]
 pub struct Frame {
@@ -100,6 +127,29 @@ impl Frame {
     /// STATUSTEXT text.
     pub fn statustext(&self) -> Option<String> {
         (self.msg_id == id::STATUSTEXT).then(|| cstr(&self.payload[1..51]))
+    }
+
+    /// MISSION_REQUEST_INT: the item requested.
+    pub fn mission_request(&self) -> Option<u16> {
+        (self.msg_id == id::MISSION_REQUEST_INT)
+            .then(|| u16::from_le_bytes([self.payload[0], self.payload[1]]))
+    }
+
+    /// MISSION_ACK: the result.
+    pub fn mission_ack(&self) -> Option<u8> {
+        (self.msg_id == id::MISSION_ACK).then(|| self.payload[2])
+    }
+
+    /// ATTITUDE: time_boot_ms (the vehicle's clock: simulated time while frames flow).
+    pub fn attitude_time_ms(&self) -> Option<u32> {
+        (self.msg_id == id::ATTITUDE).then(|| {
+            u32::from_le_bytes([
+                self.payload[0],
+                self.payload[1],
+                self.payload[2],
+                self.payload[3],
+            ])
+        })
     }
 
     /// COMMAND_ACK: (command, result).
@@ -162,6 +212,15 @@ impl Gcs {
             vehicle: None,
             seq: 0,
         }
+    }
+
+    /// A second ground station on its own port, talking to the vehicle `self` found: the
+    /// autopilot answers it as a peer (replies, and broadcast traffic in proportion to what
+    /// it sends), not as its default remote.
+    pub fn peer(&self) -> Gcs {
+        let mut g = Gcs::bind();
+        g.vehicle = self.vehicle;
+        g
     }
 
     /// This socket's address (give it to the autopilot as `--gcs-udp`).
