@@ -46,12 +46,15 @@
 
 use autopilot::gcs::forward::{self, PendingForwards};
 use autopilot::gcs::messages::GcsOutbound;
+use autopilot::gcs::persist::{self, default_data_dir};
 use autopilot::gcs::saver::Saver;
-use autopilot::gcs::{persist, GcsConfig};
-use autopilot::link::gcs_io::{GcsIo, GcsIoConfig};
+use autopilot::gcs::GcsConfig;
+use autopilot::link::gcs_io::{GcsIo, GcsIoConfig, SigningSetup};
 use autopilot::link::gcs_socket::{GcsLinkConfig, UdpEndpoint};
 use autopilot::link::hil_socket::HilSocket;
 use autopilot::link::hil_sync::{FrameAction, FrameSync};
+use autopilot::link::signing::KeyRecord;
+use autopilot::link::signing_store;
 use autopilot::navigator::GeoOrigin;
 use autopilot::params::ParamRegistry;
 use autopilot::profile::SetpointProfile;
@@ -148,6 +151,17 @@ struct Cli {
     /// accepted PARAM_SET (default `autopilot.params` in `--data-dir`).
     #[arg(long, value_name = "PATH")]
     params_file: Option<PathBuf>,
+    /// MAVLink 2 signing key for the ground-station links: a PX4 key file (40 bytes), a raw
+    /// 32-byte key, or a text file holding a passphrase (key = its SHA-256, as MAVProxy's
+    /// `signing setup`). Stored in `--data-dir` (mavlink-signing-key.bin, mode 0600), where
+    /// it stays (PX4-like) until a signed SETUP_SIGNING changes or disables it. Without this
+    /// option the stored key is used, if any (signing off when there is none).
+    #[arg(long, value_name = "FILE")]
+    signing_key: Option<PathBuf>,
+    /// Trust the TCP server's connections for signing: an unsigned SETUP_SIGNING is
+    /// accepted there even once a key is set (as ArduPilot trusts its USB port).
+    #[arg(long)]
+    signing_trust_tcp: bool,
     /// Home (the local origin): latitude deg, longitude deg, altitude AMSL m.
     #[arg(
         long,
@@ -266,26 +280,13 @@ fn parse_addrs(flag: &str, s: &str) -> Result<Vec<SocketAddr>, String> {
         .collect()
 }
 
-/// The default directory of the parameter file.
-fn default_data_dir() -> PathBuf {
-    let env_dir = |k: &str| {
-        std::env::var_os(k)
-            .filter(|v| !v.is_empty())
-            .map(PathBuf::from)
-    };
-    if let Some(d) = env_dir("XDG_DATA_HOME") {
-        d.join("slung-sitl")
-    } else if let Some(h) = env_dir("HOME") {
-        h.join(".local").join("share").join("slung-sitl")
-    } else {
-        PathBuf::from(".")
-    }
-}
-
 /// Everything the command line asks for.
 struct Setup {
     vehicle: Vehicle,
     params_path: Option<PathBuf>,
+    /// The signing key store and the key to start with.
+    signing_store: PathBuf,
+    signing_record: Option<KeyRecord>,
     link: GcsLinkConfig,
     /// The TCP address was given explicitly (a bind failure is then an error).
     tcp_explicit: bool,
@@ -298,16 +299,32 @@ fn build(cli: &Cli) -> Result<Setup, String> {
         Some(p) => Some(read_scenario(p)?),
         None => None,
     };
+    let data_dir = cli.data_dir.clone().unwrap_or_else(default_data_dir);
     let params_path = match (&cli.params_file, &cli.scenario) {
         (Some(p), _) => Some(p.clone()),
         (None, Some(_)) => None,
-        (None, None) => Some(
-            cli.data_dir
-                .clone()
-                .unwrap_or_else(default_data_dir)
-                .join("autopilot.params"),
-        ),
+        (None, None) => Some(data_dir.join("autopilot.params")),
     };
+    let signing_store = signing_store::store_path(&data_dir);
+    let stored = signing_store::load(&signing_store).map_err(|e| format!("signing key: {e}"))?;
+    let provisioned = match &cli.signing_key {
+        Some(f) => Some(signing_store::read_key_file(f)?),
+        None => None,
+    };
+    let (signing_record, changed) =
+        signing_store::start_record(stored, provisioned, signing_store::now_ticks());
+    if changed {
+        signing_store::save(&signing_store, signing_record)
+            .map_err(|e| format!("signing key: {e}"))?;
+    }
+    match &signing_record {
+        Some(_) => info!(
+            "MAVLink signing ON: unsigned frames refused except HEARTBEAT/RADIO_STATUS (key {}{})",
+            signing_store.display(),
+            if changed { ", from --signing-key" } else { "" }
+        ),
+        None => info!("MAVLink signing off (no key; a SETUP_SIGNING or --signing-key sets one)"),
+    }
     let mut reg = ParamRegistry::new();
     if let Some(path) = &params_path {
         match persist::load(path, &mut reg) {
@@ -402,6 +419,8 @@ fn build(cli: &Cli) -> Result<Setup, String> {
     Ok(Setup {
         vehicle,
         params_path,
+        signing_store,
+        signing_record,
         link: GcsLinkConfig {
             udp,
             tcp_listen,
@@ -559,6 +578,8 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
         "autopilot HIL link on udp://{local} → simulator udp://{}",
         cli.sim
     );
+    let saver = Saver::start(setup.params_path.clone(), AUTOPILOT_SYSTEM_ID, 1)
+        .map_err(|e| format!("cannot start the saver thread: {e}"))?;
     let gcs = GcsIo::start(
         GcsIoConfig {
             link: setup.link.clone(),
@@ -566,6 +587,12 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
             tcp_fallback: !setup.tcp_explicit,
             system_id: AUTOPILOT_SYSTEM_ID,
             component_id: 1,
+            signing: Some(SigningSetup {
+                record: setup.signing_record,
+                store: setup.signing_store.clone(),
+                trusted_tcp: cli.signing_trust_tcp,
+                sink: saver.sink(),
+            }),
         },
         stop.clone(),
     )?;
@@ -577,8 +604,6 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
     if let Some(t) = gcs.tcp_addr() {
         info!("GCS link tcp://{t} (server)");
     }
-    let saver = Saver::start(setup.params_path.clone(), AUTOPILOT_SYSTEM_ID, 1)
-        .map_err(|e| format!("cannot start the saver thread: {e}"))?;
     let mut vehicle = setup.vehicle;
     // With a parameter file, a PARAM_VALUE echo means "stored".
     vehicle.set_durable_param_echo(setup.params_path.is_some());
@@ -675,6 +700,7 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
                 vehicle.set_comm_errors(errors.min(u64::from(u32::MAX)) as u32);
                 let out = vehicle.poll_gcs(vehicle.clock_s());
                 send_gcs(&mut shell.gcs, out);
+                shell.gcs.set_armed(vehicle.commander().armed());
             }
             if sim_lost {
                 info!(
@@ -749,6 +775,7 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
             vehicle.set_link_clock_s(wall.duration_since(started).as_secs_f64());
             let out = vehicle.poll_gcs(t);
             send_gcs(&mut shell.gcs, out);
+            shell.gcs.set_armed(vehicle.commander().armed());
         }
         if wall >= next_stats {
             next_stats = wall + Duration::from_secs(5);
@@ -844,8 +871,9 @@ fn stats_line(shell: &Shell, v: &Vehicle) -> String {
     let vc = v.counters();
     let s = shell.socket.counters();
     let g = shell.gcs.stats();
+    let sc = g.signing_counters().unwrap_or_default();
     format!(
-        "counters: frames_stepped={} repeats={} resets={} skipped={} ticks={} faults={} datagrams_sent={} datagrams_received={} malformed={} foreign={} send_errors={} gcs_peers={} gcs_decode_errors={} gcs_tcp_dropped={} gcs_handled={} gcs_deferred={} gcs_out_dropped={}",
+        "counters: frames_stepped={} repeats={} resets={} skipped={} ticks={} faults={} datagrams_sent={} datagrams_received={} malformed={} foreign={} send_errors={} gcs_peers={} gcs_decode_errors={} gcs_tcp_dropped={} gcs_handled={} gcs_deferred={} gcs_out_dropped={} gcs_rate_limited={} gcs_peers_refused={} signing={} signed_in={} unsigned_in={} rejected_unsigned={} rejected_bad_signature={} rejected_replayed={} rejected_too_old={} signed_out={}",
         c.sync.stepped,
         c.sync.repeats,
         c.sync.resets,
@@ -863,5 +891,15 @@ fn stats_line(shell: &Shell, v: &Vehicle) -> String {
         c.gcs_handled,
         c.gcs_deferred,
         shell.gcs.dropped(),
+        g.peer_counters().rate_limited,
+        g.peer_counters().refused,
+        u8::from(g.signing_enabled()),
+        sc.accepted_signed,
+        sc.accepted_unsigned,
+        sc.rejected_unsigned,
+        sc.rejected_bad_signature,
+        sc.rejected_replayed,
+        sc.rejected_too_old,
+        sc.signed_out,
     )
 }

@@ -138,6 +138,11 @@ enum Command {
         /// of this terminal.
         #[arg(long, value_name = "DIR")]
         log_dir: Option<PathBuf>,
+        /// MAVLink 2 signing on: a passphrase is made once (kept in the autopilot's data
+        /// directory), the autopilot gets its key, and how to connect pymavlink, MAVProxy
+        /// and MAVSDK is printed. Unsigned commands are then refused.
+        #[arg(long)]
+        sign: bool,
         /// Further autopilot arguments, after `--` (e.g. `-- --param FS_GCS_ACTION=0`).
         #[arg(last = true, value_name = "AUTOPILOT_ARGS")]
         autopilot_args: Vec<String>,
@@ -274,6 +279,7 @@ fn main() -> ExitCode {
             tcp,
             no_tcp,
             log_dir,
+            sign,
             autopilot_args,
         } => sitl(SitlArgs {
             speed,
@@ -285,6 +291,7 @@ fn main() -> ExitCode {
             gcs_udp,
             tcp: (!no_tcp).then_some(tcp),
             log_dir,
+            sign,
             autopilot_args,
         }),
         Command::Fly(args) => fly_cmd(args),
@@ -561,7 +568,25 @@ struct SitlArgs {
     gcs_udp: String,
     tcp: Option<std::net::SocketAddr>,
     log_dir: Option<PathBuf>,
+    sign: bool,
     autopilot_args: Vec<String>,
+}
+
+/// `--sign`: the passphrase (made once in the autopilot's data directory: `--data-dir` among
+/// the autopilot arguments, else its default) and the `--signing-key` argument.
+fn sitl_signing(autopilot_args: &[String]) -> Result<(PathBuf, String), String> {
+    let data_dir = autopilot_args
+        .iter()
+        .position(|a| a == "--data-dir")
+        .and_then(|i| autopilot_args.get(i + 1))
+        .map(PathBuf::from)
+        .or_else(|| {
+            autopilot_args
+                .iter()
+                .find_map(|a| a.strip_prefix("--data-dir=").map(PathBuf::from))
+        })
+        .unwrap_or_else(autopilot::gcs::persist::default_data_dir);
+    mission::sitl::signing_passphrase(&data_dir)
 }
 
 /// `mission sitl`: start both binaries, print where ground stations connect, run until
@@ -598,6 +623,17 @@ fn sitl(a: SitlArgs) -> ExitCode {
             return ExitCode::from(1);
         }
     }
+    let signing = if a.sign {
+        match sitl_signing(&a.autopilot_args) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                eprintln!("error: --sign: {e}");
+                return ExitCode::from(1);
+            }
+        }
+    } else {
+        None
+    };
     let spec = StackSpec {
         speed: a.speed,
         sim_addr: std::net::SocketAddr::from(([127, 0, 0, 1], a.sim_port)),
@@ -618,6 +654,9 @@ fn sitl(a: SitlArgs) -> ExitCode {
             match a.tcp {
                 Some(t) => v.extend(["--tcp".to_string(), t.to_string()]),
                 None => v.push("--no-tcp".to_string()),
+            }
+            if let Some((file, _)) = &signing {
+                v.extend(["--signing-key".to_string(), file.display().to_string()]);
             }
             v.extend(a.autopilot_args.iter().cloned());
             v
@@ -686,6 +725,19 @@ fn sitl(a: SitlArgs) -> ExitCode {
     println!(
         "  scripts         tools/fly_mission.py, tools/record_telemetry.py, tools/tune_live.py"
     );
+    if let Some((file, pass)) = &signing {
+        let key = autopilot::link::signing::SecretKey::from_passphrase(pass).to_hex();
+        println!("MAVLink 2 signing is ON: unsigned commands are refused (HEARTBEAT and RADIO_STATUS pass)");
+        println!(
+            "  passphrase      {pass}   (in {}, kept for the next --sign run)",
+            file.display()
+        );
+        println!("  key             {key}   (SHA-256 of the passphrase)");
+        println!("  pymavlink       m.setup_signing(bytes.fromhex(\"{key}\"), sign_outgoing=True)");
+        println!("  MAVProxy        module load signing   then   signing key {pass}");
+        println!("  MAVSDK          the mavsdk 4.1 Python package cannot sign: it sees the vehicle but its commands are refused (run without --sign)");
+        println!("  signing off     a signed SETUP_SIGNING with an all-zero key, or remove mavlink-signing-key.bin from the data directory");
+    }
     println!("press Ctrl-C to stop");
     let _ = std::io::Write::flush(&mut std::io::stdout());
     loop {

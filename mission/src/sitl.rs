@@ -15,6 +15,11 @@
 //! into a flag (a tokio signal listener on its own thread), so the caller can stop the
 //! stack in order and keep partial outputs.
 //!
+//! Signing (`mission sitl --sign`, [`signing_passphrase`]): a passphrase kept in the
+//! autopilot's data directory (`sitl-signing-passphrase.txt`, mode 0600; made once, reused
+//! by every later `--sign` run so ground stations keep working) is given to the autopilot
+//! as `--signing-key`; the key is its SHA-256, as MAVProxy's `signing key` derives it.
+//!
 //! Ports (all configurable, so stacks can run side by side): the simulator's HIL port
 //! (`sim_bridge --bind`, `autopilot --sim`) and the autopilot's ground-station endpoints,
 //! passed as extra autopilot arguments ([`StackSpec::autopilot_args`]).
@@ -85,6 +90,34 @@ pub fn bin_dir() -> PathBuf {
         Some(up) if dir.file_name().is_some_and(|n| n == "deps") => up.to_path_buf(),
         _ => dir,
     }
+}
+
+/// The passphrase file `mission sitl --sign` keeps in the autopilot's data directory.
+pub const SIGNING_PASSPHRASE_FILE: &str = "sitl-signing-passphrase.txt";
+
+/// The signing passphrase of `data_dir`: read from [`SIGNING_PASSPHRASE_FILE`], or made
+/// (32 hex digits from the system's random source) and written there with mode 0600.
+/// Returns the file and the passphrase.
+pub fn signing_passphrase(data_dir: &Path) -> Result<(PathBuf, String), String> {
+    let path = data_dir.join(SIGNING_PASSPHRASE_FILE);
+    match std::fs::read_to_string(&path) {
+        Ok(t) if !t.trim().is_empty() => return Ok((path, t.trim().to_string())),
+        Ok(_) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(format!("{}: {e}", path.display())),
+    }
+    let mut random = [0u8; 16];
+    std::io::Read::read_exact(
+        &mut std::fs::File::open("/dev/urandom")
+            .map_err(|e| format!("cannot read /dev/urandom for a signing key: {e}"))?,
+        &mut random,
+    )
+    .map_err(|e| format!("cannot read /dev/urandom for a signing key: {e}"))?;
+    let pass: String = random.iter().map(|b| format!("{b:02x}")).collect();
+    std::fs::create_dir_all(data_dir).map_err(|e| format!("{}: {e}", data_dir.display()))?;
+    autopilot::gcs::persist::write_atomic_private(&path, format!("{pass}\n").as_bytes())
+        .map_err(|e| e.to_string())?;
+    Ok((path, pass))
 }
 
 /// What to start.
@@ -536,6 +569,24 @@ mod tests {
             a,
             "--sim 127.0.0.1:4999 --scenario case1.toml --controller pbc --param ESO_METHOD=2 --x"
         );
+    }
+
+    #[test]
+    fn the_signing_passphrase_is_made_once_private_and_reused() {
+        let dir = std::env::temp_dir().join(format!("slung-sitl-sign-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let (path, a) = signing_passphrase(&dir).expect("made");
+        assert_eq!(a.len(), 32);
+        assert!(a.chars().all(|c| c.is_ascii_hexdigit()));
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(&path).expect("file").permissions().mode();
+            assert_eq!(mode & 0o777, 0o600);
+        }
+        let (_, b) = signing_passphrase(&dir).expect("read");
+        assert_eq!(a, b, "reused");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -165,7 +165,7 @@ fn a_mission_uploaded_at_wall_clock_pace_completes_at_speed_0() {
     // Given a vehicle on the ground in lockstep, and a client on its own port (the default
     // remote gets the telemetry at the racing simulation's pace)
     let (mut sim, mut ap, sink, dir) = ground_stack("mission-speed0");
-    let mut gcs = sink.peer();
+    let gcs = sink.peer();
     let (lat, lon) = (473_977_420, 85_455_940);
 
     // When a client uploads 3 waypoints, answering each request after 0.2 s of wall time

@@ -251,6 +251,23 @@ fn io_err(path: &Path, source: io::Error) -> PersistError {
     }
 }
 
+/// The default data directory (parameter file, signing key): `$XDG_DATA_HOME/slung-sitl`,
+/// else `$HOME/.local/share/slung-sitl`, else `.`.
+pub fn default_data_dir() -> PathBuf {
+    let env_dir = |k: &str| {
+        std::env::var_os(k)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
+    if let Some(d) = env_dir("XDG_DATA_HOME") {
+        d.join("slung-sitl")
+    } else if let Some(h) = env_dir("HOME") {
+        h.join(".local").join("share").join("slung-sitl")
+    } else {
+        PathBuf::from(".")
+    }
+}
+
 /// The temporary file a save writes first.
 pub fn temp_path(path: &Path) -> PathBuf {
     let mut name = path
@@ -275,6 +292,48 @@ where
         drop(f);
         fs::rename(&tmp, path)?;
         // Make the rename itself durable.
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if let Ok(d) = File::open(dir) {
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
+    })();
+    result.map_err(|e| {
+        let _ = fs::remove_file(&tmp);
+        io_err(path, e)
+    })
+}
+
+/// Write `bytes` to `path` atomically like [`write_atomic_with`], the file readable and
+/// writable by its owner only (mode 0600, created so: never readable by others, even for
+/// a moment; on non-Unix systems the platform's default).
+pub fn write_atomic_private(path: &Path, bytes: &[u8]) -> Result<(), PersistError> {
+    let tmp = temp_path(path);
+    let result = (|| {
+        // A stale temporary file could carry other permissions: start afresh.
+        match fs::remove_file(&tmp) {
+            Ok(()) => {}
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+            Err(e) => return Err(e),
+        }
+        let mut opts = fs::OpenOptions::new();
+        opts.write(true).create_new(true);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::OpenOptionsExt;
+            opts.mode(0o600);
+        }
+        let mut f = opts.open(&tmp)?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            f.set_permissions(fs::Permissions::from_mode(0o600))?;
+        }
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        drop(f);
+        fs::rename(&tmp, path)?;
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             if let Ok(d) = File::open(dir) {
                 let _ = d.sync_all();

@@ -10,7 +10,10 @@
 //!   datagram goes through [`GcsCodec::decode_datagram`]. A candidate frame with a bad CRC,
 //!   of a message outside the common dialect, or with unknown MAVLink 2 incompatibility
 //!   flags costs one byte and the scan resumes, so a false start byte in garbage never
-//!   hides a real frame behind it. Signed frames are accepted without checking the signature. Decoding
+//!   hides a real frame behind it. Signed frames are framed here (the 13-byte trailer
+//!   skipped); their signatures are checked by [`super::signing`], which the `_raw`
+//!   variants ([`GcsCodec::decode_datagram_raw`], [`FrameStream::next_frame_raw`]) feed
+//!   with each frame's bytes. Decoding
 //!   never panics: every malformed input becomes a counted [`DecodeError`] ([`CodecStats`]).
 //! - Encoding: typed messages with rust-mavlink's `write_v2_msg`. The messages whose fields
 //!   are enums that must carry values outside the crate's enum tables (COMMAND_ACK of an
@@ -498,6 +501,16 @@ impl FrameStream {
 
     /// The next frame (or error), `None` when more bytes are needed.
     pub fn next_frame(&mut self) -> Option<Result<DecodedFrame, DecodeError>> {
+        let mut raw = Vec::new();
+        self.next_frame_raw(&mut raw)
+    }
+
+    /// As [`Self::next_frame`], with the frame's bytes copied into `raw` (cleared first).
+    pub fn next_frame_raw(
+        &mut self,
+        raw: &mut Vec<u8>,
+    ) -> Option<Result<DecodedFrame, DecodeError>> {
+        raw.clear();
         loop {
             match scan(&self.buf) {
                 Scan::Need => return None,
@@ -511,6 +524,9 @@ impl FrameStream {
                 Scan::Frame(n) => {
                     let r = decode_frame(&self.buf[..n]);
                     self.stats.count(&r);
+                    if r.is_ok() {
+                        raw.extend_from_slice(&self.buf[..n]);
+                    }
                     let consumed = consumed_by(&r, n);
                     self.buf.drain(..consumed);
                     return Some(r);
@@ -603,6 +619,15 @@ impl GcsCodec {
         bytes: &[u8],
         mut f: impl FnMut(Result<DecodedFrame, DecodeError>),
     ) {
+        self.decode_datagram_raw(bytes, |_, r| f(r));
+    }
+
+    /// As [`Self::decode_datagram`], with each frame's bytes (empty for an error).
+    pub fn decode_datagram_raw(
+        &mut self,
+        bytes: &[u8],
+        mut f: impl FnMut(&[u8], Result<DecodedFrame, DecodeError>),
+    ) {
         let mut at = 0;
         while at < bytes.len() {
             match scan(&bytes[at..]) {
@@ -618,8 +643,13 @@ impl GcsCodec {
                 Scan::Frame(n) => {
                     let r = decode_frame(&bytes[at..at + n]);
                     self.stats.count(&r);
+                    let raw = if r.is_ok() {
+                        &bytes[at..at + n]
+                    } else {
+                        &[][..]
+                    };
                     at += consumed_by(&r, n);
-                    f(r);
+                    f(raw, r);
                 }
             }
         }

@@ -21,6 +21,12 @@
 //! with a warning, so several stacks can run side by side; explicitly given ones are an
 //! error. The thread also turns SIGINT / SIGTERM into the `stop` flag the control loop
 //! polls. STATUSTEXTs sent are logged here (`info`), not on the control thread.
+//!
+//! MAVLink 2 signing ([`GcsIoConfig::signing`], see [`super::signing`]) lives on this
+//! thread too: the link checks and signs frames; key changes and the timestamp (every
+//! [`signing_store::SAVE_PERIOD_S`] while it advances, and at shutdown) are written by the
+//! saver thread to the key store. The control loop tells it whether the vehicle is armed
+//! ([`GcsIo::set_armed`]: SETUP_SIGNING is refused while armed).
 
 use std::io;
 use std::net::SocketAddr;
@@ -31,8 +37,11 @@ use std::thread::JoinHandle;
 use tokio::sync::{mpsc, oneshot};
 use tracing::{info, warn};
 
-use super::gcs_socket::{GcsLink, GcsLinkConfig, GcsLinkStats};
+use super::gcs_socket::{GcsLink, GcsLinkConfig, GcsLinkStats, LinkSigning};
+use super::signing::{KeyRecord, SigningState};
+use super::signing_store;
 use crate::gcs::messages::{Destination, GcsOutbound, InboundFrame};
+use crate::gcs::saver::SaveSink;
 
 /// Outbound queue length, batches (one per control pass: about a quarter of a second of
 /// real-time passes).
@@ -43,6 +52,19 @@ pub const OUTBOUND_BATCHES: usize = 64;
 pub const MAX_HELD: usize = 4096;
 
 type Batch = Vec<(Destination, GcsOutbound)>;
+
+/// Signing on the ground-station links.
+#[derive(Debug, Clone)]
+pub struct SigningSetup {
+    /// The key to start with (None: signing off until a SETUP_SIGNING sets one).
+    pub record: Option<KeyRecord>,
+    /// The key store (`<data-dir>/mavlink-signing-key.bin`).
+    pub store: std::path::PathBuf,
+    /// Trust TCP connections for SETUP_SIGNING (see `gcs_socket::LinkSigning`).
+    pub trusted_tcp: bool,
+    /// The saver thread's queue, for the key file.
+    pub sink: SaveSink,
+}
 
 /// How to start the link.
 #[derive(Debug, Clone)]
@@ -57,6 +79,8 @@ pub struct GcsIoConfig {
     pub system_id: u8,
     /// Component id.
     pub component_id: u8,
+    /// MAVLink 2 signing (None: no signing support at all).
+    pub signing: Option<SigningSetup>,
 }
 
 /// The running I/O thread, seen from the control loop.
@@ -69,6 +93,7 @@ pub struct GcsIo {
     dropped: Arc<AtomicU64>,
     udp_addrs: Vec<SocketAddr>,
     tcp_addr: Option<SocketAddr>,
+    armed: Arc<AtomicBool>,
     shutdown: Option<oneshot::Sender<()>>,
     thread: Option<JoinHandle<()>>,
 }
@@ -80,11 +105,30 @@ struct Ready {
     tcp_addr: Option<SocketAddr>,
 }
 
+fn save_key(sink: &SaveSink, store: &std::path::Path, record: Option<KeyRecord>) {
+    let store = store.to_path_buf();
+    sink.run(move || match signing_store::save(&store, record) {
+        Ok(()) => tracing::debug!("signing key store {} written", store.display()),
+        Err(e) => warn!("cannot write the signing key store: {e}"),
+    });
+}
+
+fn link_signing(setup: &SigningSetup, armed: &Arc<AtomicBool>) -> LinkSigning {
+    let (sink, store) = (setup.sink.clone(), setup.store.clone());
+    LinkSigning {
+        state: SigningState::new(setup.record, signing_store::now_ticks(), 0),
+        trusted_tcp: setup.trusted_tcp,
+        armed: armed.clone(),
+        on_key_change: Box::new(move |r| save_key(&sink, &store, r)),
+    }
+}
+
 /// Start the link; default ports that are taken fall back (see the module docs).
-async fn start_link(cfg: &GcsIoConfig) -> Result<GcsLink, String> {
+async fn start_link(cfg: &GcsIoConfig, armed: &Arc<AtomicBool>) -> Result<GcsLink, String> {
     let mut link_cfg = cfg.link.clone();
     loop {
-        match GcsLink::start(&link_cfg, cfg.system_id, cfg.component_id).await {
+        let signing = cfg.signing.as_ref().map(|s| link_signing(s, armed));
+        match GcsLink::start_signed(&link_cfg, cfg.system_id, cfg.component_id, signing).await {
             Ok(l) => return Ok(l),
             Err(e) => {
                 // Find which socket failed by trying each one (cheap, start-up only).
@@ -133,6 +177,8 @@ impl GcsIo {
         let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<Ready, String>>();
         let (out_tx, mut out_rx) = mpsc::channel::<Batch>(OUTBOUND_BATCHES);
         let (shutdown_tx, mut shutdown_rx) = oneshot::channel::<()>();
+        let armed = Arc::new(AtomicBool::new(false));
+        let armed_io = armed.clone();
         let thread = std::thread::Builder::new()
             .name("gcs-io".into())
             .spawn(move || {
@@ -147,7 +193,7 @@ impl GcsIo {
                     }
                 };
                 runtime.block_on(async move {
-                    let mut link = match start_link(&cfg).await {
+                    let mut link = match start_link(&cfg, &armed_io).await {
                         Ok(l) => l,
                         Err(e) => {
                             let _ = ready_tx.send(Err(e));
@@ -179,6 +225,11 @@ impl GcsIo {
                     if ready_tx.send(Ok(ready)).is_err() {
                         return;
                     }
+                    let mut tick = tokio::time::interval(std::time::Duration::from_millis(100));
+                    let save_period =
+                        std::time::Duration::from_secs_f64(signing_store::SAVE_PERIOD_S);
+                    let mut next_save = std::time::Instant::now() + save_period;
+                    let mut saved = link.signing_record();
                     loop {
                         #[cfg(unix)]
                         tokio::select! {
@@ -189,6 +240,7 @@ impl GcsIo {
                             _ = &mut shutdown_rx => break,
                             _ = sigint.recv() => stop.store(true, Ordering::Relaxed),
                             _ = sigterm.recv() => stop.store(true, Ordering::Relaxed),
+                            _ = tick.tick() => {}
                         }
                         #[cfg(not(unix))]
                         tokio::select! {
@@ -200,11 +252,30 @@ impl GcsIo {
                             r = tokio::signal::ctrl_c() => if r.is_ok() {
                                 stop.store(true, Ordering::Relaxed)
                             },
+                            _ = tick.tick() => {}
+                        }
+                        link.send_signing_texts();
+                        if std::time::Instant::now() >= next_save {
+                            next_save += save_period;
+                            if let Some(s) = &cfg.signing {
+                                let now = link.signing_record();
+                                if now.is_some() && now != saved {
+                                    // Ahead by two periods: a floor covering a crash.
+                                    let ahead = (2.0 * signing_store::SAVE_PERIOD_S * 1e5) as u64;
+                                    save_key(&s.sink, &s.store, link.signing_record_ahead(ahead));
+                                    saved = now;
+                                }
+                            }
                         }
                     }
                     // Whatever the control loop queued before stopping still goes out.
                     while let Ok(batch) = out_rx.try_recv() {
                         send_batch(&mut link, &batch);
+                    }
+                    link.send_signing_texts();
+                    // The timestamp at shutdown: the next run resumes ahead of it.
+                    if let (Some(s), Some(r)) = (&cfg.signing, link.signing_record()) {
+                        save_key(&s.sink, &s.store, Some(r));
                     }
                 });
             })
@@ -220,6 +291,7 @@ impl GcsIo {
             dropped: Arc::new(AtomicU64::new(0)),
             udp_addrs: ready.udp_addrs,
             tcp_addr: ready.tcp_addr,
+            armed,
             shutdown: Some(shutdown_tx),
             thread: Some(thread),
         })
@@ -250,6 +322,11 @@ impl GcsIo {
             };
             self.dropped.fetch_add(n as u64, Ordering::Relaxed);
         }
+    }
+
+    /// Tell the I/O thread whether the vehicle is armed (SETUP_SIGNING is refused then).
+    pub fn set_armed(&self, armed: bool) {
+        self.armed.store(armed, Ordering::Relaxed);
     }
 
     /// Messages dropped because the outbound queue was full.

@@ -17,6 +17,13 @@
 //!   at once. Broadcasts go to the default remote and to every peer with the budget for
 //!   them (once, if a peer is also the default remote); replies go to the one peer.
 //!
+//! MAVLink 2 signing ([`super::signing`], when [`GcsLink::start_signed`] was given a
+//! [`LinkSigning`]): every decoded frame is checked with the frame's bytes before it is
+//! queued (refused ones are dropped, counted, and reported by a STATUSTEXT at most every
+//! [`REJECT_REPORT_PERIOD_S`]); SETUP_SIGNING is handled here and never queued; every frame
+//! sent is signed once a key is set. A datagram none of whose frames is accepted does not
+//! make its sender a peer.
+//!
 //! The TCP server (127.0.0.1:5760, for MAVProxy and pymavlink `tcp:`) gives every
 //! connection its own link id and its own [`FrameStream`], so a MAVLink frame split across
 //! TCP reads is reassembled. Every address and port is configurable; port 0 binds an
@@ -36,7 +43,13 @@ use tokio::task::JoinHandle;
 
 use super::gcs_codec::{DecodeError, DecodedFrame, FrameStream, GcsCodec};
 use super::gcs_peers::{PeerCounters, PeerLimits, PeerTable};
-use crate::gcs::messages::{Destination, GcsOutbound, InboundFrame};
+use super::signing::{
+    frame_ids, KeyChange, KeyRecord, Reject, RejectReport, SetupSigning, SigningCounters,
+    SigningState, Verdict, SETUP_SIGNING_ID,
+};
+use super::signing_store;
+use crate::commander::status::{severity, StatusText};
+use crate::gcs::messages::{Destination, GcsInbound, GcsOutbound, InboundFrame};
 
 /// One UDP endpoint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -115,6 +128,41 @@ impl Tables {
     }
 }
 
+/// Refused frames are reported at most this often, s.
+pub const REJECT_REPORT_PERIOD_S: f64 = 5.0;
+
+/// Signing on the link: the state, and what the link needs from the vehicle.
+pub struct LinkSigning {
+    /// The state (key, timestamps).
+    pub state: SigningState,
+    /// TCP connections are trusted: an unsigned SETUP_SIGNING is accepted there even once
+    /// a key is set (like ArduPilot's USB port).
+    pub trusted_tcp: bool,
+    /// The vehicle is armed (SETUP_SIGNING is refused then).
+    pub armed: Arc<std::sync::atomic::AtomicBool>,
+    /// Persist a key change (`None`: signing disabled, remove the key).
+    pub on_key_change: Box<dyn Fn(Option<KeyRecord>) + Send + Sync>,
+}
+
+impl std::fmt::Debug for LinkSigning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LinkSigning")
+            .field("state", &self.state)
+            .field("trusted_tcp", &self.trusted_tcp)
+            .finish_non_exhaustive()
+    }
+}
+
+#[derive(Debug)]
+struct Signing {
+    link: LinkSigning,
+    report: RejectReport,
+    /// STATUSTEXTs to send (reports, SETUP_SIGNING results).
+    texts: Vec<StatusText>,
+    system: u8,
+    component: u8,
+}
+
 #[derive(Debug, Default)]
 struct Counters {
     decode_errors: AtomicU64,
@@ -130,6 +178,7 @@ struct Shared {
     max_tcp: usize,
     /// Origin of the wall clock given to the peer table.
     origin: Instant,
+    signing: Option<Mutex<Signing>>,
 }
 
 impl Shared {
@@ -140,6 +189,80 @@ impl Shared {
 
     fn now_s(&self) -> f64 {
         self.origin.elapsed().as_secs_f64()
+    }
+
+    fn signing(&self) -> Option<MutexGuard<'_, Signing>> {
+        self.signing
+            .as_ref()
+            .map(|m| m.lock().unwrap_or_else(|e| e.into_inner()))
+    }
+
+    /// Signing's verdict on one decoded frame (`raw` its bytes) from a `trusted` link:
+    /// the frame to queue, or `None` (refused, or a SETUP_SIGNING handled here).
+    fn admit(&self, raw: &[u8], f: &DecodedFrame, trusted: bool) -> Option<DecodedFrame> {
+        let Some(mut sg) = self.signing() else {
+            return Some(*f);
+        };
+        let now = signing_store::now_ticks();
+        let verdict = sg.link.state.check(raw, now);
+        let setup =
+            matches!(f.msg, GcsInbound::Other { message_id } if message_id == SETUP_SIGNING_ID);
+        if setup {
+            let signed = match verdict {
+                Verdict::Accept { signed } => signed,
+                Verdict::Reject(Reject::Unsigned) if trusted => false,
+                Verdict::Reject(why) => {
+                    self.report_reject(&mut sg, raw, why);
+                    return None;
+                }
+            };
+            let hdr = if raw.first() == Some(&0xFD) { 10 } else { 6 };
+            let len = usize::from(raw.get(1).copied().unwrap_or(0));
+            let payload = raw.get(hdr..hdr + len).unwrap_or(&[]);
+            let req = SetupSigning::from_payload(payload);
+            let armed = sg.link.armed.load(Ordering::Relaxed);
+            let ids = (sg.system, sg.component);
+            let result = sg.link.state.setup(&req, signed, trusted, armed, ids);
+            let text = match result {
+                Ok(KeyChange::Set(rec)) => {
+                    (sg.link.on_key_change)(Some(rec));
+                    StatusText::new(severity::NOTICE, "Signing: key set, signing on")
+                }
+                Ok(KeyChange::Disabled) => {
+                    (sg.link.on_key_change)(None);
+                    StatusText::new(severity::NOTICE, "Signing: disabled")
+                }
+                Err(super::signing::SetupRefused::NotForUs) => return None,
+                Err(e) => StatusText::fmt(
+                    severity::WARNING,
+                    format_args!("Signing: SETUP_SIGNING {e}"),
+                ),
+            };
+            tracing::info!(
+                "SETUP_SIGNING from {}/{}: {}",
+                f.system,
+                f.component,
+                text.as_str()
+            );
+            sg.texts.push(text);
+            return None;
+        }
+        match verdict {
+            Verdict::Accept { .. } => Some(*f),
+            Verdict::Reject(why) => {
+                self.report_reject(&mut sg, raw, why);
+                None
+            }
+        }
+    }
+
+    fn report_reject(&self, sg: &mut Signing, raw: &[u8], why: Reject) {
+        let (id, s, c) = frame_ids(raw).unwrap_or((0, 0, 0));
+        tracing::debug!("signing: refused msg {id} from {s}/{c}: {}", why.as_str());
+        if let Some(t) = sg.report.on_reject(self.now_s(), why, id, s, c) {
+            tracing::warn!("{t}");
+            sg.texts.push(StatusText::new(severity::WARNING, &t));
+        }
     }
 
     fn is_default_remote(&self, socket: usize, addr: SocketAddr) -> bool {
@@ -176,6 +299,18 @@ impl GcsLinkStats {
     pub fn peer_counters(&self) -> PeerCounters {
         self.shared.tables().udp.counters()
     }
+
+    /// Signing's counters (None: no signing on this link).
+    pub fn signing_counters(&self) -> Option<SigningCounters> {
+        self.shared.signing().map(|s| s.link.state.counters())
+    }
+
+    /// A key is set (frames are checked and signed).
+    pub fn signing_enabled(&self) -> bool {
+        self.shared
+            .signing()
+            .is_some_and(|s| s.link.state.enabled())
+    }
 }
 
 /// The running GCS link: sockets, peer table, reader tasks.
@@ -188,6 +323,7 @@ pub struct GcsLink {
     udp_addrs: Vec<SocketAddr>,
     tcp_addr: Option<SocketAddr>,
     scratch: Vec<(usize, SocketAddr)>,
+    signed: Vec<u8>,
 }
 
 fn count_error(shared: &Shared, r: &Result<DecodedFrame, DecodeError>) {
@@ -205,8 +341,18 @@ fn count_error(shared: &Shared, r: &Result<DecodedFrame, DecodeError>) {
 }
 
 impl GcsLink {
-    /// Bind every socket and start the reader tasks (needs a tokio runtime).
+    /// Bind every socket and start the reader tasks (needs a tokio runtime). No signing.
     pub async fn start(cfg: &GcsLinkConfig, system_id: u8, component_id: u8) -> io::Result<Self> {
+        Self::start_signed(cfg, system_id, component_id, None).await
+    }
+
+    /// As [`Self::start`], with MAVLink 2 signing (see the module docs).
+    pub async fn start_signed(
+        cfg: &GcsLinkConfig,
+        system_id: u8,
+        component_id: u8,
+        signing: Option<LinkSigning>,
+    ) -> io::Result<Self> {
         let mut sockets = Vec::with_capacity(cfg.udp.len());
         let mut udp_addrs = Vec::with_capacity(cfg.udp.len());
         for ep in &cfg.udp {
@@ -237,6 +383,15 @@ impl GcsLink {
             counters: Counters::default(),
             max_tcp: cfg.max_tcp.max(1),
             origin: Instant::now(),
+            signing: signing.map(|link| {
+                Mutex::new(Signing {
+                    link,
+                    report: RejectReport::new(REJECT_REPORT_PERIOD_S),
+                    texts: Vec::new(),
+                    system: system_id,
+                    component: component_id,
+                })
+            }),
         });
         let (tx, rx) = mpsc::channel(cfg.inbound_capacity.max(16));
         let mut tasks = Vec::new();
@@ -254,6 +409,7 @@ impl GcsLink {
             udp_addrs,
             tcp_addr,
             scratch: Vec::with_capacity(16),
+            signed: Vec::with_capacity(super::gcs_codec::MAX_FRAME_LEN),
         })
     }
 
@@ -306,9 +462,48 @@ impl GcsLink {
         self.rx.try_recv().ok()
     }
 
-    /// Encode `msg` once and send it to `dest`. Never blocks.
+    /// Signing's counters (None: no signing on this link).
+    pub fn signing_counters(&self) -> Option<SigningCounters> {
+        self.shared.signing().map(|s| s.link.state.counters())
+    }
+
+    /// The key record to persist at shutdown (None: no signing, or no key).
+    pub fn signing_record(&self) -> Option<KeyRecord> {
+        self.shared.signing().and_then(|s| s.link.state.record())
+    }
+
+    /// The key record to persist while running, its timestamp `ahead` ticks ahead.
+    pub fn signing_record_ahead(&self, ahead: u64) -> Option<KeyRecord> {
+        self.shared
+            .signing()
+            .and_then(|s| s.link.state.record_ahead(ahead))
+    }
+
+    /// Send the STATUSTEXTs signing queued (refusal reports, SETUP_SIGNING results).
+    pub fn send_signing_texts(&mut self) {
+        let texts = match self.shared.signing() {
+            Some(mut s) if !s.texts.is_empty() => std::mem::take(&mut s.texts),
+            _ => return,
+        };
+        for t in texts {
+            self.send(Destination::All, &GcsOutbound::StatusText(t));
+        }
+    }
+
+    /// Encode `msg` once (signed, once a key is set) and send it to `dest`. Never blocks.
     pub fn send(&mut self, dest: Destination, msg: &GcsOutbound) {
-        let bytes = self.codec.encode(msg);
+        let encoded = self.codec.encode(msg);
+        let bytes: &[u8] = match self.shared.signing() {
+            Some(mut sg) if sg.link.state.enabled() => {
+                self.signed.clear();
+                self.signed.extend_from_slice(encoded);
+                sg.link
+                    .state
+                    .sign(&mut self.signed, signing_store::now_ticks());
+                &self.signed
+            }
+            _ => encoded,
+        };
         let shared = &self.shared;
         let now_s = shared.now_s();
         let targets = &mut self.scratch;
@@ -375,7 +570,7 @@ async fn udp_reader(shared: Arc<Shared>, index: usize, tx: mpsc::Sender<InboundF
     let socket = shared.sockets[index].0.clone();
     let mut codec = GcsCodec::new(0, 0);
     let mut buf = vec![0u8; 65536];
-    let mut frames = Vec::with_capacity(8);
+    let mut frames: Vec<DecodedFrame> = Vec::with_capacity(8);
     loop {
         let (n, from) = match socket.recv_from(&mut buf).await {
             Ok(v) => v,
@@ -396,10 +591,12 @@ async fn udp_reader(shared: Arc<Shared>, index: usize, tx: mpsc::Sender<InboundF
             continue;
         }
         frames.clear();
-        codec.decode_datagram(&buf[..n], |r| {
+        codec.decode_datagram_raw(&buf[..n], |raw, r| {
             count_error(&shared, &r);
             if let Ok(f) = r {
-                frames.push(f);
+                if let Some(f) = shared.admit(raw, &f, false) {
+                    frames.push(f);
+                }
             }
         });
         if frames.is_empty() {
@@ -464,6 +661,8 @@ async fn tcp_acceptor(shared: Arc<Shared>, listener: TcpListener, tx: mpsc::Send
         tokio::spawn(async move {
             let mut stream = FrameStream::new();
             let mut buf = vec![0u8; 4096];
+            let mut raw = Vec::with_capacity(super::gcs_codec::MAX_FRAME_LEN);
+            let trusted = shared2.signing().is_some_and(|s| s.link.trusted_tcp);
             loop {
                 if rd.readable().await.is_err() {
                     break;
@@ -475,12 +674,14 @@ async fn tcp_acceptor(shared: Arc<Shared>, listener: TcpListener, tx: mpsc::Send
                     Err(_) => break,
                 };
                 stream.push(&buf[..n]);
-                while let Some(r) = stream.next_frame() {
+                while let Some(r) = stream.next_frame_raw(&mut raw) {
                     count_error(&shared2, &r);
-                    if let Ok(f) = r {
-                        if tx2.send(f.on_link(link)).await.is_err() {
-                            return;
-                        }
+                    let Ok(f) = r else { continue };
+                    let Some(f) = shared2.admit(&raw, &f, trusted) else {
+                        continue;
+                    };
+                    if tx2.send(f.on_link(link)).await.is_err() {
+                        return;
                     }
                 }
             }

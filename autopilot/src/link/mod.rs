@@ -23,3 +23,5 @@ pub mod gcs_socket;
 pub mod hil_session;
 pub mod hil_socket;
 pub mod hil_sync;
+pub mod signing;
+pub mod signing_store;

@@ -197,7 +197,7 @@ pub fn frames(mut d: &[u8]) -> Vec<Frame> {
 pub struct Gcs {
     pub socket: UdpSocket,
     pub vehicle: Option<SocketAddr>,
-    seq: u8,
+    seq: std::cell::Cell<u8>,
 }
 
 impl Gcs {
@@ -210,7 +210,7 @@ impl Gcs {
         Gcs {
             socket,
             vehicle: None,
-            seq: 0,
+            seq: std::cell::Cell::new(0),
         }
     }
 
@@ -229,9 +229,9 @@ impl Gcs {
     }
 
     /// The next sequence number.
-    pub fn seq(&mut self) -> u8 {
-        self.seq = self.seq.wrapping_add(1);
-        self.seq
+    pub fn seq(&self) -> u8 {
+        self.seq.set(self.seq.get().wrapping_add(1));
+        self.seq.get()
     }
 
     /// Send bytes to the vehicle (after [`Gcs::wait_vehicle`]).
@@ -240,9 +240,13 @@ impl Gcs {
         self.socket.send_to(bytes, to).expect("send");
     }
 
-    /// Wait for a HEARTBEAT from 1/1; remember its source address.
+    /// Wait for a HEARTBEAT from 1/1; remember its source address. What was queued before
+    /// the call is dropped first (e.g. from an autopilot that was just stopped).
     pub fn wait_vehicle(&mut self, timeout: Duration) -> SocketAddr {
         let mut buf = [0u8; 4096];
+        self.socket.set_nonblocking(true).expect("nonblocking");
+        while self.socket.recv_from(&mut buf).is_ok() {}
+        self.socket.set_nonblocking(false).expect("blocking");
         let end = Instant::now() + timeout;
         while Instant::now() < end {
             if let Ok((n, src)) = self.socket.recv_from(&mut buf) {
