@@ -173,30 +173,36 @@ fn a_mission_uploaded_at_wall_clock_pace_completes_at_speed_0() {
     gcs.send(&mission_count(seq, 3));
     let mut sent = Vec::new();
     let mut acks = Vec::new();
+    // (the client keeps reading while it waits, as a real one does: its socket also gets
+    // the broadcast telemetry its traffic earns)
+    let mut due: Option<(Instant, u16)> = None;
     let end = Instant::now() + Duration::from_secs(30);
     while Instant::now() < end && acks.is_empty() {
-        let mut requests = Vec::new();
-        for f in gcs.collect(Duration::from_millis(20)) {
+        for f in gcs.collect(Duration::from_millis(10)) {
             if let Some(r) = f.mission_request() {
-                requests.push(r);
+                if due.is_none_or(|(_, item)| item != r) {
+                    due = Some((Instant::now() + Duration::from_millis(200), r));
+                }
             }
             if let Some(a) = f.mission_ack() {
                 acks.push(a);
             }
         }
-        if let Some(&item) = requests.last() {
-            std::thread::sleep(Duration::from_millis(200));
-            let seq = gcs.seq();
-            gcs.send(&mission_waypoint(
-                seq,
-                item,
-                lat + i32::from(item) * 100,
-                lon,
-                10.0,
-            ));
-            // (a re-request after a lost item is answered again, recorded once)
-            if sent.last() != Some(&item) {
-                sent.push(item);
+        if let Some((at, item)) = due {
+            if Instant::now() >= at {
+                let seq = gcs.seq();
+                gcs.send(&mission_waypoint(
+                    seq,
+                    item,
+                    lat + i32::from(item) * 100,
+                    lon,
+                    10.0,
+                ));
+                // (a re-request after a lost item is answered again, recorded once)
+                if sent.last() != Some(&item) {
+                    sent.push(item);
+                }
+                due = None;
             }
         }
     }
