@@ -17,6 +17,13 @@
 //! Telemetry rates run on the simulation clock; while the simulator is stalled the clock
 //! given to the GCS services keeps advancing with the wall clock, so heartbeats continue.
 //!
+//! Threads: the control loop (this thread) owns the pure `Vehicle` and the HIL socket,
+//! answers each sensor frame first, then handles at most a small budget of queued
+//! ground-station frames (32, or 0.5 ms) before waiting for the next frame. GCS socket I/O,
+//! decoding and encoding run on the `gcs-io` thread ([`autopilot::link::gcs_io`]), disk
+//! writes on the `saver` thread ([`autopilot::gcs::saver`]); bounded queues in between, so
+//! neither a ground-station flood nor a slow disk delays a reply to the simulator.
+//!
 //! Setpoints: by default the vehicle starts disarmed on the ground and waits for a ground
 //! station (arm, takeoff, modes, missions, offboard). `--hold-at-start` arms on the first
 //! frame and holds the first measured position and yaw; `--scenario FILE` arms on the first
@@ -26,21 +33,28 @@
 //! Parameters: loaded at start from `--params-file` (default `autopilot.params` in
 //! `--data-dir`, default `$XDG_DATA_HOME/slung-sitl`, `$HOME/.local/share/slung-sitl`, or
 //! `.`), then the scenario's `[params]`, `--controller`, `--param`. Every accepted PARAM_SET
-//! is saved there atomically (write-then-rename, QGroundControl `.params` format).
+//! is saved there atomically (write-then-rename with fsyncs, QGroundControl `.params`
+//! format, on the saver thread), and echoed (PARAM_VALUE) only once saved.
 //! `--scenario` runs do not read or write the file unless `--params-file` is given (a
 //! scenario is reproducible from its file alone).
 //!
 //! No frame for more than `--sim-timeout-ms` of wall clock → "simulator not responding"
-//! (once), motors off, a CRITICAL STATUSTEXT; keep waiting and heartbeating. Ctrl-C exits
-//! cleanly, logging the counters (also every few seconds at `debug`). `RUST_LOG` selects the
+//! (once), motors off, a CRITICAL STATUSTEXT; keep waiting and heartbeating. Ctrl-C (or
+//! SIGTERM) exits cleanly: pending parameter saves finish, the counters are logged (also
+//! every few seconds at `debug`). `RUST_LOG` selects the
 //! log level (default `info`).
 
 use autopilot::gcs::forward::{self, PendingForwards};
 use autopilot::gcs::messages::GcsOutbound;
-use autopilot::gcs::{persist, GcsConfig};
-use autopilot::link::gcs_socket::{GcsLink, GcsLinkConfig, UdpEndpoint};
+use autopilot::gcs::persist::{self, default_data_dir};
+use autopilot::gcs::saver::Saver;
+use autopilot::gcs::GcsConfig;
+use autopilot::link::gcs_io::{GcsIo, GcsIoConfig, SigningSetup};
+use autopilot::link::gcs_socket::{GcsLinkConfig, UdpEndpoint};
 use autopilot::link::hil_socket::HilSocket;
 use autopilot::link::hil_sync::{FrameAction, FrameSync};
+use autopilot::link::signing::KeyRecord;
+use autopilot::link::signing_store;
 use autopilot::navigator::GeoOrigin;
 use autopilot::params::ParamRegistry;
 use autopilot::profile::SetpointProfile;
@@ -137,6 +151,17 @@ struct Cli {
     /// accepted PARAM_SET (default `autopilot.params` in `--data-dir`).
     #[arg(long, value_name = "PATH")]
     params_file: Option<PathBuf>,
+    /// MAVLink 2 signing key for the ground-station links: a PX4 key file (40 bytes), a raw
+    /// 32-byte key, or a text file holding a passphrase (key = its SHA-256, as MAVProxy's
+    /// `signing setup`). Stored in `--data-dir` (mavlink-signing-key.bin, mode 0600), where
+    /// it stays (PX4-like) until a signed SETUP_SIGNING changes or disables it. Without this
+    /// option the stored key is used, if any (signing off when there is none).
+    #[arg(long, value_name = "FILE")]
+    signing_key: Option<PathBuf>,
+    /// Trust the TCP server's connections for signing: an unsigned SETUP_SIGNING is
+    /// accepted there even once a key is set (as ArduPilot trusts its USB port).
+    #[arg(long)]
+    signing_trust_tcp: bool,
     /// Home (the local origin): latitude deg, longitude deg, altitude AMSL m.
     #[arg(
         long,
@@ -255,26 +280,13 @@ fn parse_addrs(flag: &str, s: &str) -> Result<Vec<SocketAddr>, String> {
         .collect()
 }
 
-/// The default directory of the parameter file.
-fn default_data_dir() -> PathBuf {
-    let env_dir = |k: &str| {
-        std::env::var_os(k)
-            .filter(|v| !v.is_empty())
-            .map(PathBuf::from)
-    };
-    if let Some(d) = env_dir("XDG_DATA_HOME") {
-        d.join("slung-sitl")
-    } else if let Some(h) = env_dir("HOME") {
-        h.join(".local").join("share").join("slung-sitl")
-    } else {
-        PathBuf::from(".")
-    }
-}
-
 /// Everything the command line asks for.
 struct Setup {
     vehicle: Vehicle,
     params_path: Option<PathBuf>,
+    /// The signing key store and the key to start with.
+    signing_store: PathBuf,
+    signing_record: Option<KeyRecord>,
     link: GcsLinkConfig,
     /// The TCP address was given explicitly (a bind failure is then an error).
     tcp_explicit: bool,
@@ -287,24 +299,56 @@ fn build(cli: &Cli) -> Result<Setup, String> {
         Some(p) => Some(read_scenario(p)?),
         None => None,
     };
+    let data_dir = cli.data_dir.clone().unwrap_or_else(default_data_dir);
     let params_path = match (&cli.params_file, &cli.scenario) {
         (Some(p), _) => Some(p.clone()),
         (None, Some(_)) => None,
-        (None, None) => Some(
-            cli.data_dir
-                .clone()
-                .unwrap_or_else(default_data_dir)
-                .join("autopilot.params"),
-        ),
+        (None, None) => Some(data_dir.join("autopilot.params")),
     };
+    let signing_store = signing_store::store_path(&data_dir);
+    let stored = signing_store::load(&signing_store).map_err(|e| format!("signing key: {e}"))?;
+    let provisioned = match &cli.signing_key {
+        Some(f) => Some(signing_store::read_key_file(f)?),
+        None => None,
+    };
+    let (signing_record, changed) =
+        signing_store::start_record(stored, provisioned, signing_store::now_ticks());
+    if changed {
+        signing_store::save(&signing_store, signing_record)
+            .map_err(|e| format!("signing key: {e}"))?;
+    }
+    match &signing_record {
+        Some(_) => info!(
+            "MAVLink signing ON: unsigned frames refused except HEARTBEAT/RADIO_STATUS (key {}{})",
+            signing_store.display(),
+            if changed { ", from --signing-key" } else { "" }
+        ),
+        None => info!("MAVLink signing off (no key; a SETUP_SIGNING or --signing-key sets one)"),
+    }
     let mut reg = ParamRegistry::new();
     if let Some(path) = &params_path {
         match persist::load(path, &mut reg) {
             Ok(persist::LoadOutcome::NotFound) => {
                 info!("parameters: defaults ({} not found yet)", path.display())
             }
-            Ok(outcome) => info!("parameters: {outcome:?} from {}", path.display()),
-            Err(e) => return Err(format!("parameter file: {e}")),
+            Ok(persist::LoadOutcome::Loaded(n)) => {
+                info!("parameters: {n} loaded from {}", path.display())
+            }
+            Ok(persist::LoadOutcome::Partial { loaded, skipped }) => {
+                for e in &skipped {
+                    warn!(
+                        "parameter file {}: {e}: skipped (default kept)",
+                        path.display()
+                    );
+                }
+                warn!(
+                    "parameters: {loaded} loaded from {}, {} bad line(s) skipped; the next save rewrites the file",
+                    path.display(),
+                    skipped.len()
+                );
+            }
+            // Unreadable (permissions, a directory): start on the defaults, say so.
+            Err(e) => warn!("parameter file: {e}: starting with the defaults"),
         }
     }
     if let Some(part) = &part {
@@ -375,6 +419,8 @@ fn build(cli: &Cli) -> Result<Setup, String> {
     Ok(Setup {
         vehicle,
         params_path,
+        signing_store,
+        signing_record,
         link: GcsLinkConfig {
             udp,
             tcp_listen,
@@ -414,59 +460,21 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     }
-    let runtime = match tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-    {
+    // The control loop runs on this thread; its socket calls never suspend, so a runtime
+    // without drivers executes it (the GCS link has its own thread and runtime, `gcs_io`).
+    let runtime = match tokio::runtime::Builder::new_current_thread().build() {
         Ok(r) => r,
         Err(e) => {
             error!("cannot start the runtime: {e}");
             return ExitCode::FAILURE;
         }
     };
-    match runtime.block_on(run(cli, setup)) {
+    let stop = Arc::new(AtomicBool::new(false));
+    match runtime.block_on(run(cli, setup, stop)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             error!("{e}");
             ExitCode::FAILURE
-        }
-    }
-}
-
-/// Start the GCS link; default ports that are taken fall back (ephemeral UDP port, no TCP)
-/// with a warning, so several stacks can run side by side.
-async fn start_gcs_link(setup: &Setup) -> Result<GcsLink, String> {
-    let mut cfg = setup.link.clone();
-    loop {
-        match GcsLink::start(&cfg, 1, 1).await {
-            Ok(l) => return Ok(l),
-            Err(e) => {
-                // Find which socket failed by trying each one (cheap, start-up only).
-                let mut fixed = false;
-                for ep in cfg.udp.iter_mut() {
-                    if ep.bind.port() != 0 && std::net::UdpSocket::bind(ep.bind).is_err() {
-                        if setup.binds_explicit {
-                            return Err(format!("cannot bind GCS UDP {}: {e}", ep.bind));
-                        }
-                        warn!("GCS UDP {} is taken: using an ephemeral port", ep.bind);
-                        ep.bind.set_port(0);
-                        fixed = true;
-                    }
-                }
-                if let Some(t) = cfg.tcp_listen {
-                    if std::net::TcpListener::bind(t).is_err() {
-                        if setup.tcp_explicit {
-                            return Err(format!("cannot listen on TCP {t}: {e}"));
-                        }
-                        warn!("TCP {t} is taken: no TCP server");
-                        cfg.tcp_listen = None;
-                        fixed = true;
-                    }
-                }
-                if !fixed {
-                    return Err(format!("cannot start the GCS link: {e}"));
-                }
-            }
         }
     }
 }
@@ -481,35 +489,87 @@ fn unix_us() -> u64 {
 #[derive(Debug, Default)]
 struct LoopCounters {
     sync: autopilot::link::hil_sync::SyncCounters,
+    /// Ground-station frames handled by the control loop.
+    gcs_handled: u64,
+    /// Times the per-pass ground-station budget was used up with frames still queued.
+    gcs_deferred: u64,
 }
 
+/// Ground-station frames the control loop handles per pass at most, and the wall time it
+/// may spend on them: the rest waits in the bounded inbound queue for the next pass, so a
+/// flood or a burst of PARAM_SETs never holds the loop away from the simulator's next frame.
+const GCS_FRAMES_PER_PASS: usize = 32;
+const GCS_TIME_PER_PASS: Duration = Duration::from_micros(500);
+
+/// Send what the vehicle produced (queued for the GCS thread; never blocks).
 fn send_gcs(
-    link: &mut GcsLink,
+    gcs: &mut GcsIo,
     out: impl Iterator<Item = (autopilot::gcs::Destination, GcsOutbound)>,
 ) {
     for (dest, msg) in out {
-        if let GcsOutbound::StatusText(t) = &msg {
-            info!("STATUSTEXT [{}] {}", t.severity, t.as_str());
-        }
-        link.send(dest, &msg);
+        gcs.send(dest, msg);
     }
 }
 
-fn save_params(vehicle: &Vehicle, path: Option<&Path>) {
-    let Some(path) = path else { return };
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if let Err(e) = std::fs::create_dir_all(dir) {
-            warn!("cannot create {}: {e}", dir.display());
-            return;
+/// The control loop's connections: the simulator socket, the GCS thread, the saver.
+struct Shell {
+    socket: HilSocket,
+    gcs: GcsIo,
+    saver: Saver,
+    encoder: ActuatorEncoder,
+    /// Ground-station commands forwarded to the simulator (1/51), waiting for its ACK.
+    forwards: PendingForwards,
+    counters: LoopCounters,
+    /// Parameter generation of the newest save requested.
+    save_requested: u64,
+    /// Parameter generation of the newest save finished.
+    save_done: u64,
+}
+
+impl Shell {
+    /// Handle queued ground-station frames within the per-pass budget.
+    async fn handle_gcs(&mut self, vehicle: &mut Vehicle, gcs_now: f64, link_now: f64) {
+        let began = Instant::now();
+        for n in 0.. {
+            if n >= GCS_FRAMES_PER_PASS || began.elapsed() >= GCS_TIME_PER_PASS {
+                self.counters.gcs_deferred += 1;
+                break;
+            }
+            let Some(f) = self.gcs.try_recv() else { break };
+            self.counters.gcs_handled += 1;
+            // A command for the simulator component goes out on the HIL link (gcs::forward).
+            if let Some(cmd) = forward::sim_command(&f, AUTOPILOT_SYSTEM_ID) {
+                // The wait for the simulator's ACK counts wall time (link clock).
+                self.forwards.record(link_now, f.from, cmd.command);
+                let wire = forward::hil_command(cmd, (SIM_SYSTEM_ID, SIM_COMPONENT_ID));
+                let bytes = self.encoder.encode_command(&wire).to_vec();
+                self.socket.send(&bytes).await;
+                continue;
+            }
+            let out = vehicle.on_gcs_message(gcs_now, &f);
+            send_gcs(&mut self.gcs, out);
         }
     }
-    match persist::save(path, vehicle.registry(), 1, 1) {
-        Ok(()) => debug!("parameters saved to {}", path.display()),
-        Err(e) => warn!("cannot save parameters: {e}"),
+
+    /// Hand accepted parameter changes to the saver; release the echoes of finished saves.
+    fn persist_params(&mut self, vehicle: &mut Vehicle) {
+        while let Some(done) = self.saver.try_result() {
+            self.save_done = self.save_done.max(done.generation);
+            let out = vehicle.params_saved(
+                done.generation,
+                done.result.as_ref().map(|_| ()).map_err(String::as_str),
+            );
+            send_gcs(&mut self.gcs, out);
+        }
+        if vehicle.take_params_changed() {
+            self.save_requested = vehicle.params_generation();
+            self.saver
+                .save_params(self.save_requested, vehicle.registry().clone());
+        }
     }
 }
 
-async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
+async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String> {
     let mut socket = HilSocket::bind(cli.hil_bind, cli.sim)
         .map_err(|e| format!("cannot bind {}: {e}", cli.hil_bind))?;
     socket.set_cpu_policy(cli.cpu);
@@ -518,57 +578,71 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
         "autopilot HIL link on udp://{local} → simulator udp://{}",
         cli.sim
     );
-    let mut link = start_gcs_link(&setup).await?;
-    for (ep, a) in setup.link.udp.iter().zip(link.udp_addrs()) {
+    let saver = Saver::start(setup.params_path.clone(), AUTOPILOT_SYSTEM_ID, 1)
+        .map_err(|e| format!("cannot start the saver thread: {e}"))?;
+    let gcs = GcsIo::start(
+        GcsIoConfig {
+            link: setup.link.clone(),
+            udp_fallback: !setup.binds_explicit,
+            tcp_fallback: !setup.tcp_explicit,
+            system_id: AUTOPILOT_SYSTEM_ID,
+            component_id: 1,
+            signing: Some(SigningSetup {
+                record: setup.signing_record,
+                store: setup.signing_store.clone(),
+                trusted_tcp: cli.signing_trust_tcp,
+                sink: saver.sink(),
+            }),
+        },
+        stop.clone(),
+    )?;
+    for (ep, a) in setup.link.udp.iter().zip(gcs.udp_addrs()) {
         if let Some(r) = ep.default_remote {
             info!("GCS link udp://{a} → udp://{r}");
         }
     }
-    if let Some(t) = link.tcp_addr() {
+    if let Some(t) = gcs.tcp_addr() {
         info!("GCS link tcp://{t} (server)");
     }
-    let params_path = setup.params_path.clone();
     let mut vehicle = setup.vehicle;
-
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        tokio::spawn(async move {
-            if tokio::signal::ctrl_c().await.is_ok() {
-                stop.store(true, Ordering::Relaxed);
-            }
-        });
-    }
+    // With a parameter file, a PARAM_VALUE echo means "stored".
+    vehicle.set_durable_param_echo(setup.params_path.is_some());
+    let mut shell = Shell {
+        socket,
+        gcs,
+        saver,
+        encoder: ActuatorEncoder::default(),
+        forwards: PendingForwards::new(),
+        counters: LoopCounters::default(),
+        save_requested: 0,
+        save_done: 0,
+    };
 
     let spin = Duration::from_micros(cli.spin_us);
     let sim_timeout = Duration::from_millis(cli.sim_timeout_ms.max(1));
     let period_us = (vehicle_period_s(&vehicle) * 1e6).round().max(1.0) as u64;
     let mut sync = FrameSync::new(period_us);
-    let mut encoder = ActuatorEncoder::default();
-    // Ground-station commands forwarded to the simulator (1/51), waiting for its ACK.
-    let mut forwards = PendingForwards::new();
     let mut reply: Vec<u8> = Vec::with_capacity(128);
     let mut last_answer = ActuatorFrame::default();
     let mut armed = false;
     let started = Instant::now();
     let mut next_heartbeat = Instant::now();
     let mut next_stats = Instant::now() + Duration::from_secs(5);
-    // Yield on the first pass: the HIL socket never suspends, and the Ctrl-C task must be
-    // polled once (installing the SIGINT handler) before a short lockstep run ends.
-    let mut next_yield = Instant::now();
     let mut next_idle_poll = Instant::now();
     let mut last_frame: Option<Instant> = None;
     let mut sim_lost = false;
     let mut intervals = IntervalHistogram::new();
     let mut last_step: Option<Instant> = None;
-    let mut counters = LoopCounters::default();
 
     loop {
         if stop.load(Ordering::Relaxed) {
-            info!("Ctrl-C: stopping");
+            info!("stopping (signal)");
             break;
         }
         let now = Instant::now();
+        // The link clock (wall time since start): ground-station timeouts count it.
+        let link_now = now.duration_since(started).as_secs_f64();
+        vehicle.set_link_clock_s(link_now);
         // The GCS clock: the vehicle's (sim) clock, advanced by the wall clock while no
         // frame arrives (before the first frame: wall time since start).
         let gcs_now = match last_frame {
@@ -576,24 +650,11 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
             Some(t) => vehicle.clock_s() + now.duration_since(t).as_secs_f64(),
             None => now.duration_since(started).as_secs_f64(),
         };
-        while let Some(f) = link.try_recv() {
-            // A command for the simulator component goes out on the HIL link (gcs::forward).
-            if let Some(cmd) = forward::sim_command(&f, AUTOPILOT_SYSTEM_ID) {
-                forwards.record(gcs_now, f.from, cmd.command);
-                let wire = forward::hil_command(cmd, (SIM_SYSTEM_ID, SIM_COMPONENT_ID));
-                let bytes = encoder.encode_command(&wire).to_vec();
-                socket.send(&bytes).await;
-                continue;
-            }
-            let out = vehicle.on_gcs_message(gcs_now, &f);
-            send_gcs(&mut link, out);
-        }
-        if vehicle.take_params_changed() {
-            save_params(&vehicle, params_path.as_deref());
-        }
+        shell.handle_gcs(&mut vehicle, gcs_now, link_now).await;
+        shell.persist_params(&mut vehicle);
         if now >= next_heartbeat {
-            let hb = encoder.encode_heartbeat(armed).to_vec();
-            socket.send(&hb).await;
+            let hb = shell.encoder.encode_heartbeat(armed).to_vec();
+            shell.socket.send(&hb).await;
             // 1 Hz while frames flow; 10 Hz while waiting for a simulator, so that one that
             // starts (or restarts) after us is found within 0.1 s.
             let waiting = last_frame.is_none() || sim_lost;
@@ -604,23 +665,26 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                     Duration::from_secs(1)
                 };
         }
+        // Hand this pass's messages to the GCS thread before waiting.
+        shell.gcs.flush();
         let deadline = next_heartbeat.min(now + Duration::from_millis(20));
         // Frames off the simulator's timeline (reordered, duplicated, absurd time) are
         // dropped unanswered and counted (`hil_sync`).
-        let frame = socket.recv_frame(deadline, spin).await;
+        let frame = shell.socket.recv_frame(deadline, spin).await;
         let accepted = frame.and_then(|f| match sync.on_frame(f.time_usec, f.reset) {
             FrameAction::Drop(_) => None,
             action => Some((f, action)),
         });
-        counters.sync = *sync.counters();
+        shell.counters.sync = *sync.counters();
         if let Some((frame, action)) = accepted {
-            if action == FrameAction::Start && counters.sync.stepped > 0 {
+            if action == FrameAction::Start && shell.counters.sync.stepped > 0 {
                 vehicle.restart();
             }
             if let FrameAction::Step { skipped } = action {
                 vehicle.note_hil_frames_lost(skipped);
             }
             if action != FrameAction::Repeat {
+                vehicle.set_link_clock_s(started.elapsed().as_secs_f64());
                 let d = vehicle.on_sensor_frame(frame.time_usec as f64 * 1e-6, &frame);
                 last_answer = ActuatorFrame {
                     time_usec: frame.time_usec,
@@ -629,10 +693,11 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                     lockstep: true,
                 };
             }
-            counters.sync = *sync.counters();
+            shell.counters.sync = *sync.counters();
+            // The reply first: everything below waits for it.
             reply.clear();
-            reply.extend_from_slice(encoder.encode_actuator(&last_answer));
-            socket.send(&reply).await;
+            reply.extend_from_slice(shell.encoder.encode_actuator(&last_answer));
+            shell.socket.send(&reply).await;
             let received = Instant::now();
             last_frame = Some(received);
             if action != FrameAction::Repeat {
@@ -641,9 +706,11 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                 }
                 last_step = Some(received);
                 vehicle.set_unix_time_us(unix_us());
-                vehicle.set_comm_errors(link.decode_errors().min(u64::from(u32::MAX)) as u32);
+                let errors = shell.gcs.stats().decode_errors();
+                vehicle.set_comm_errors(errors.min(u64::from(u32::MAX)) as u32);
                 let out = vehicle.poll_gcs(vehicle.clock_s());
-                send_gcs(&mut link, out);
+                send_gcs(&mut shell.gcs, out);
+                shell.gcs.set_armed(vehicle.commander().armed());
             }
             if sim_lost {
                 info!(
@@ -676,9 +743,12 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
             }
         }
         // The simulator's answers to forwarded commands go back to the peer that asked.
-        while let Some(ack) = socket.take_command_ack() {
-            match forwards.resolve(gcs_now, &ack) {
-                Some((dest, msg)) => link.send(dest, &msg),
+        while let Some(ack) = shell.socket.take_command_ack() {
+            match shell
+                .forwards
+                .resolve(started.elapsed().as_secs_f64(), &ack)
+            {
+                Some((dest, msg)) => shell.gcs.send(dest, msg),
                 None => debug!(
                     "COMMAND_ACK {} from the simulator: nobody waiting",
                     ack.command
@@ -696,6 +766,7 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                     sim_timeout.as_secs_f64()
                 );
                 let lost_at = vehicle.clock_s() + wall.duration_since(t).as_secs_f64();
+                vehicle.set_link_clock_s(wall.duration_since(started).as_secs_f64());
                 vehicle.on_sim_link_lost(lost_at);
                 if armed {
                     armed = false;
@@ -711,25 +782,40 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                 None => wall.duration_since(started).as_secs_f64(),
             };
             vehicle.set_unix_time_us(unix_us());
+            vehicle.set_link_clock_s(wall.duration_since(started).as_secs_f64());
             let out = vehicle.poll_gcs(t);
-            send_gcs(&mut link, out);
+            send_gcs(&mut shell.gcs, out);
+            shell.gcs.set_armed(vehicle.commander().armed());
         }
         if wall >= next_stats {
             next_stats = wall + Duration::from_secs(5);
-            debug!("{}", stats_line(&counters, &vehicle, &socket, &link));
-        }
-        if wall >= next_yield {
-            // Let the runtime poll its drivers (Ctrl-C, GCS sockets) even when frames never
-            // make us wait.
-            next_yield = wall + Duration::from_millis(5);
-            tokio::task::yield_now().await;
+            debug!("{}", stats_line(&shell, &vehicle));
         }
     }
-    if vehicle.take_params_changed() {
-        save_params(&vehicle, params_path.as_deref());
+    // Pending parameter changes are saved before we exit; their echoes go out.
+    shell.persist_params(&mut vehicle);
+    if shell.save_requested > shell.save_done {
+        match shell
+            .saver
+            .wait_for(shell.save_requested, Duration::from_secs(10))
+        {
+            Some(done) => {
+                let out = vehicle.params_saved(
+                    done.generation,
+                    done.result.as_ref().map(|_| ()).map_err(String::as_str),
+                );
+                send_gcs(&mut shell.gcs, out);
+            }
+            None => warn!("the last parameter save did not finish within 10 s"),
+        }
     }
-    info!("{}", stats_line(&counters, &vehicle, &socket, &link));
+    info!("{}", stats_line(&shell, &vehicle));
     info!("{}", intervals.summary());
+    let Shell { gcs, saver, .. } = shell;
+    if let Err(e) = gcs.shutdown() {
+        warn!("{e}");
+    }
+    saver.finish();
     Ok(())
 }
 
@@ -790,11 +876,14 @@ impl IntervalHistogram {
     }
 }
 
-fn stats_line(c: &LoopCounters, v: &Vehicle, socket: &HilSocket, link: &GcsLink) -> String {
+fn stats_line(shell: &Shell, v: &Vehicle) -> String {
+    let c = &shell.counters;
     let vc = v.counters();
-    let s = socket.counters();
+    let s = shell.socket.counters();
+    let g = shell.gcs.stats();
+    let sc = g.signing_counters().unwrap_or_default();
     format!(
-        "counters: frames_stepped={} repeats={} resets={} skipped={} stale={} implausible={} ticks={} faults={} datagrams_sent={} datagrams_received={} malformed={} foreign={} send_errors={} gcs_peers={} gcs_decode_errors={} gcs_tcp_dropped={}",
+        "counters: frames_stepped={} repeats={} resets={} skipped={} stale={} implausible={} ticks={} faults={} datagrams_sent={} datagrams_received={} malformed={} foreign={} send_errors={} gcs_peers={} gcs_decode_errors={} gcs_tcp_dropped={} gcs_handled={} gcs_deferred={} gcs_out_dropped={} gcs_rate_limited={} gcs_peers_refused={} signing={} signed_in={} unsigned_in={} rejected_unsigned={} rejected_bad_signature={} rejected_replayed={} rejected_too_old={} signed_out={}",
         c.sync.stepped,
         c.sync.repeats,
         c.sync.resets,
@@ -808,8 +897,21 @@ fn stats_line(c: &LoopCounters, v: &Vehicle, socket: &HilSocket, link: &GcsLink)
         s.malformed,
         s.foreign,
         s.send_errors,
-        link.peer_count(),
-        link.decode_errors(),
-        link.tcp_dropped(),
+        g.peer_count(),
+        g.decode_errors(),
+        g.tcp_dropped(),
+        c.gcs_handled,
+        c.gcs_deferred,
+        shell.gcs.dropped(),
+        g.peer_counters().rate_limited,
+        g.peer_counters().refused,
+        u8::from(g.signing_enabled()),
+        sc.accepted_signed,
+        sc.accepted_unsigned,
+        sc.rejected_unsigned,
+        sc.rejected_bad_signature,
+        sc.rejected_replayed,
+        sc.rejected_too_old,
+        sc.signed_out,
     )
 }

@@ -28,6 +28,10 @@
 //! mission protocol run on a monotonic vehicle clock = sim time + an offset that grows when
 //! the simulator restarts (time going backwards: fresh control core, the stack keeps its
 //! mission, parameters and home). The GCS services run on the clock the shell passes.
+//! Timeouts towards ground stations (`FS_GCS_TIMEOUT`, the mission protocol's retries and
+//! transfer timeout) count the link clock ([`Vehicle::set_link_clock_s`]: the shell's wall
+//! clock), so a client talking at wall-clock pace is never timed out by a racing
+//! simulation.
 //!
 //! External setpoint sources (`--hold-at-start`, `--scenario`, [`ExternalSource`]): armed
 //! from the first frame with a state, flying either the first measured position and yaw or
@@ -42,7 +46,9 @@
 //! Parameters: an accepted PARAM_SET is applied at once — control gains through
 //! [`FlightControl::apply_registry`] (refused, and the old value restored, if the core cannot
 //! run with it), the commander's and navigator's through their `set_params`;
-//! [`Vehicle::take_params_changed`] tells the shell to persist the registry.
+//! [`Vehicle::take_params_changed`] tells the shell to persist the registry; with
+//! [`Vehicle::set_durable_param_echo`] the PARAM_VALUE echo waits for
+//! [`Vehicle::params_saved`].
 
 use crate::commander::command::{mav_cmd, Command, CommandOutcome};
 use crate::commander::offboard::OffboardSetpoint;
@@ -181,6 +187,7 @@ pub struct Vehicle {
     last_sim_s: Option<f64>,
     clock_offset_s: f64,
     now_s: f64,
+    link_clock_s: Option<f64>,
     unix_time_us: u64,
     snapshot: VehicleSnapshot,
     counters: VehicleCounters,
@@ -214,6 +221,7 @@ impl Vehicle {
             last_sim_s: None,
             clock_offset_s: 0.0,
             now_s: 0.0,
+            link_clock_s: None,
             unix_time_us: 0,
             snapshot: VehicleSnapshot::at_rest(),
             counters: VehicleCounters::default(),
@@ -277,6 +285,18 @@ impl Vehicle {
         self.external_active && !self.external_stopped
     }
 
+    /// The link clock, s (any origin; the shell passes its monotonic wall clock, and sets
+    /// it before each call): ground-station timeouts — the GCS-loss failsafe
+    /// (`FS_GCS_TIMEOUT`), the mission protocol's item retries and transfer timeout — count
+    /// it, because ground stations live in wall time whatever the simulation speed. Until
+    /// it is set (in-process runs) the vehicle's own clocks serve as the link clock.
+    pub fn set_link_clock_s(&mut self, t: f64) {
+        if t.is_finite() {
+            self.link_clock_s = Some(t);
+            self.gcs.set_link_clock_s(t);
+        }
+    }
+
     /// Unix time for SYSTEM_TIME, µs (the shell knows it; 0 = unknown).
     pub fn set_unix_time_us(&mut self, t: u64) {
         self.unix_time_us = t;
@@ -296,6 +316,26 @@ impl Vehicle {
     /// feeds the HIL-loss failsafe with the next [`Self::on_sensor_frame`]).
     pub fn note_hil_frames_lost(&mut self, lost: u64) {
         self.hil_frames_lost = self.hil_frames_lost.saturating_add(lost);
+    }
+
+    /// With a parameter file: hold each PARAM_SET's echo until [`Self::params_saved`]
+    /// reports that the registry holding it was stored (an echo is an acknowledgement).
+    pub fn set_durable_param_echo(&mut self, on: bool) {
+        self.gcs.set_durable_param_echo(on);
+    }
+
+    /// Accepted PARAM_SETs so far: a save of [`Self::registry`] taken now covers them.
+    pub fn params_generation(&self) -> u64 {
+        self.gcs.params_generation()
+    }
+
+    /// The registry as of `generation` was saved (or not: `Err(why)`): the echoes to send.
+    pub fn params_saved(
+        &mut self,
+        generation: u64,
+        result: Result<(), &str>,
+    ) -> std::vec::Drain<'_, (Destination, GcsOutbound)> {
+        self.gcs.params_saved(&self.registry, generation, result)
     }
 
     /// The simulator restarted (its time went backwards): fresh control core on the new
@@ -359,6 +399,7 @@ impl Vehicle {
             state_valid,
             sim_link_alive: true,
             gcs_last_seen_s: self.gcs.gcs_last_seen_s(),
+            link_now_s: self.link_clock_s,
             mission_count: self.mission.store().count(),
             nav: self.nav_status,
             battery_remaining: Some(self.gcs.battery().remaining_pct() / 100.0),
@@ -472,6 +513,7 @@ impl Vehicle {
             state_valid: self.state.is_some_and(|s| state_finite(&s)),
             sim_link_alive: false,
             gcs_last_seen_s: self.gcs.gcs_last_seen_s(),
+            link_now_s: self.link_clock_s,
             mission_count: self.mission.store().count(),
             nav: self.nav_status,
             battery_remaining: Some(self.gcs.battery().remaining_pct() / 100.0),
@@ -527,7 +569,7 @@ impl Vehicle {
     /// Due telemetry, queued texts and mission-protocol retries at `now_s` (call once per
     /// control tick, and with an advancing clock while the simulator is stalled).
     pub fn poll_gcs(&mut self, now_s: f64) -> std::vec::Drain<'_, (Destination, GcsOutbound)> {
-        let replies = self.mission.poll(now_s);
+        let replies = self.mission.poll(self.gcs.link_clock_s(now_s));
         self.gcs.forward_mission(&replies);
         self.fill_snapshot(now_s);
         self.gcs.poll(now_s, &self.snapshot, &self.registry)

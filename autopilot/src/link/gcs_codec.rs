@@ -10,7 +10,10 @@
 //!   datagram goes through [`GcsCodec::decode_datagram`]. A candidate frame with a bad CRC,
 //!   of a message outside the common dialect, or with unknown MAVLink 2 incompatibility
 //!   flags costs one byte and the scan resumes, so a false start byte in garbage never
-//!   hides a real frame behind it. Signed frames are accepted without checking the signature. Decoding
+//!   hides a real frame behind it. Signed frames are framed here (the 13-byte trailer
+//!   skipped); their signatures are checked by [`super::signing`], which the `_raw`
+//!   variants ([`GcsCodec::decode_datagram_raw`], [`FrameStream::next_frame_raw`]) feed
+//!   with each frame's bytes. Decoding
 //!   never panics: every malformed input becomes a counted [`DecodeError`] ([`CodecStats`]).
 //! - Encoding: typed messages with rust-mavlink's `write_v2_msg`. The messages whose fields
 //!   are enums that must carry values outside the crate's enum tables (COMMAND_ACK of an
@@ -20,7 +23,9 @@
 //!   base fields by size, then extensions in declaration order), CRC_EXTRA from the
 //!   crate. Likewise COMMAND_*/MISSION_* are decoded from their bytes, so that an unknown
 //!   command id can still be answered with UNSUPPORTED and `mission_type` is read whether
-//!   or not the crate was built with `mav2-message-extensions`.
+//!   or not the crate was built with `mav2-message-extensions`, and PARAM_SET, so that a
+//!   `param_type` outside `MAV_PARAM_TYPE` (0, 255) still reaches the parameter service,
+//!   which refuses it with an answer.
 //! - Frames: SET_POSITION_TARGET_LOCAL_NED is converted NED → paper with
 //!   `hil_wire::frames` (x = N, y = −E, z = −D, ψ = −yaw); nothing else is converted here.
 
@@ -215,6 +220,7 @@ impl Payload<'_> {
 }
 
 mod id {
+    pub const PARAM_SET: u32 = 23;
     pub const MISSION_ITEM: u32 = 39;
     pub const MISSION_REQUEST: u32 = 40;
     pub const MISSION_SET_CURRENT: u32 = 41;
@@ -274,6 +280,16 @@ fn decode_payload(
     let t2 = |a: usize| Some((p.u8(a), p.u8(a + 1)));
     let mission = |target, m| Ok((target, GcsInbound::Mission(m)));
     match msg_id {
+        // From its bytes: `param_type` may be any byte (0 and 255 are not MAV_PARAM_TYPEs,
+        // which the crate's enum refuses); the parameter service answers a wrong type.
+        id::PARAM_SET => Ok((
+            t2(4),
+            GcsInbound::ParamSet {
+                name: WireName(p.bytes::<16>(6)),
+                value: p.f32(0),
+                param_type: p.u8(22),
+            },
+        )),
         id::COMMAND_LONG => {
             let mut cmd = Command::long(p.u16(28), p.f32s::<7>(0));
             cmd.source_system = 0;
@@ -351,11 +367,6 @@ fn decode_payload(
                 MavMessage::PARAM_REQUEST_READ(r) => GcsInbound::ParamRequestRead {
                     name: WireName(*r.param_id),
                     index: r.param_index,
-                },
-                MavMessage::PARAM_SET(s) => GcsInbound::ParamSet {
-                    name: WireName(*s.param_id),
-                    value: s.param_value,
-                    param_type: s.param_type as u8,
                 },
                 // Deprecated, but older QGroundControl versions still send it.
                 #[allow(deprecated)]
@@ -490,6 +501,16 @@ impl FrameStream {
 
     /// The next frame (or error), `None` when more bytes are needed.
     pub fn next_frame(&mut self) -> Option<Result<DecodedFrame, DecodeError>> {
+        let mut raw = Vec::new();
+        self.next_frame_raw(&mut raw)
+    }
+
+    /// As [`Self::next_frame`], with the frame's bytes copied into `raw` (cleared first).
+    pub fn next_frame_raw(
+        &mut self,
+        raw: &mut Vec<u8>,
+    ) -> Option<Result<DecodedFrame, DecodeError>> {
+        raw.clear();
         loop {
             match scan(&self.buf) {
                 Scan::Need => return None,
@@ -503,6 +524,9 @@ impl FrameStream {
                 Scan::Frame(n) => {
                     let r = decode_frame(&self.buf[..n]);
                     self.stats.count(&r);
+                    if r.is_ok() {
+                        raw.extend_from_slice(&self.buf[..n]);
+                    }
                     let consumed = consumed_by(&r, n);
                     self.buf.drain(..consumed);
                     return Some(r);
@@ -595,6 +619,15 @@ impl GcsCodec {
         bytes: &[u8],
         mut f: impl FnMut(Result<DecodedFrame, DecodeError>),
     ) {
+        self.decode_datagram_raw(bytes, |_, r| f(r));
+    }
+
+    /// As [`Self::decode_datagram`], with each frame's bytes (empty for an error).
+    pub fn decode_datagram_raw(
+        &mut self,
+        bytes: &[u8],
+        mut f: impl FnMut(&[u8], Result<DecodedFrame, DecodeError>),
+    ) {
         let mut at = 0;
         while at < bytes.len() {
             match scan(&bytes[at..]) {
@@ -612,8 +645,13 @@ impl GcsCodec {
                 Scan::Frame(n) => {
                     let r = decode_frame(&bytes[at..at + n]);
                     self.stats.count(&r);
+                    let raw = if r.is_ok() {
+                        &bytes[at..at + n]
+                    } else {
+                        &[][..]
+                    };
                     at += consumed_by(&r, n);
-                    f(r);
+                    f(raw, r);
                 }
             }
         }

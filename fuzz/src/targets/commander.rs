@@ -197,6 +197,7 @@ pub fn handler(budget: &Budget, progress: &Progress) -> Report {
                             state_valid: *valid,
                             sim_link_alive: *link,
                             gcs_last_seen_s: gcs_last,
+                            link_now_s: None,
                             mission_count: *mission,
                             nav: Default::default(),
                             battery_remaining: *battery,
