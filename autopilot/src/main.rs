@@ -63,6 +63,8 @@ enum ControllerArg {
     Adrc,
     /// Passivity-based control with the CDKF (paper 3.1).
     Pbc,
+    /// Swing-damping LQR (`CTRL_OUTER = 2`).
+    Swing,
 }
 
 impl ControllerArg {
@@ -70,6 +72,7 @@ impl ControllerArg {
         match self {
             ControllerArg::Adrc => 0.0,
             ControllerArg::Pbc => 1.0,
+            ControllerArg::Swing => 2.0,
         }
     }
 }
@@ -201,10 +204,11 @@ fn read_scenario(path: &Path) -> Result<ScenarioPart, String> {
         Some(None) => return Err(format!("{origin}: scenario.controller must be a string")),
         Some(Some("adrc")) => Some(ControllerArg::Adrc),
         Some(Some("pbc")) => Some(ControllerArg::Pbc),
+        Some(Some("swing")) => Some(ControllerArg::Swing),
         Some(Some(other)) => {
             return Err(format!(
-                "{origin}: scenario.controller must be \"adrc\" or \"pbc\", got {other:?}"
-            ))
+            "{origin}: scenario.controller must be \"adrc\", \"pbc\" or \"swing\", got {other:?}"
+        ))
         }
     };
     Ok(ScenarioPart {

@@ -2,7 +2,8 @@
 //!
 //! Inputs ([`ControlInput`]): simulation time (s), the measured [`VehicleState`] (paper
 //! frames: inertial x fwd, y left, z up; body x fwd, y left, z up), a new swing measurement
-//! when one arrived (100 Hz by default), the [`PositionSetpoint`].
+//! when one arrived (100 Hz by default), the IMU sample of this tick when there is one
+//! (specific force and gyro, body frame: HIL_SENSOR), the [`PositionSetpoint`].
 //! Outputs ([`ControlOutput`]): four rotor thrusts (N) and normalised commands (0..1, what
 //! HIL_ACTUATOR_CONTROLS carries), the collective thrust and body torques produced, the
 //! attitude and rate setpoints, saturation flags and [`ControlTelemetry`].
@@ -12,11 +13,17 @@
 //!    zero, non-finite or larger steps use T (`dt_clamped`); time going backwards resets
 //!    every estimator at the current state (`reset`). The first tick resets too.
 //! 2. CDKF (paper 3.1): both swing filters (θ_l, φ_l) propagate by dt, and update when a new
-//!    finite measurement came with this tick.
+//!    finite measurement came with this tick. Then the swing estimator
+//!    (`estimation::swing_estimator`, every tick whichever controller flies, so a switch
+//!    to the swing controller finds it converged): it predicts the cable
+//!    direction with the IMU (or the thrust) and corrects it with the accelerometer
+//!    direction and/or the swing sensor (`SWING_SRC`), using the collective thrust the
+//!    mixer produced at the previous tick (the one the IMU sample was taken under).
 //! 3. Outer loops: ADRC (paper 3.2) steps every tick, whichever controller flies, so its
 //!    ESOs stay current; PBC (eqs. 34–35 corrected, fed the CDKF's filtered angles and rates
 //!    — the raw 0.1 rad-σ measurement would be too noisy) is a static law and is evaluated
-//!    only when `CTRL_OUTER` selects it. The ESO sample time is the latest measured dt (its
+//!    only when `CTRL_OUTER` selects it; so is the swing LQR (`control::swing`, a static
+//!    law on the swing estimate, with the ADRC altitude channel's thrust). The ESO sample time is the latest measured dt (its
 //!    prediction in `commit` spans the next interval, which in lockstep equals the last one),
 //!    retuned only when dt changes by more than round-off (relative 1e-9).
 //!    Because the ESOs always run with the thrust actually applied and the measured attitude,
@@ -37,10 +44,13 @@ use crate::control::attitude::AttitudeController;
 use crate::control::mixer::{Mixer, MixerError, SaturationFlags};
 use crate::control::pbc::{Pbc, SwingEstimate};
 use crate::control::rate::RateController;
+use crate::control::swing::{SwingAxes, SwingController};
+use crate::control::swing_design::DesignError;
 use crate::estimation::cdkf::Cdkf;
+use crate::estimation::swing_estimator::{SwingEstimator, SwingEstimatorInput, SwingObservation};
 use crate::params::{ControlConfig, OuterController, ParamError, ParamRegistry};
 use crate::types::{
-    AttitudeSetpoint, ConfigError, PositionSetpoint, SwingMeasurement, VehicleState,
+    AttitudeSetpoint, ConfigError, ImuSample, PositionSetpoint, SwingMeasurement, VehicleState,
 };
 use thiserror::Error;
 
@@ -62,6 +72,8 @@ pub struct ControlInput {
     pub state: VehicleState,
     /// `Some` only when a new swing measurement arrived with this tick.
     pub swing: Option<SwingMeasurement>,
+    /// `Some` when an IMU sample came with this tick (HIL_SENSOR accel + gyro).
+    pub imu: Option<ImuSample>,
     /// What to track.
     pub setpoint: PositionSetpoint,
 }
@@ -77,6 +89,8 @@ pub struct ControlTelemetry {
     pub swing: SwingEstimate,
     /// True when a swing measurement was used this tick.
     pub swing_updated: bool,
+    /// The swing estimator's estimate and what it rests on (`SWING_SRC`).
+    pub swing_observer: SwingObservation,
     /// The dt used, s.
     pub dt_s: f64,
     /// True when the measured dt was replaced by the nominal period.
@@ -124,6 +138,9 @@ pub enum FlightControlError {
     /// The mixer geometry is invalid.
     #[error("mixer: {0}")]
     Mixer(#[from] MixerError),
+    /// No swing-controller gain can be designed with these values.
+    #[error("swing controller: {0}")]
+    Swing(#[from] DesignError),
 }
 
 /// The control core: estimators, outer loops, nested attitude loops and the mixer.
@@ -135,6 +152,10 @@ pub struct FlightControl {
     pbc: Pbc,
     /// Swing filters [θ_l, φ_l].
     cdkf: [Cdkf; 2],
+    swing: SwingController,
+    swing_estimator: SwingEstimator,
+    /// Collective thrust the mixer produced at the previous tick, N.
+    last_thrust_n: f64,
     attitude: AttitudeController,
     rate: RateController,
     mixer: Mixer,
@@ -170,6 +191,8 @@ impl FlightControl {
         let adrc = Adrc::try_new(&cfg.adrc_config(dt))?;
         let pbc = Pbc::try_new(&cfg.pbc_config())?;
         let cdkf = Cdkf::try_new(&cfg.cdkf_params())?;
+        let swing = SwingController::try_new(&cfg.swing_config(dt))?;
+        let swing_estimator = SwingEstimator::try_new(&cfg.swing_estimator_config())?;
         let outer = cfg.outer;
         Ok(Self {
             cfg: *cfg,
@@ -177,6 +200,9 @@ impl FlightControl {
             adrc,
             pbc,
             cdkf: [cdkf.clone(), cdkf],
+            swing,
+            swing_estimator,
+            last_thrust_n: cfg.vehicle.hover_thrust_n().min(cfg.max_collective_n()),
             attitude: AttitudeController::new(&cfg.attitude_config(outer)),
             rate: RateController::new(&cfg.rate_config(outer)),
             mixer: Mixer::new(&cfg.mixer)?,
@@ -207,12 +233,25 @@ impl FlightControl {
         self.adrc.total_disturbance()
     }
 
+    /// The swing controller (its designed gains and closed-loop poles).
+    pub fn swing_controller(&self) -> &SwingController {
+        &self.swing
+    }
+
     /// Restart every estimator at `state` (ESOs at hover disturbance, CDKFs at the last
     /// measured swing with zero rate, command filters at the measured attitude).
     pub fn reset(&mut self, time_s: f64, state: &VehicleState) {
         self.adrc.reset(state);
         self.cdkf[0].reset(self.last_swing.theta_l_rad);
         self.cdkf[1].reset(self.last_swing.phi_l_rad);
+        self.swing_estimator.reset(Some(self.last_swing));
+        let hover = self
+            .cfg
+            .vehicle
+            .hover_thrust_n()
+            .min(self.cfg.max_collective_n());
+        self.last_thrust_n = hover;
+        self.swing.reset(hover, state.euler_rad[2]);
         self.attitude.reset(state.euler_rad);
         self.last_time_s = time_s.is_finite().then_some(time_s);
         self.needs_reset = !state_finite(state);
@@ -235,9 +274,17 @@ impl FlightControl {
         pbc_cfg.validate()?;
         let cdkf_params = cfg.cdkf_params();
         cdkf_params.validate()?;
+        let est_cfg = cfg.swing_estimator_config();
+        est_cfg.validate()?;
+        // The design can fail only for values the ranges admit but the model cannot use;
+        // designing into a copy keeps "refused changes nothing".
+        let mut swing = self.swing.clone();
+        swing.set_config(&cfg.swing_config(cfg.control_period_s()))?;
         // Every check passed: apply.
         self.adrc.set_config(&adrc_cfg)?;
         self.pbc.set_config(&pbc_cfg)?;
+        self.swing = swing;
+        self.swing_estimator.set_config(&est_cfg)?;
         if cdkf_params != self.cfg.cdkf_params() {
             for f in &mut self.cdkf {
                 let angle = f.angle();
@@ -336,8 +383,19 @@ impl FlightControl {
         let state = &input.state;
         let sp = &input.setpoint;
         if !state_finite(state) || !setpoint_finite(sp) {
+            telem.swing_observer = *self.swing_estimator.observation_last();
             return self.fault_output(telem);
         }
+
+        // 2. (cont.) Swing estimator (IMU sample taken under the previous tick's thrust).
+        let obs = self.swing_estimator.step(&SwingEstimatorInput {
+            dt_s: dt,
+            euler_rad: state.euler_rad,
+            thrust_n: self.last_thrust_n,
+            imu: input.imu,
+            sensor: input.swing,
+        });
+        telem.swing_observer = obs;
 
         // The ESO sample time is the control period actually elapsing (up to round-off).
         let ts = self.adrc.config().sample_time_s;
@@ -356,6 +414,12 @@ impl FlightControl {
         let att_sp = match outer {
             OuterController::Adrc => adrc_sp,
             OuterController::Pbc => self.pbc.step(state, &swing, sp),
+            OuterController::Swing => self.swing.step(
+                state,
+                &SwingAxes::from_cable(obs.cable_dir, obs.cable_dir_rate),
+                sp,
+                adrc_sp.thrust_n,
+            ),
         };
 
         // 4. Nested loops (paper 3.3).
@@ -375,6 +439,7 @@ impl FlightControl {
 
         // 6. ESO prediction with the thrust actually produced.
         self.adrc.commit(mix.thrust_n, state);
+        self.last_thrust_n = mix.thrust_n;
         telem.total_disturbance = self.adrc.total_disturbance();
 
         let out = ControlOutput {

@@ -70,6 +70,24 @@ impl From<SwingMeasurement> for hil_wire::Swing {
     }
 }
 
+/// One IMU sample (what HIL_SENSOR carries), paper body frame (x fwd, y left, z up).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ImuSample {
+    /// Specific force a − g⃗ (g⃗ = [0, 0, −g]), body frame, m/s² (+g on z at rest, level).
+    pub specific_force_m_s2: [f64; 3],
+    /// Angular rate, body frame, rad/s.
+    pub gyro_rad_s: [f64; 3],
+}
+
+impl From<hil_wire::Imu> for ImuSample {
+    fn from(i: hil_wire::Imu) -> Self {
+        Self {
+            specific_force_m_s2: i.specific_force_m_s2,
+            gyro_rad_s: i.gyro_rad_s,
+        }
+    }
+}
+
 /// What the outer loop should track: position, its first two derivatives, and yaw.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PositionSetpoint {

@@ -50,6 +50,7 @@ use crate::commander::status::{severity, StatusText};
 use crate::commander::{
     landed_state, mav_state, Commander, CommanderInputs, CommanderOutputs, FlightMode,
 };
+use crate::control::pbc::SwingEstimate;
 use crate::gcs::messages::{Destination, GcsInbound, GcsOutbound, InboundFrame};
 use crate::gcs::params_service::ParamHost;
 use crate::gcs::{GcsConfig, GcsServices, VehicleContext, VehicleSnapshot};
@@ -58,7 +59,7 @@ use crate::navigator::{mission_state, NavInputs, NavStatus, Navigator};
 use crate::params::{ParamChange, ParamRegistry};
 use crate::profile::SetpointProfile;
 use crate::scheduler::{ControlInput, ControlOutput, FlightControl, FlightControlError};
-use crate::types::{PositionSetpoint, SwingMeasurement, VehicleState};
+use crate::types::{ImuSample, PositionSetpoint, SwingMeasurement, VehicleState};
 use hil_wire::SensorFrame;
 
 /// A setpoint source outside commander and navigator (tests, scenario runs).
@@ -173,6 +174,8 @@ pub struct Vehicle {
     hold: Option<PositionSetpoint>,
     state: Option<VehicleState>,
     swing_measured: Option<SwingMeasurement>,
+    /// IMU sample of the current frame, for its control tick (the swing estimator).
+    imu: Option<ImuSample>,
     nav_status: NavStatus,
     cmd_out: Option<CommanderOutputs>,
     last_output: Option<ControlOutput>,
@@ -204,6 +207,7 @@ impl Vehicle {
             hold: None,
             state: None,
             swing_measured: None,
+            imu: None,
             nav_status: NavStatus::default(),
             cmd_out: None,
             last_output: None,
@@ -299,6 +303,7 @@ impl Vehicle {
         self.hold = None;
         self.state = None;
         self.swing_measured = None;
+        self.imu = None;
         self.last_output = None;
         self.motors_on = false;
         self.external_active = false;
@@ -317,6 +322,7 @@ impl Vehicle {
             .as_ref()
             .and_then(VehicleState::from_odometry);
         let swing = frame.swing.map(SwingMeasurement::from);
+        self.imu = frame.imu.map(ImuSample::from);
         let t = if time_s.is_finite() {
             time_s
         } else {
@@ -420,6 +426,7 @@ impl Vehicle {
             state: *state,
             swing,
             setpoint: *setpoint,
+            imu: self.imu.take(),
         });
         self.counters.ticks += 1;
         if out.telemetry.fault {
@@ -532,6 +539,14 @@ impl Vehicle {
         match self.last_output.as_ref().filter(|_| self.motors_on) {
             Some(o) => {
                 s.swing_estimate = o.telemetry.swing;
+                let obs = &o.telemetry.swing_observer;
+                s.swing_observed = Some(SwingEstimate {
+                    theta_l_rad: obs.theta_l_rad,
+                    theta_l_rate_rad_s: obs.theta_l_rate_rad_s,
+                    phi_l_rad: obs.phi_l_rad,
+                    phi_l_rate_rad_s: obs.phi_l_rate_rad_s,
+                });
+                s.swing_source = obs.source_used.code();
                 s.total_disturbance = o.telemetry.total_disturbance;
                 s.rotor_thrust_n = o.rotor_thrust_n;
                 s.rotor_command = o.rotor_command;

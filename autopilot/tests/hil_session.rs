@@ -101,6 +101,7 @@ fn the_core_ticks_exactly_once_per_frame_whatever_the_repeats() {
             state: VehicleState::from_odometry(&f.odometry.unwrap()).unwrap(),
             swing: f.swing.map(SwingMeasurement::from),
             setpoint: hold,
+            imu: None,
         });
         assert_eq!(
             a.rotor_command,

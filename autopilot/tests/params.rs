@@ -10,7 +10,7 @@ use std::collections::HashSet;
 
 const PREFIXES: &[&str] = &[
     "ADRC_", "PBC_", "ESO_", "CDKF_", "ATT_", "RATE_", "MIX_", "SCHED_", "VEH_", "PAY_", "CTRL_",
-    "COM_", "FS_", "LND_", "MIS_", "NAV_",
+    "COM_", "FS_", "LND_", "MIS_", "NAV_", "SWING_", "SWE_",
 ];
 
 #[test]
@@ -154,7 +154,7 @@ fn refused_sets_change_nothing() {
         Err(ParamError::NotInteger { .. })
     ));
     assert!(matches!(
-        r.set("CTRL_OUTER", 2.0),
+        r.set("CTRL_OUTER", 3.0),
         Err(ParamError::OutOfRange { .. })
     ));
     assert!(matches!(

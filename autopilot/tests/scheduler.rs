@@ -131,6 +131,7 @@ fn fly_case1_noisy(
             state: vehicle_state(&s),
             swing,
             setpoint: hover_setpoint(),
+            imu: None,
         });
         for _ in 0..sub {
             rk4(&mut s, out.thrust_n, out.torque_nm[1], h);
@@ -155,6 +156,7 @@ fn hover_tick_at_equilibrium_gives_weight_and_no_torque() {
                 state: vehicle_state(&s),
                 swing: (k % 5 == 0).then_some(SwingMeasurement::default()),
                 setpoint: hover_setpoint(),
+                imu: None,
             });
             assert!(
                 (out.thrust_n - 1.7 * G).abs() < 1e-9,
@@ -183,6 +185,7 @@ fn dt_is_measured_clamped_and_time_backwards_resets() {
             state: s,
             swing: None,
             setpoint: hover_setpoint(),
+            imu: None,
         })
         .telemetry
     };
@@ -225,6 +228,7 @@ fn time_backwards_restarts_the_estimators() {
         state: vehicle_state(states.last().unwrap()),
         swing: None,
         setpoint: hover_setpoint(),
+        imu: None,
     });
     assert!(out.telemetry.reset);
     // The tick after the reset has run one ESO step from the hover values.
@@ -305,6 +309,7 @@ fn live_gain_change_applies_without_a_jump() {
         state: s,
         swing: None,
         setpoint: hover_setpoint(),
+        imu: None,
     };
     // (A few ticks only: the state is frozen, so the ESO soon attributes the missing climb
     // to a disturbance and the thrust would saturate.)
@@ -346,6 +351,7 @@ fn switching_controller_in_flight_is_bumpless() {
                 phi_l_rad: s[2],
             }),
             setpoint: hover_setpoint(),
+            imu: None,
         });
         assert_eq!(out.telemetry.controller, OuterController::Pbc);
         assert!((out.thrust_n - prev).abs() < 0.05 * 1.7 * G, "tick {k}");
@@ -371,6 +377,7 @@ fn non_finite_state_gives_zero_thrust_and_recovers() {
             phi_l_rad: 0.0,
         }),
         setpoint: hover_setpoint(),
+        imu: None,
     };
     fc.tick(&mk(0.0, good));
     let out = fc.tick(&mk(0.004, bad));

@@ -580,6 +580,7 @@ fn scenario_profile_flies_exactly_as_the_bare_control_core() {
             state: b.state(),
             swing: None,
             setpoint: profile.sample(t),
+            imu: None,
         });
         // Then every command is bit-for-bit the same
         assert!(d.armed);

@@ -88,6 +88,7 @@ fn components(scn: &Scenario) {
             state,
             swing: None,
             setpoint: sp,
+            imu: None,
         };
         std::hint::black_box(fc.tick(&input));
     });

@@ -37,7 +37,7 @@
 use autopilot::params::ParamRegistry;
 use autopilot::profile::SetpointProfile;
 use autopilot::scheduler::{ControlInput, FlightControl};
-use autopilot::types::{PositionSetpoint, SwingMeasurement, VehicleState};
+use autopilot::types::{ImuSample, PositionSetpoint, SwingMeasurement, VehicleState};
 use sim_bridge::params::PlantConfig;
 use sim_bridge::plant::Plant;
 use sim_bridge::sensors::{SensingProfile, SensorSuite};
@@ -379,6 +379,10 @@ impl Runner {
             state: self.last_state,
             swing,
             setpoint,
+            imu: readings.imu.map(|i| ImuSample {
+                specific_force_m_s2: i.specific_force_m_s2,
+                gyro_rad_s: i.angular_rate_rad_s,
+            }),
         });
 
         let tel = &out.telemetry;
@@ -421,6 +425,12 @@ impl Runner {
         while let Some(row) = self.step() {
             trace.push(row);
         }
+    }
+
+    /// The flight control, e.g. to apply a parameter change in flight as a PARAM_SET does
+    /// (`FlightControl::apply_registry`).
+    pub fn control_mut(&mut self) -> &mut FlightControl {
+        &mut self.control
     }
 
     /// Every autopilot parameter of the run (MAVLink name, value), in index order.

@@ -1,6 +1,6 @@
 //! # `mission` command line
 //!
-//! `mission run <scenario> [--controller adrc|pbc] [--model full|longitudinal] [--rate HZ]
+//! `mission run <scenario> [--controller adrc|pbc|swing|both|all] [--model full|longitudinal] [--rate HZ]
 //! [--out DIR] [--noise] [--sensing ideal|mocap|gps|rtk]` flies a scenario in-process (plant + sensors + flight control, no
 //! sockets) and writes `DIR/trace.csv`, `DIR/metrics.json` and `DIR/params.json` (every
 //! autopilot parameter flown, `{NAME: value}`) (default DIR
@@ -9,9 +9,10 @@
 //!
 //! With `--controller both` it flies the scenario once per controller into `DIR/adrc` and
 //! `DIR/pbc` (default DIR `out/<scenario>-<model>`) and writes `DIR/report.html` comparing
-//! them. Every run directory also gets its own `report.html`.
+//! them; `--controller all` adds the swing-damping controller (`DIR/swing`) for the
+//! three-way comparison. Every run directory also gets its own `report.html`.
 //!
-//! `mission sitl [--speed N] [--controller adrc|pbc] [--scenario NAME|FILE] [--model M]
+//! `mission sitl [--speed N] [--controller adrc|pbc|swing] [--scenario NAME|FILE] [--model M]
 //! [--sensing P] [--sim-port P] [--log-dir DIR] [-- AUTOPILOT_ARGS...]` starts `sim_bridge` and
 //! `autopilot` (from `$SLUNG_BIN_DIR`, else next to this executable) and keeps them running
 //! until Ctrl-C, printing where ground stations connect (default scenario `ground`: disarmed
@@ -33,7 +34,7 @@
 //! with `mission run` (the whole vehicle core: commander, navigator, mission store; see
 //! `mission::plan_run`). With `--controller both` it flies once per controller into `DIR/adrc` and
 //! `DIR/pbc` (default DIR `out/fly-<name>-<model>`) and writes `DIR/report.html` comparing
-//! them, as `mission run --controller both` does.
+//! them, as `mission run --controller both` does; `--controller all` adds `DIR/swing`.
 //!
 //! `mission compare DIR... [--out FILE]` overlays several run directories (each with
 //! `trace.csv` and `metrics.json`) in one report (default `report.html` in the current
@@ -75,8 +76,8 @@ enum Command {
     Run {
         /// Scenario file path, or a name in mission/scenarios (e.g. case1, case2).
         scenario: String,
-        /// Outer-loop controller (default: the scenario's); `both` flies ADRC and PBC and
-        /// writes a comparison report.
+        /// Outer-loop controller (default: the scenario's); `both` flies ADRC and PBC,
+        /// `all` ADRC, PBC and swing, and writes a comparison report.
         #[arg(long, value_enum)]
         controller: Option<ControllerChoice>,
         /// Plant model (default: the scenario's).
@@ -156,12 +157,32 @@ enum Command {
     },
 }
 
-/// `--controller`: one of the two, or both for a comparison.
+/// `--controller`: one controller, or several for a comparison report.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum ControllerChoice {
+    /// ADRC (paper 3.2).
     Adrc,
+    /// PBC (paper 3.1).
     Pbc,
+    /// Swing-damping LQR.
+    Swing,
+    /// ADRC and PBC (the paper's two-way comparison).
     Both,
+    /// ADRC, PBC and swing (three-way comparison).
+    All,
+}
+
+impl ControllerChoice {
+    /// The controllers flown, in report order.
+    fn controllers(self) -> Vec<Controller> {
+        match self {
+            ControllerChoice::Adrc => vec![Controller::Adrc],
+            ControllerChoice::Pbc => vec![Controller::Pbc],
+            ControllerChoice::Swing => vec![Controller::Swing],
+            ControllerChoice::Both => vec![Controller::Adrc, Controller::Pbc],
+            ControllerChoice::All => vec![Controller::Adrc, Controller::Pbc, Controller::Swing],
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -185,9 +206,7 @@ fn main() -> ExitCode {
             };
             let controllers: Vec<Option<Controller>> = match controller {
                 None => vec![None],
-                Some(ControllerChoice::Adrc) => vec![Some(Controller::Adrc)],
-                Some(ControllerChoice::Pbc) => vec![Some(Controller::Pbc)],
-                Some(ControllerChoice::Both) => vec![Some(Controller::Adrc), Some(Controller::Pbc)],
+                Some(c) => c.controllers().into_iter().map(Some).collect(),
             };
             let comparing = controllers.len() > 1;
             let mut run_dirs = Vec::new();
@@ -301,8 +320,8 @@ struct FlyArgs {
     /// A scenario (name or .toml file: case1, case2, …) or a plan file (QGroundControl
     /// `.plan`, or `QGC WPL 110` `.waypoints`).
     target: String,
-    /// Outer-loop controller (default: the scenario's); `both` flies ADRC and PBC and
-    /// writes a comparison report.
+    /// Outer-loop controller (default: the scenario's); `both` flies ADRC and PBC,
+    /// `all` ADRC, PBC and swing, and writes a comparison report.
     #[arg(long, value_enum)]
     controller: Option<ControllerChoice>,
     /// Plant model (default: the scenario's).
@@ -349,9 +368,7 @@ fn fly_cmd(a: FlyArgs) -> ExitCode {
     let mdl = a.model.unwrap_or(scn.meta.model);
     let controllers: Vec<Controller> = match a.controller {
         None => vec![scn.meta.controller],
-        Some(ControllerChoice::Adrc) => vec![Controller::Adrc],
-        Some(ControllerChoice::Pbc) => vec![Controller::Pbc],
-        Some(ControllerChoice::Both) => vec![Controller::Adrc, Controller::Pbc],
+        Some(c) => c.controllers(),
     };
     let comparing = controllers.len() > 1;
     let stop = mission::sitl::StopSignal::install();

@@ -10,7 +10,7 @@
 //!
 //! | table | consumer | contents |
 //! |---|---|---|
-//! | `[scenario]` | this module | `name`, `description`, `duration_s` (s, > 0), `model` (`"full"` \| `"longitudinal"`), `controller` (`"adrc"` \| `"pbc"`), `sensing` (`"ideal"` \| `"mocap"` \| `"gps"` \| `"rtk"`: the sensing profile, see `sim_bridge::sensors::profile`), `noise` (bool, the legacy sensor-noise switch, `ideal` only) |
+//! | `[scenario]` | this module | `name`, `description`, `duration_s` (s, > 0), `model` (`"full"` \| `"longitudinal"`), `controller` (`"adrc"` \| `"pbc"` \| `"swing"`), `sensing` (`"ideal"` \| `"mocap"` \| `"gps"` \| `"rtk"`: the sensing profile, see `sim_bridge::sensors::profile`), `noise` (bool, the legacy sensor-noise switch, `ideal` only) |
 //! | `[initial]` | `sim_bridge::scenario` | `position_m`, `velocity_m_s`, `yaw_deg`, `swing_deg` = [θ_l, φ_l], `swing_rate_deg_s`, `on_ground` (degrees at this user-facing edge) |
 //! | `[plant]` | `sim_bridge::scenario` | overrides of the plant configuration, same schema as `plant.toml` (incl. `[plant.disturbance]` kicks and wind) |
 //! | `[setpoint]` | `autopilot::profile` | the reference: `kind = "hold"` (`position_m`, `yaw_deg`) or `kind = "ramp"` (`start_m`, `velocity_m_s`, `until_s`, `yaw_deg`; then hold) |
@@ -53,6 +53,8 @@ pub enum Controller {
     Adrc,
     /// Passivity based (paper 3.1), `CTRL_OUTER = 1`.
     Pbc,
+    /// Swing-damping LQR with the sensor-free swing estimator, `CTRL_OUTER = 2`.
+    Swing,
 }
 
 impl Controller {
@@ -61,6 +63,7 @@ impl Controller {
         match self {
             Controller::Adrc => "adrc",
             Controller::Pbc => "pbc",
+            Controller::Swing => "swing",
         }
     }
 
@@ -69,6 +72,7 @@ impl Controller {
         match self {
             Controller::Adrc => 0.0,
             Controller::Pbc => 1.0,
+            Controller::Swing => 2.0,
         }
     }
 }

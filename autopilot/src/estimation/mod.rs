@@ -2,6 +2,9 @@
 //!
 //! - [`eso`]: linear extended state observers (paper 3.2), one per axis.
 //! - [`cdkf`]: continuous–discrete Kalman filter for a swing angle and its rate (paper 3.1).
+//! - [`swing_estimator`]: cable direction and rate from the accelerometer (no swing sensor
+//!   needed), fused with the swing sensor when present (`SWING_SRC`).
 
 pub mod cdkf;
 pub mod eso;
+pub mod swing_estimator;

@@ -25,10 +25,18 @@
 //! | `TD_N`     | ESO total disturbance, north (= paper x)                  | m/s²  |
 //! | `TD_E`     | ESO total disturbance, east (= −paper y)                  | m/s²  |
 //! | `TD_D`     | ESO total disturbance, down (= −paper z)                  | m/s²  |
+//! | `SWX_TH`   | swing estimator's θ_l (`SWING_SRC`: sensor/accelerometer) | rad   |
+//! | `SWX_PH`   | swing estimator's φ_l                                     | rad   |
+//! | `SWX_THD`  | swing estimator's θ̇_l                                     | rad/s |
+//! | `SWX_PHD`  | swing estimator's φ̇_l                                     | rad/s |
+//! | `SW_SRC`   | what the swing estimate rests on: 0 swing sensor, 1 accelerometer only, 2 both, 3 prediction only (no measurement for 0.5 s), 4 cable slack | — |
 //!
 //! The measured angles are sent only once a measurement has arrived. DEBUG_VECT carries
 //! two vectors (QGC's inspector keys messages by id, so one DEBUG_VECT name is the cleanest
-//! to plot there): `SWING_E` = (θ̂_l, φ̂_l, |swing rate|) and `TD_NED` = (N, E, D) m/s².
+//! to plot there): `SWING_E` = (θ̂_l, φ̂_l, |swing rate|) of the CDKF, `SWING_X` = (θ̂_l,
+//! φ̂_l, `SW_SRC`) of the swing estimator (the one `CTRL_OUTER = 2` flies on) and
+//! `TD_NED` = (N, E, D) m/s². The swing-estimator values are sent once the control core
+//! has run (motors on).
 //!
 //! Other honest choices: GPS_RAW_INT reports the simulator's position as a 3D fix (the
 //! "GPS-like position" the state message gives us) with a configurable satellite count;
@@ -62,6 +70,11 @@ pub struct VehicleSnapshot {
     pub swing_measured: Option<SwingMeasurement>,
     /// CDKF swing estimate.
     pub swing_estimate: SwingEstimate,
+    /// The swing estimator's estimate (`estimation::swing_estimator`), once it has run.
+    pub swing_observed: Option<SwingEstimate>,
+    /// What that estimate rests on (`SourceUsed::code`: 0 sensor, 1 accelerometer, 2 both,
+    /// 3 prediction only, 4 slack).
+    pub swing_source: u8,
     /// ESO total-disturbance estimates [x, y, z], paper frame, m/s².
     pub total_disturbance: [f64; 3],
     /// Rotor thrusts, N (battery current).
@@ -309,6 +322,13 @@ impl TelemetryBuilder {
         put("TD_N", td[0]);
         put("TD_E", td[1]);
         put("TD_D", td[2]);
+        if let Some(x) = s.swing_observed {
+            put("SWX_TH", x.theta_l_rad);
+            put("SWX_PH", x.phi_l_rad);
+            put("SWX_THD", x.theta_l_rate_rad_s);
+            put("SWX_PHD", x.phi_l_rate_rad_s);
+            put("SW_SRC", f64::from(s.swing_source));
+        }
     }
 
     /// The DEBUG_VECT slung-load vectors `SWING_E` and `TD_NED`.
@@ -321,6 +341,13 @@ impl TelemetryBuilder {
             name: ShortName::new("SWING_E"),
             xyz: f32s([e.theta_l_rad, e.phi_l_rad, rate]),
         });
+        if let Some(x) = s.swing_observed {
+            emit(GcsOutbound::DebugVect {
+                time_usec: t,
+                name: ShortName::new("SWING_X"),
+                xyz: f32s([x.theta_l_rad, x.phi_l_rad, f64::from(s.swing_source)]),
+            });
+        }
         emit(GcsOutbound::DebugVect {
             time_usec: t,
             name: ShortName::new("TD_NED"),

@@ -23,7 +23,7 @@ use super::hil_sync::{FrameAction, FrameSync, SyncCounters};
 use crate::params::ControlConfig;
 use crate::profile::SetpointProfile;
 use crate::scheduler::{ControlInput, ControlOutput, FlightControl, FlightControlError};
-use crate::types::{PositionSetpoint, SwingMeasurement, VehicleState};
+use crate::types::{ImuSample, PositionSetpoint, SwingMeasurement, VehicleState};
 use hil_wire::{ActuatorFrame, SensorFrame};
 
 /// Where the setpoint comes from.
@@ -134,6 +134,7 @@ impl HilSession {
                 state,
                 swing: frame.swing.map(SwingMeasurement::from),
                 setpoint,
+                imu: frame.imu.map(ImuSample::from),
             });
             self.ticks += 1;
             if out.telemetry.fault {

@@ -13,8 +13,11 @@ use crate::control::attitude::{AttitudeConfig, FeedForward};
 use crate::control::mixer::MixerConfig;
 use crate::control::pbc::{PbcConfig, PbcGains, PbcLaw};
 use crate::control::rate::RateConfig;
+use crate::control::swing::SwingConfig;
+use crate::control::swing_design::{InnerLoops, SwingPlant, SwingWeights};
 use crate::estimation::cdkf::{CdkfParams, PendulumModel};
 use crate::estimation::eso::EsoDiscretisation;
+use crate::estimation::swing_estimator::{SwingEstimatorConfig, SwingSource};
 use serde::{Deserialize, Serialize};
 
 /// Which outer loop flies (`CTRL_OUTER`).
@@ -25,6 +28,54 @@ pub enum OuterController {
     Adrc,
     /// 1: passivity-based controller with CDKF swing rate (paper 3.1).
     Pbc,
+    /// 2: swing-damping LQR on vehicle + swing + tilt states (`control::swing`).
+    Swing,
+}
+
+impl OuterController {
+    /// From the `CTRL_OUTER` value (0, 1, 2).
+    pub fn from_index(i: i64) -> Option<Self> {
+        match i {
+            0 => Some(Self::Adrc),
+            1 => Some(Self::Pbc),
+            2 => Some(Self::Swing),
+            _ => None,
+        }
+    }
+
+    /// The `CTRL_OUTER` value.
+    pub fn index(self) -> i64 {
+        match self {
+            Self::Adrc => 0,
+            Self::Pbc => 1,
+            Self::Swing => 2,
+        }
+    }
+}
+
+/// The swing controller's and swing estimator's tuning (`SWING_`, `SWE_` rows).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SwingTuning {
+    /// Swing estimate source (`SWING_SRC`). Default fused.
+    pub source: SwingSource,
+    /// LQR tolerances: position m, velocity m/s, swing rad, swing rate rad/s, tilt rad.
+    pub position_tol_m: f64,
+    /// Velocity-error tolerance, m/s.
+    pub velocity_tol_m_s: f64,
+    /// Swing-angle tolerance, rad.
+    pub swing_tol_rad: f64,
+    /// Swing-rate tolerance, rad/s.
+    pub swing_rate_tol_rad_s: f64,
+    /// Tilt-command tolerance, rad.
+    pub tilt_tol_rad: f64,
+    /// Swing-sensor angle variance, rad² (`SWE_R_SENS`).
+    pub sensor_var_rad2: f64,
+    /// Accelerometer noise σ, m/s² (`SWE_ACC_STD`).
+    pub accel_std_m_s2: f64,
+    /// Process-noise density on c̈, 1/s³ (`SWE_Q`).
+    pub process_psd: f64,
+    /// Least tension for the accelerometer direction, N (`SWE_T_MIN`).
+    pub min_tension_n: f64,
 }
 
 /// PD gains per inertial axis, [x, y, z].
@@ -103,6 +154,10 @@ pub struct ControlConfig {
     pub lambdas_adrc: LoopLambdas,
     /// Nested-loop gains with PBC (Table 4: 12, 5).
     pub lambdas_pbc: LoopLambdas,
+    /// Nested-loop gains with the swing controller (`ATT_LAM_SWING`, `RATE_LAM_SWING`).
+    pub lambdas_swing: LoopLambdas,
+    /// Swing controller and estimator tuning.
+    pub swing: SwingTuning,
     /// Angle-loop feed-forward. Default kinematic.
     pub feed_forward: FeedForward,
     /// Command-filter natural frequency, rad/s. Default 20.
@@ -132,11 +187,8 @@ impl ControlConfig {
         use ParamId as P;
         let g = |id: ParamId| reg.get(id);
         Self {
-            outer: if g(P::CtrlOuter) == 1.0 {
-                OuterController::Pbc
-            } else {
-                OuterController::Adrc
-            },
+            // In 0..=2 and integral by the table's checks.
+            outer: OuterController::from_index(g(P::CtrlOuter) as i64).unwrap_or_default(),
             adrc_gains: AxisGains {
                 kp: [g(P::AdrcKpX), g(P::AdrcKpY), g(P::AdrcKpZ)],
                 kd: [g(P::AdrcKdX), g(P::AdrcKdY), g(P::AdrcKdZ)],
@@ -182,6 +234,22 @@ impl ControlConfig {
                 attitude: g(P::AttLamPbc),
                 rate: g(P::RateLamPbc),
             },
+            lambdas_swing: LoopLambdas {
+                attitude: g(P::AttLamSwing),
+                rate: g(P::RateLamSwing),
+            },
+            swing: SwingTuning {
+                source: SwingSource::from_index(g(P::SwingSrc) as i64).unwrap_or_default(),
+                position_tol_m: g(P::SwingPosTol),
+                velocity_tol_m_s: g(P::SwingVelTol),
+                swing_tol_rad: g(P::SwingAngTol),
+                swing_rate_tol_rad_s: g(P::SwingRateTol),
+                tilt_tol_rad: g(P::SwingTiltTol),
+                sensor_var_rad2: g(P::SweRSens),
+                accel_std_m_s2: g(P::SweAccStd),
+                process_psd: g(P::SweQ),
+                min_tension_n: g(P::SweTMin),
+            },
             feed_forward: FeedForward::from_index(g(P::AttFf) as i64).unwrap_or_default(),
             filter_natural_freq_rad_s: g(P::AttFfWn),
             filter_damping: g(P::AttFfZeta),
@@ -204,11 +272,11 @@ impl ControlConfig {
     }
 
     /// Every (id, value) pair this config stands for.
-    fn pairs(&self) -> [(ParamId, f64); 41] {
+    fn pairs(&self) -> [(ParamId, f64); 53] {
         use ParamId as P;
         let enum_val = |b: bool| if b { 1.0 } else { 0.0 };
         [
-            (P::CtrlOuter, enum_val(self.outer == OuterController::Pbc)),
+            (P::CtrlOuter, self.outer.index() as f64),
             (P::AdrcKpX, self.adrc_gains.kp[0]),
             (P::AdrcKdX, self.adrc_gains.kd[0]),
             (P::AdrcKpY, self.adrc_gains.kp[1]),
@@ -268,6 +336,18 @@ impl ControlConfig {
             (P::VehGravity, self.vehicle.gravity_m_s2),
             (P::PayMass, self.vehicle.payload_mass_kg),
             (P::PayCableLen, self.vehicle.cable_length_m),
+            (P::SwingSrc, self.swing.source.index() as f64),
+            (P::SwingPosTol, self.swing.position_tol_m),
+            (P::SwingVelTol, self.swing.velocity_tol_m_s),
+            (P::SwingAngTol, self.swing.swing_tol_rad),
+            (P::SwingRateTol, self.swing.swing_rate_tol_rad_s),
+            (P::SwingTiltTol, self.swing.tilt_tol_rad),
+            (P::AttLamSwing, self.lambdas_swing.attitude),
+            (P::RateLamSwing, self.lambdas_swing.rate),
+            (P::SweRSens, self.swing.sensor_var_rad2),
+            (P::SweAccStd, self.swing.accel_std_m_s2),
+            (P::SweQ, self.swing.process_psd),
+            (P::SweTMin, self.swing.min_tension_n),
         ]
     }
 
@@ -288,6 +368,7 @@ impl ControlConfig {
         match outer {
             OuterController::Adrc => self.lambdas_adrc,
             OuterController::Pbc => self.lambdas_pbc,
+            OuterController::Swing => self.lambdas_swing,
         }
     }
 
@@ -367,6 +448,46 @@ impl ControlConfig {
             payload_mass_kg: self.vehicle.payload_mass_kg,
             model: self.cdkf_model,
             initial_rate_variance_rad2_s2: self.cdkf_initial_rate_var,
+        }
+    }
+
+    /// The swing controller's configuration with control period `period_s`.
+    pub fn swing_config(&self, period_s: f64) -> SwingConfig {
+        let v = &self.vehicle;
+        SwingConfig {
+            plant: SwingPlant {
+                quad_mass_kg: v.quad_mass_kg,
+                payload_mass_kg: v.payload_mass_kg,
+                cable_length_m: v.cable_length_m,
+                gravity_m_s2: v.gravity_m_s2,
+            },
+            inner: InnerLoops {
+                lambda_theta: self.lambdas_swing.attitude,
+                lambda_omega: self.lambdas_swing.rate,
+                period_s,
+            },
+            weights: SwingWeights {
+                position_m: self.swing.position_tol_m,
+                velocity_m_s: self.swing.velocity_tol_m_s,
+                swing_rad: self.swing.swing_tol_rad,
+                swing_rate_rad_s: self.swing.swing_rate_tol_rad_s,
+                tilt_rad: self.swing.tilt_tol_rad,
+            },
+            tilt_limit_rad: self.tilt_max_rad,
+        }
+    }
+
+    /// The swing estimator's configuration.
+    pub fn swing_estimator_config(&self) -> SwingEstimatorConfig {
+        SwingEstimatorConfig {
+            source: self.swing.source,
+            cable_length_m: self.vehicle.cable_length_m,
+            quad_mass_kg: self.vehicle.quad_mass_kg,
+            gravity_m_s2: self.vehicle.gravity_m_s2,
+            sensor_variance_rad2: self.swing.sensor_var_rad2,
+            accel_std_m_s2: self.swing.accel_std_m_s2,
+            process_psd: self.swing.process_psd,
+            min_tension_n: self.swing.min_tension_n,
         }
     }
 }

@@ -59,8 +59,8 @@ macro_rules! param_table {
 
 param_table! {
     // --- outer-loop choice ---
-    CtrlOuter => "CTRL_OUTER", Int, 0.0, 0.0, 1.0, "",
-        "Outer-loop controller: 0 ADRC (paper 3.2), 1 PBC (paper 3.1)";
+    CtrlOuter => "CTRL_OUTER", Int, 0.0, 0.0, 2.0, "",
+        "Outer-loop controller: 0 ADRC (paper 3.2), 1 PBC (paper 3.1), 2 swing-damping LQR";
     // --- ADRC (Table 5) ---
     AdrcKpX => "ADRC_KP_X", Float, 2.0, 0.01, 100.0, "1/s^2", "ADRC x position gain k_px (Table 5)";
     AdrcKdX => "ADRC_KD_X", Float, 1.0, 0.01, 100.0, "1/s", "ADRC x velocity gain k_dx (Table 5)";
@@ -174,4 +174,29 @@ param_table! {
     NavYawRate => "NAV_YAW_RATE", Float, 0.5, 0.05, 3.0, "rad/s", "Yaw reference rate limit";
     NavLandLead => "NAV_LAND_LEAD", Float, 0.5, 0.1, 3.0, "m",
         "Landing reference kept at most this far below the vehicle";
+    // --- swing-damping outer loop (CTRL_OUTER = 2; control/swing*.rs) ---
+    SwingSrc => "SWING_SRC", Int, 2.0, 0.0, 2.0, "",
+        "Swing estimate from: 0 swing sensor, 1 accelerometer only (no sensor), 2 fused";
+    SwingPosTol => "SWING_POS_TOL", Float, 0.328, 0.01, 100.0, "m",
+        "Swing LQR: position-error tolerance (1/tol^2 weight; Table 1 payload, rescaled)";
+    SwingVelTol => "SWING_VEL_TOL", Float, 2.898, 0.01, 100.0, "m/s",
+        "Swing LQR: velocity-error tolerance (Table 1 payload, rescaled)";
+    SwingAngTol => "SWING_ANG_TOL", Float, 0.232, 0.001, 10.0, "rad",
+        "Swing LQR: swing-angle tolerance (Table 1 payload, rescaled)";
+    SwingRateTol => "SWING_RATE_TOL", Float, 3.467, 0.001, 1000.0, "rad/s",
+        "Swing LQR: swing-rate tolerance (Table 1 payload, rescaled)";
+    SwingTiltTol => "SWING_TILT_TOL", Float, 0.3, 0.001, 10.0, "rad",
+        "Swing LQR: tilt-command tolerance (input weight 1/tol^2)";
+    AttLamSwing => "ATT_LAM_SWING", Float, 15.0, 0.1, 100.0, "1/s",
+        "Angle-loop decay lambda_theta with the swing controller";
+    RateLamSwing => "RATE_LAM_SWING", Float, 25.0, 0.1, 200.0, "1/s",
+        "Rate-loop decay lambda_omega with the swing controller";
+    SweRSens => "SWE_R_SENS", Float, 0.01, 1e-8, 10.0, "rad^2",
+        "Swing estimator: swing-sensor angle variance";
+    SweAccStd => "SWE_ACC_STD", Float, 0.05, 1e-4, 100.0, "m/s^2",
+        "Swing estimator: accelerometer noise std dev per axis";
+    SweQ => "SWE_Q", Float, 1.0, 1e-6, 1e6, "1/s^3",
+        "Swing estimator: process-noise density on the cable acceleration";
+    SweTMin => "SWE_T_MIN", Float, 0.5, 0.0, 1000.0, "N",
+        "Swing estimator: least cable tension for the accelerometer direction";
 }
