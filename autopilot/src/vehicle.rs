@@ -540,7 +540,10 @@ impl Vehicle {
             Some(o) => {
                 s.swing_estimate = o.telemetry.swing;
                 let obs = &o.telemetry.swing_observer;
-                s.swing_observed = Some(SwingEstimate {
+                // Only while the swing controller flies on it (keeps the ADRC/PBC streams
+                // as they were: ground stations raise NAMED_VALUE_FLOAT to 25 Hz).
+                let flying = o.telemetry.controller == crate::params::OuterController::Swing;
+                s.swing_observed = flying.then_some(SwingEstimate {
                     theta_l_rad: obs.theta_l_rad,
                     theta_l_rate_rad_s: obs.theta_l_rate_rad_s,
                     phi_l_rad: obs.phi_l_rad,

@@ -33,10 +33,10 @@
 //!
 //! The measured angles are sent only once a measurement has arrived. DEBUG_VECT carries
 //! two vectors (QGC's inspector keys messages by id, so one DEBUG_VECT name is the cleanest
-//! to plot there): `SWING_E` = (θ̂_l, φ̂_l, |swing rate|) of the CDKF, `SWING_X` = (θ̂_l,
-//! φ̂_l, `SW_SRC`) of the swing estimator (the one `CTRL_OUTER = 2` flies on) and
-//! `TD_NED` = (N, E, D) m/s². The swing-estimator values are sent once the control core
-//! has run (motors on).
+//! to plot there): `SWING_E` = (θ̂_l, φ̂_l, |swing rate|) of the CDKF and `TD_NED` = (N, E,
+//! D) m/s². The swing estimator's values (`SWX_*`, `SW_SRC`: the estimate `CTRL_OUTER = 2`
+//! flies on) are sent while that controller flies; they are not duplicated in a
+//! DEBUG_VECT, whose stream ground stations raise to the control rate.
 //!
 //! Other honest choices: GPS_RAW_INT reports the simulator's position as a 3D fix (the
 //! "GPS-like position" the state message gives us) with a configurable satellite count;
@@ -70,7 +70,8 @@ pub struct VehicleSnapshot {
     pub swing_measured: Option<SwingMeasurement>,
     /// CDKF swing estimate.
     pub swing_estimate: SwingEstimate,
-    /// The swing estimator's estimate (`estimation::swing_estimator`), once it has run.
+    /// The swing estimator's estimate (`estimation::swing_estimator`) while the swing
+    /// controller flies on it.
     pub swing_observed: Option<SwingEstimate>,
     /// What that estimate rests on (`SourceUsed::code`: 0 sensor, 1 accelerometer, 2 both,
     /// 3 prediction only, 4 slack).
@@ -341,13 +342,6 @@ impl TelemetryBuilder {
             name: ShortName::new("SWING_E"),
             xyz: f32s([e.theta_l_rad, e.phi_l_rad, rate]),
         });
-        if let Some(x) = s.swing_observed {
-            emit(GcsOutbound::DebugVect {
-                time_usec: t,
-                name: ShortName::new("SWING_X"),
-                xyz: f32s([x.theta_l_rad, x.phi_l_rad, f64::from(s.swing_source)]),
-            });
-        }
         emit(GcsOutbound::DebugVect {
             time_usec: t,
             name: ShortName::new("TD_NED"),
