@@ -12,6 +12,11 @@
 //! - `swing_tune check [NAME=VALUE ...]`: prints every figure (sources, grid, 30 % errors).
 //!
 //! Run: `cargo run --profile ci -p mission --example swing_tune -- check`.
+//!
+//! Known limit: the grid modes change the true payload through `plant.config`, which the
+//! in-process runner stopped reading when sensing profiles arrived (it re-resolves the
+//! scenario's `[plant]` text); until ported to appended `[plant.physical]` tables (as
+//! `mission/tests/swing_controller.rs` does) their off-nominal true payload is Table 1's.
 use mission::inprocess::{run, RunOptions};
 use mission::scenario::{Controller, Scenario};
 

@@ -16,22 +16,36 @@ fn scenario(name: &str) -> Scenario {
     Scenario::find_and_load(name).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// `scn` with autopilot parameters added and, optionally, the true payload changed.
+/// Scenario `name` with autopilot parameters added and, optionally, the true payload
+/// changed and the swing sensor switched off (appended `[plant.*]` tables: the plant is
+/// resolved from the scenario's text, over its sensing profile).
 fn variant(
-    scn: &Scenario,
+    name: &str,
     params: &[(&str, f64)],
     plant_payload: Option<(f64, f64)>,
     swing_sensor: bool,
 ) -> Scenario {
-    let mut s = scn.clone();
+    let path = mission::scenario::resolve(name).unwrap_or_else(|e| panic!("{e}"));
+    let mut text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{e}"));
+    if let Some((m, l)) = plant_payload {
+        text.push_str(&format!(
+            "\n[plant.physical]\npayload_mass_kg = {m:?}\ncable_length_m = {l:?}\n"
+        ));
+    }
+    if !swing_sensor {
+        text.push_str("\n[plant.sensors.swing]\nrate_hz = 0.0\n");
+    }
+    let dir = path.parent().unwrap_or(std::path::Path::new("."));
+    let mut s = Scenario::from_toml_str_in(&text, &path.display().to_string(), dir)
+        .unwrap_or_else(|e| panic!("{e}"));
     s.params
         .extend(params.iter().map(|(n, v)| (n.to_string(), *v)));
     if let Some((m, l)) = plant_payload {
-        s.plant.config.physical.payload_mass_kg = m;
-        s.plant.config.physical.cable_length_m = l;
+        assert_eq!(s.plant.config.physical.payload_mass_kg, m);
+        assert_eq!(s.plant.config.physical.cable_length_m, l);
     }
     if !swing_sensor {
-        s.plant.config.sensors.swing.rate_hz = 0.0;
+        assert_eq!(s.plant.config.sensors.swing.rate_hz, 0.0);
     }
     s
 }
@@ -70,8 +84,8 @@ fn figures(w: &WindowMetrics, what: &str) -> Figures {
 
 /// Case 1 (first window) and Case 2 (cruise, stop) figures of the swing controller.
 fn case_figures(params: &[(&str, f64)], payload: Option<(f64, f64)>, sensor: bool) -> [Figures; 3] {
-    let c1 = variant(&scenario("case1"), params, payload, sensor);
-    let c2 = variant(&scenario("case2"), params, payload, sensor);
+    let c1 = variant("case1", params, payload, sensor);
+    let c2 = variant("case2", params, payload, sensor);
     let o1 = fly(&c1, Controller::Swing, Some(15.0));
     let o2 = fly(&c2, Controller::Swing, None);
     [
