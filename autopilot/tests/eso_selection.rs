@@ -120,6 +120,7 @@ fn switching_the_state_source_in_flight_is_bumpless() {
             time_s: t,
             state,
             swing: None,
+            imu: None,
             setpoint: sp,
         });
         t += 0.004;
@@ -134,6 +135,7 @@ fn switching_the_state_source_in_flight_is_bumpless() {
         time_s: t,
         state,
         swing: None,
+        imu: None,
         setpoint: sp,
     });
     // Then the disturbance estimates carry over and the command does not jump
@@ -163,6 +165,7 @@ fn switching_the_state_source_in_flight_is_bumpless() {
         time_s: t + 0.004,
         state,
         swing: None,
+        imu: None,
         setpoint: sp,
     });
     assert!((back.thrust_n - after.thrust_n).abs() < 1e-2);
@@ -182,6 +185,7 @@ fn an_exact_source_keeps_the_flight_control_bit_identical() {
             time_s: k as f64 * 0.004,
             state,
             swing: None,
+            imu: None,
             setpoint: sp,
         };
         // Then every output is the same, bit for bit (the default is the paper's loop)

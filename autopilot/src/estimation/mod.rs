@@ -4,7 +4,10 @@
 //! - [`eso_reduced`]: the reduced-order ESO on a measured (estimated) velocity, used when the
 //!   controllers fly on a state estimate instead of the exact state.
 //! - [`cdkf`]: continuous–discrete Kalman filter for a swing angle and its rate (paper 3.1).
+//! - [`swing_estimator`]: cable direction and rate from the accelerometer (no swing sensor
+//!   needed), fused with the swing sensor when present (`SWING_SRC`).
 
 pub mod cdkf;
 pub mod eso;
 pub mod eso_reduced;
+pub mod swing_estimator;

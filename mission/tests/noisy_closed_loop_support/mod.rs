@@ -26,7 +26,7 @@
 
 use autopilot::params::ParamRegistry;
 use autopilot::scheduler::{ControlInput, FlightControl};
-use autopilot::types::{StateSource, SwingMeasurement, VehicleState};
+use autopilot::types::{ImuSample, StateSource, SwingMeasurement, VehicleState};
 use mission::metrics::{self, MetricOptions, Metrics, RunLabel};
 use mission::scenario::{Controller, Model, Scenario};
 use mission::trace::TraceRow;
@@ -328,6 +328,10 @@ pub fn fly(spec: &RunSpec) -> NoisyRun {
             state,
             swing,
             setpoint,
+            imu: readings.imu.map(|i| ImuSample {
+                specific_force_m_s2: i.specific_force_m_s2,
+                gyro_rad_s: i.angular_rate_rad_s,
+            }),
         });
         let tel = &out.telemetry;
         trace.push(TraceRow {
