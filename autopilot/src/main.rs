@@ -30,6 +30,11 @@
 //! `--scenario` runs do not read or write the file unless `--params-file` is given (a
 //! scenario is reproducible from its file alone).
 //!
+//! Flight logs: `--log-dir DIR` writes one ULog (`.ulg`, PX4's format: [`autopilot::ulog`])
+//! per arming into DIR (`--log-dir` without a value: `log/` in `--data-dir`), the topics at
+//! every control tick (`--log-rate HZ` for fewer), by a writer thread that never holds up the
+//! control loop. Off unless asked for (`mission fly` and `mission sitl` ask for it).
+//!
 //! No frame for more than `--sim-timeout-ms` of wall clock → "simulator not responding"
 //! (once), motors off, a CRITICAL STATUSTEXT; keep waiting and heartbeating. Ctrl-C exits
 //! cleanly, logging the counters (also every few seconds at `debug`). `RUST_LOG` selects the
@@ -44,6 +49,7 @@ use autopilot::link::hil_sync::{FrameAction, FrameSync};
 use autopilot::navigator::GeoOrigin;
 use autopilot::params::ParamRegistry;
 use autopilot::profile::SetpointProfile;
+use autopilot::ulog::{LogConfig, Recorder};
 use autopilot::vehicle::{ExternalSource, Vehicle, VehicleConfig};
 use clap::{Parser, ValueEnum};
 use hil_wire::constants::{AUTOPILOT_SYSTEM_ID, SIM_COMPONENT_ID, SIM_SYSTEM_ID};
@@ -145,6 +151,13 @@ struct Cli {
         allow_hyphen_values = true
     )]
     home: String,
+    /// Write a ULog flight log per arming into DIR (without a value: `log/` in the data
+    /// directory).
+    #[arg(long, value_name = "DIR", num_args = 0..=1, default_missing_value = "")]
+    log_dir: Option<PathBuf>,
+    /// Rate of the control-rate ULog topics, Hz (default: every control tick).
+    #[arg(long, value_name = "HZ")]
+    log_rate: Option<f64>,
 }
 
 /// What a scenario file gives the autopilot.
@@ -486,10 +499,15 @@ struct LoopCounters {
 fn send_gcs(
     link: &mut GcsLink,
     out: impl Iterator<Item = (autopilot::gcs::Destination, GcsOutbound)>,
+    ulog: &mut Option<Recorder>,
+    now_s: f64,
 ) {
     for (dest, msg) in out {
         if let GcsOutbound::StatusText(t) = &msg {
             info!("STATUSTEXT [{}] {}", t.severity, t.as_str());
+            if let Some(r) = ulog.as_mut() {
+                r.on_status_text(now_s, t);
+            }
         }
         link.send(dest, &msg);
     }
@@ -529,6 +547,7 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
     }
     let params_path = setup.params_path.clone();
     let mut vehicle = setup.vehicle;
+    let mut ulog = start_ulog(&cli)?;
 
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -586,10 +605,13 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                 continue;
             }
             let out = vehicle.on_gcs_message(gcs_now, &f);
-            send_gcs(&mut link, out);
+            send_gcs(&mut link, out, &mut ulog, gcs_now);
         }
         if vehicle.take_params_changed() {
             save_params(&vehicle, params_path.as_deref());
+            if let Some(r) = ulog.as_mut() {
+                r.on_params_changed(&vehicle);
+            }
         }
         if now >= next_heartbeat {
             let hb = encoder.encode_heartbeat(armed).to_vec();
@@ -630,10 +652,15 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
                     intervals.record(received.duration_since(prev));
                 }
                 last_step = Some(received);
-                vehicle.set_unix_time_us(unix_us());
+                let unix = unix_us();
+                if let Some(r) = ulog.as_mut() {
+                    r.on_tick(&vehicle, frame.time_usec, unix);
+                }
+                vehicle.set_unix_time_us(unix);
                 vehicle.set_comm_errors(link.decode_errors().min(u64::from(u32::MAX)) as u32);
-                let out = vehicle.poll_gcs(vehicle.clock_s());
-                send_gcs(&mut link, out);
+                let now_s = vehicle.clock_s();
+                let out = vehicle.poll_gcs(now_s);
+                send_gcs(&mut link, out, &mut ulog, now_s);
             }
             if sim_lost {
                 info!(
@@ -702,7 +729,7 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
             };
             vehicle.set_unix_time_us(unix_us());
             let out = vehicle.poll_gcs(t);
-            send_gcs(&mut link, out);
+            send_gcs(&mut link, out, &mut ulog, t);
         }
         if wall >= next_stats {
             next_stats = wall + Duration::from_secs(5);
@@ -720,7 +747,36 @@ async fn run(cli: Cli, setup: Setup) -> Result<(), String> {
     }
     info!("{}", stats_line(&counters, &vehicle, &socket, &link));
     info!("{}", intervals.summary());
+    if let Some(r) = ulog {
+        info!("{}", r.finish());
+    }
     Ok(())
+}
+
+/// The ULog recorder `--log-dir` asks for (its writer thread started, the directory made).
+fn start_ulog(cli: &Cli) -> Result<Option<Recorder>, String> {
+    let Some(dir) = &cli.log_dir else {
+        return Ok(None);
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        cli.data_dir.clone().unwrap_or_else(default_data_dir).join("log")
+    } else {
+        dir.clone()
+    };
+    let interval_us = match cli.log_rate {
+        None => 0,
+        Some(hz) if hz.is_finite() && hz > 0.0 => (1e6 / hz).round() as u64,
+        Some(hz) => return Err(format!("--log-rate {hz}: must be a positive rate in Hz")),
+    };
+    let cfg = LogConfig {
+        interval_us,
+        origin: parse_home(&cli.home)?,
+        ..LogConfig::default()
+    };
+    let r = Recorder::start(&dir, cfg)
+        .map_err(|e| format!("--log-dir {}: {e}", dir.display()))?;
+    info!("ULog flight logs (one per arming) in {}", r.dir().display());
+    Ok(Some(r))
 }
 
 fn vehicle_period_s(v: &Vehicle) -> f64 {

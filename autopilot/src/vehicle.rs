@@ -176,6 +176,8 @@ pub struct Vehicle {
     nav_status: NavStatus,
     cmd_out: Option<CommanderOutputs>,
     last_output: Option<ControlOutput>,
+    /// The setpoint of the last control tick (flight log).
+    last_setpoint: Option<PositionSetpoint>,
     motors_on: bool,
     sim_alive: bool,
     last_sim_s: Option<f64>,
@@ -207,6 +209,7 @@ impl Vehicle {
             nav_status: NavStatus::default(),
             cmd_out: None,
             last_output: None,
+            last_setpoint: None,
             motors_on: false,
             sim_alive: false,
             last_sim_s: None,
@@ -251,6 +254,22 @@ impl Vehicle {
     /// The last measured state.
     pub fn state(&self) -> Option<&VehicleState> {
         self.state.as_ref()
+    }
+
+    /// The position setpoint the control core tracked at its last tick (None while the
+    /// motors are off).
+    pub fn setpoint(&self) -> Option<&PositionSetpoint> {
+        self.last_setpoint.as_ref().filter(|_| self.motors_on)
+    }
+
+    /// The commander's pre-arm checks pass (after the last frame).
+    pub fn prearm_ok(&self) -> bool {
+        self.cmd_out.as_ref().is_some_and(|c| c.prearm_ok)
+    }
+
+    /// The latest swing measurement (None until one arrived).
+    pub fn swing_measured(&self) -> Option<&SwingMeasurement> {
+        self.swing_measured.as_ref()
     }
 
     /// Counters so far.
@@ -431,6 +450,7 @@ impl Vehicle {
             [0.0; 4]
         };
         self.last_output = Some(out);
+        self.last_setpoint = Some(*setpoint);
         ActuatorDecision {
             rotor_command,
             armed: true,
