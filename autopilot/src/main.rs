@@ -153,8 +153,8 @@ struct Cli {
     home: String,
     /// Write a ULog flight log per arming into DIR (without a value: `log/` in the data
     /// directory).
-    #[arg(long, value_name = "DIR", num_args = 0..=1, default_missing_value = "")]
-    log_dir: Option<PathBuf>,
+    #[arg(long, value_name = "DIR")]
+    log_dir: Option<Option<PathBuf>>,
     /// Rate of the control-rate ULog topics, Hz (default: every control tick).
     #[arg(long, value_name = "HZ")]
     log_rate: Option<f64>,
@@ -758,10 +758,13 @@ fn start_ulog(cli: &Cli) -> Result<Option<Recorder>, String> {
     let Some(dir) = &cli.log_dir else {
         return Ok(None);
     };
-    let dir = if dir.as_os_str().is_empty() {
-        cli.data_dir.clone().unwrap_or_else(default_data_dir).join("log")
-    } else {
-        dir.clone()
+    let dir = match dir {
+        Some(d) => d.clone(),
+        None => cli
+            .data_dir
+            .clone()
+            .unwrap_or_else(default_data_dir)
+            .join("log"),
     };
     let interval_us = match cli.log_rate {
         None => 0,

@@ -6,7 +6,9 @@
 //! the directory: `flight.tlog` (every frame the ground station received, wall-clock
 //! stamps), `sim_trace.csv` (the simulator's truth per exchange), `trace.csv` (the columns of
 //! `mission run`, see [`crate::sitl_trace`]), `metrics.json` (same schema), `params.json`,
-//! `report.html`, and the two processes' logs `sim_bridge.log`, `autopilot.log`.
+//! `report.html`, the two processes' logs `sim_bridge.log`, `autopilot.log`, and the
+//! autopilot's ULog flight logs in `ulog/` (one per arming; `flight.ulg` links the last one,
+//! and the report links them all).
 //!
 //! Sequence (both kinds): start the autopilot (ground-station UDP endpoint sending to our
 //! client's port; its HIL link aimed at a free simulator port; a private parameter directory so
@@ -280,6 +282,78 @@ pub struct FlyOutput {
     pub items_reached: Vec<u16>,
     /// Things worth telling (refused rate requests, lost telemetry, …).
     pub notes: Vec<String>,
+    /// The autopilot's ULog flight logs of this flight (`ulog/`, one per arming), in order.
+    pub ulogs: Vec<PathBuf>,
+}
+
+/// The directory of a flight's ULog files in its output directory.
+pub const ULOG_DIR: &str = "ulog";
+/// The link to the flight's (last) ULog in its output directory.
+pub const FLIGHT_ULOG: &str = "flight.ulg";
+
+/// The `.ulg` files in `dir`, sorted by name (= by sequence number).
+pub fn ulog_files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "ulg"))
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// Points `<out>/flight.ulg` at the last log (a relative symbolic link; a copy where links
+/// are not available).
+fn link_flight_ulog(out: &Path, logs: &[PathBuf]) -> std::io::Result<()> {
+    let link = out.join(FLIGHT_ULOG);
+    let _ = std::fs::remove_file(&link);
+    let Some(last) = logs.last() else {
+        return Ok(());
+    };
+    let name = last.file_name().unwrap_or_default();
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(Path::new(ULOG_DIR).join(name), &link)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = name;
+        std::fs::copy(last, &link).map(|_| ())
+    }
+}
+
+/// Adds a "Flight logs" line with a link per ULog to the report (after the runs line).
+fn link_ulogs_in_report(report: &Path, logs: &[PathBuf]) -> std::io::Result<()> {
+    if logs.is_empty() || !report.is_file() {
+        return Ok(());
+    }
+    let html = std::fs::read_to_string(report)?;
+    let mut line = String::from(
+        "<p id=\"flight-logs\">Flight logs (ULog, one per arming; pyulog, PlotJuggler, \
+         Flight Review): ",
+    );
+    for (i, l) in logs.iter().enumerate() {
+        let name = l
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let name = name
+            .replace('&', "&amp;")
+            .replace('<', "&lt;")
+            .replace('"', "&quot;");
+        if i > 0 {
+            line.push_str(", ");
+        }
+        line.push_str(&format!("<a href=\"{ULOG_DIR}/{name}\">{name}</a>"));
+    }
+    line.push_str("</p>\n");
+    let html = match html.find("<nav>") {
+        Some(at) => format!("{}{line}{}", &html[..at], &html[at..]),
+        None => html.replacen("</body>", &format!("{line}</body>"), 1),
+    };
+    std::fs::write(report, html)
 }
 
 /// A free UDP port on 127.0.0.1 (bound, then released).
@@ -434,6 +508,11 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
     let sim_trace = dir.join("sim_trace.csv");
     let _ = std::fs::remove_file(&sim_trace);
     let tlog = crate::gcs_client::tlog_path(&dir);
+    // This flight's ULogs only (the directory is ours, like trace.csv).
+    let ulog_dir = dir.join(ULOG_DIR);
+    for old in ulog_files(&ulog_dir) {
+        let _ = std::fs::remove_file(old);
+    }
 
     let sim_port = match opt.sim_port {
         Some(p) => p,
@@ -463,7 +542,11 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
         autopilot_scenario: (!is_plan).then(|| scenario_path.clone()),
         controller: Some(controller),
         params: cli_params.clone(),
-        autopilot_args: autopilot_gcs_args(gcs_port, &home),
+        autopilot_args: {
+            let mut a = autopilot_gcs_args(gcs_port, &home);
+            a.extend(["--log-dir".into(), ulog_dir.display().to_string()]);
+            a
+        },
         log_dir: Some(dir.clone()),
         work_dir: None,
         rust_log: Some(std::env::var("RUST_LOG").unwrap_or_else(|_| "info".into())),
@@ -511,6 +594,16 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
     let outputs = write_outputs(
         target, &dir, &sim_trace, &telemetry, controller, model, &params,
     );
+    let ulogs = ulog_files(&ulog_dir);
+    if let Err(e) = link_flight_ulog(&dir, &ulogs) {
+        notes.push(format!("cannot link {FLIGHT_ULOG}: {e}"));
+    }
+    if let Err(e) = link_ulogs_in_report(&dir.join("report.html"), &ulogs) {
+        notes.push(format!("cannot link the ULogs in report.html: {e}"));
+    }
+    if ulogs.is_empty() {
+        notes.push("the autopilot wrote no ULog (it never armed?)".into());
+    }
     let flight_end = match &flown {
         Ok(t) => Some(*t),
         Err(_) => None,
@@ -536,6 +629,7 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
                 wall_s,
                 items_reached: view.items_reached,
                 notes,
+                ulogs,
             })
         }
     }

@@ -17,11 +17,14 @@
 //! until Ctrl-C, printing where ground stations connect (default scenario `ground`: disarmed
 //! on the ground at home, payload on the ground; default speed 1 = real time). If either
 //! process dies, the other is stopped and the exit code is 1 (nothing restarts silently).
+//! The autopilot writes a ULog flight log per arming (`--ulog-dir DIR`, default the
+//! `--log-dir` directory or `log/` in its data directory; `--no-ulog`).
 //!
 //! `mission fly <scenario | plan file> [--controller] [--model] [--speed N] [--out DIR]
 //! [--scenario NAME] [--sim-port P] [--gcs-port P] [--max-sim-time S] [--no-progress]` flies
 //! it over MAVLink against both binaries as a ground station (see `mission::fly`) and
-//! writes `flight.tlog`, `trace.csv`, `metrics.json`, `params.json`, `report.html` (default
+//! writes `flight.tlog`, `trace.csv`, `metrics.json`, `params.json`, `report.html`, the
+//! autopilot's ULogs in `ulog/` with `flight.ulg` linking the last (default
 //! DIR `out/fly-<name>-<controller>-<model>`). Exit 130 on Ctrl-C (partial outputs kept).
 //! A scenario with a `[mission] plan` flies its plan from the ground in its plant (payload,
 //! swing kicks, wind) with its parameters, over MAVLink with `mission fly` or in-process
@@ -125,6 +128,14 @@ enum Command {
         /// of this terminal.
         #[arg(long, value_name = "DIR")]
         log_dir: Option<PathBuf>,
+        /// Where the autopilot writes its ULog flight logs, one per arming (default: the
+        /// --log-dir directory if given, else `log/` in the autopilot's data directory,
+        /// `$XDG_DATA_HOME/slung-sitl/log` or `~/.local/share/slung-sitl/log`).
+        #[arg(long, value_name = "DIR", conflicts_with = "no_ulog")]
+        ulog_dir: Option<PathBuf>,
+        /// No ULog flight logs.
+        #[arg(long)]
+        no_ulog: bool,
         /// Further autopilot arguments, after `--` (e.g. `-- --param FS_GCS_ACTION=0`).
         #[arg(last = true, value_name = "AUTOPILOT_ARGS")]
         autopilot_args: Vec<String>,
@@ -258,6 +269,8 @@ fn main() -> ExitCode {
             tcp,
             no_tcp,
             log_dir,
+            ulog_dir,
+            no_ulog,
             autopilot_args,
         } => sitl(SitlArgs {
             speed,
@@ -267,6 +280,14 @@ fn main() -> ExitCode {
             sim_port,
             gcs_udp,
             tcp: (!no_tcp).then_some(tcp),
+            ulog: if no_ulog {
+                UlogChoice::Off
+            } else {
+                match ulog_dir.or_else(|| log_dir.clone()) {
+                    Some(d) => UlogChoice::Dir(d),
+                    None => UlogChoice::DataDir,
+                }
+            },
             log_dir,
             autopilot_args,
         }),
@@ -390,9 +411,13 @@ fn fly_cmd(a: FlyArgs) -> ExitCode {
                 }
                 print_metrics_table(&o.metrics);
                 println!(
-                    "wrote {} (flight.tlog, trace.csv, metrics.json, params.json, report.html, sim_trace.csv, sim_bridge.log, autopilot.log)",
-                    o.dir.display()
+                    "wrote {} (flight.tlog, trace.csv, metrics.json, params.json, report.html, sim_trace.csv, sim_bridge.log, autopilot.log{})",
+                    o.dir.display(),
+                    if o.ulogs.is_empty() { "" } else { ", flight.ulg" }
                 );
+                for u in &o.ulogs {
+                    println!("ULog flight log: {}", u.display());
+                }
                 run_dirs.push(o.dir);
             }
             Err(e) => {
@@ -537,7 +562,18 @@ struct SitlArgs {
     gcs_udp: String,
     tcp: Option<std::net::SocketAddr>,
     log_dir: Option<PathBuf>,
+    ulog: UlogChoice,
     autopilot_args: Vec<String>,
+}
+
+/// Where `mission sitl`'s autopilot writes its ULogs.
+enum UlogChoice {
+    /// Nowhere.
+    Off,
+    /// `log/` in the autopilot's data directory (`autopilot --log-dir` without a value).
+    DataDir,
+    /// This directory.
+    Dir(PathBuf),
 }
 
 /// `mission sitl`: start both binaries, print where ground stations connect, run until
@@ -589,6 +625,11 @@ fn sitl(a: SitlArgs) -> ExitCode {
             match a.tcp {
                 Some(t) => v.extend(["--tcp".to_string(), t.to_string()]),
                 None => v.push("--no-tcp".to_string()),
+            }
+            match &a.ulog {
+                UlogChoice::Off => {}
+                UlogChoice::DataDir => v.push("--log-dir".to_string()),
+                UlogChoice::Dir(d) => v.extend(["--log-dir".to_string(), d.display().to_string()]),
             }
             v.extend(a.autopilot_args.iter().cloned());
             v
@@ -657,6 +698,13 @@ fn sitl(a: SitlArgs) -> ExitCode {
     println!(
         "  scripts         tools/fly_mission.py, tools/record_telemetry.py, tools/tune_live.py"
     );
+    match &a.ulog {
+        UlogChoice::Off => println!("no ULog flight logs (--no-ulog)"),
+        UlogChoice::DataDir => println!(
+            "ULog flight logs (one per arming): log/ in the autopilot's data directory (its output says where)"
+        ),
+        UlogChoice::Dir(d) => println!("ULog flight logs (one per arming): {}", d.display()),
+    }
     println!("press Ctrl-C to stop");
     let _ = std::io::Write::flush(&mut std::io::stdout());
     loop {
