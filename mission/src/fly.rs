@@ -54,6 +54,7 @@ use crate::scenario::{Controller, Model, Scenario};
 use crate::sitl::{Stack, StackSpec, StopSignal, AUTOPILOT_BIN, SIM_BIN};
 use crate::sitl_trace::{self, SetpointSource};
 use crate::trace::TraceRow;
+use crate::view::{model::px4_mode_name, LiveView, SetpointSource as ViewSetpoint, Status};
 
 /// The scenario a plan is flown in unless another is given: on the ground at home.
 pub const GROUND_SCENARIO: &str = "ground";
@@ -193,6 +194,9 @@ pub struct FlyOptions {
     pub progress: bool,
     /// Ctrl-C / SIGTERM.
     pub stop: StopSignal,
+    /// A live view to feed (`--view`): the simulator's truth stream goes to it, and the
+    /// ground-station client's mode, armed state and setpoint.
+    pub view: Option<std::sync::Arc<LiveView>>,
 }
 
 impl Default for FlyOptions {
@@ -209,6 +213,7 @@ impl Default for FlyOptions {
             bin_dir: crate::sitl::bin_dir(),
             progress: true,
             stop: StopSignal::manual(),
+            view: None,
         }
     }
 }
@@ -539,6 +544,7 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
         model: Some(model),
         sim_duration_s: (!is_plan).then_some(scn.meta.duration_s),
         sim_trace: Some(sim_trace.clone()),
+        sim_truth_udp: opt.view.as_ref().map(|v| v.truth_addr()),
         autopilot_scenario: (!is_plan).then(|| scenario_path.clone()),
         controller: Some(controller),
         params: cli_params.clone(),
@@ -566,6 +572,7 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
         );
     }
     let mut progress = Progress::new(opt.progress);
+    let mut feed = opt.view.as_ref().map(|v| ViewFeed::new(v.clone(), target, controller));
     let flown = run_flight(
         target,
         opt,
@@ -575,6 +582,7 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
         controller,
         &mut notes,
         &mut progress,
+        &mut feed,
         wall0,
     );
     progress.done();
@@ -693,6 +701,7 @@ fn run_flight(
     controller: Controller,
     notes: &mut Vec<String>,
     progress: &mut Progress,
+    feed: &mut Option<ViewFeed>,
     wall0: Instant,
 ) -> Result<f64, FlyError> {
     // The vehicle's heartbeat (the autopilot's GCS link is up).
@@ -736,6 +745,9 @@ fn run_flight(
                 }
                 check_stack(stack, opt, wall0)?;
                 let v = client.view();
+                if let Some(f) = feed.as_mut() {
+                    f.update(&v);
+                }
                 progress.show(v.sim_time_s, Some(total), None, &state_text(&v));
                 std::thread::sleep(Duration::from_millis(5));
             }
@@ -796,6 +808,9 @@ fn run_flight(
             loop {
                 check_stack(stack, opt, wall0)?;
                 let v = client.view();
+                if let Some(f) = feed.as_mut() {
+                    f.update(&v);
+                }
                 let seq = v.mission_current.map_or(0, |m| m.0);
                 progress.show(
                     v.sim_time_s,
@@ -841,6 +856,71 @@ fn run_flight(
                 }
                 std::thread::sleep(Duration::from_millis(5));
             }
+        }
+    }
+}
+
+/// Feeds the live view from the ground-station client: mode, armed state and, for plans,
+/// the current mission item's target as the setpoint (as the trace does).
+struct ViewFeed {
+    view: std::sync::Arc<LiveView>,
+    targets: Option<(Vec<Option<[f64; 3]>>, [f64; 3])>,
+    current: [f64; 3],
+    last: Option<Instant>,
+}
+
+impl ViewFeed {
+    fn new(view: std::sync::Arc<LiveView>, target: &FlyTarget, controller: Controller) -> Self {
+        let title = format!("{} ({}, mission fly)", target.name(), controller.name());
+        let (setpoint, targets, current) = match target {
+            FlyTarget::Scenario { scenario, .. } => {
+                (ViewSetpoint::Profile(scenario.setpoint), None, [f64::NAN; 3])
+            }
+            FlyTarget::Plan { plan, scenario, .. } => {
+                let start = scenario.plant.initial.position_m;
+                (
+                    ViewSetpoint::Live(Some(start)),
+                    Some((mission_targets(plan, &GeoOrigin::default()), start)),
+                    start,
+                )
+            }
+        };
+        view.reset(&title, setpoint);
+        Self {
+            view,
+            targets,
+            current,
+            last: None,
+        }
+    }
+
+    /// At most 20 updates per second of wall time.
+    fn update(&mut self, v: &crate::gcs_client::VehicleView) {
+        if self
+            .last
+            .is_some_and(|t| t.elapsed() < Duration::from_millis(50))
+        {
+            return;
+        }
+        self.last = Some(Instant::now());
+        if v.heartbeats > 0 {
+            self.view.set_status(Status {
+                armed: Some(v.armed),
+                mode: px4_mode_name(v.custom_mode).to_string(),
+                source: "ground station".into(),
+            });
+        }
+        if let Some((targets, _start)) = &self.targets {
+            if let Some((seq, _, _)) = v.mission_current {
+                if let Some(Some(tg)) = targets.get(usize::from(seq)) {
+                    for i in 0..3 {
+                        if tg[i].is_finite() {
+                            self.current[i] = tg[i];
+                        }
+                    }
+                }
+            }
+            self.view.set_live_setpoint(Some(self.current));
         }
     }
 }

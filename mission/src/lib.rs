@@ -20,3 +20,4 @@ pub mod sitl;
 pub mod sitl_trace;
 pub mod tlog;
 pub mod trace;
+pub mod view;

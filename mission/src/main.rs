@@ -136,6 +136,12 @@ enum Command {
         /// No ULog flight logs.
         #[arg(long)]
         no_ulog: bool,
+        /// Serve a live view of the vehicle and its payload on http://127.0.0.1:PORT/.
+        #[arg(long)]
+        view: bool,
+        /// The live view's port on 127.0.0.1.
+        #[arg(long, value_name = "PORT", default_value_t = mission::view::DEFAULT_PORT)]
+        view_port: u16,
         /// Further autopilot arguments, after `--` (e.g. `-- --param FS_GCS_ACTION=0`).
         #[arg(last = true, value_name = "AUTOPILOT_ARGS")]
         autopilot_args: Vec<String>,
@@ -271,6 +277,8 @@ fn main() -> ExitCode {
             log_dir,
             ulog_dir,
             no_ulog,
+            view,
+            view_port,
             autopilot_args,
         } => sitl(SitlArgs {
             speed,
@@ -289,6 +297,7 @@ fn main() -> ExitCode {
                 }
             },
             log_dir,
+            view: view.then_some(view_port),
             autopilot_args,
         }),
         Command::Fly(args) => fly_cmd(args),
@@ -334,6 +343,12 @@ struct FlyArgs {
     /// No progress line.
     #[arg(long)]
     no_progress: bool,
+    /// Serve a live view of the vehicle and its payload on http://127.0.0.1:PORT/.
+    #[arg(long)]
+    view: bool,
+    /// The live view's port on 127.0.0.1.
+    #[arg(long, value_name = "PORT", default_value_t = mission::view::DEFAULT_PORT)]
+    view_port: u16,
 }
 
 /// `mission fly`: one flight, or one per controller plus a comparison report.
@@ -355,6 +370,25 @@ fn fly_cmd(a: FlyArgs) -> ExitCode {
     };
     let comparing = controllers.len() > 1;
     let stop = mission::sitl::StopSignal::install();
+    let view = if a.view {
+        let cfg = mission::view::ViewConfig {
+            port: a.view_port,
+            title: tgt.name(),
+            ..Default::default()
+        };
+        match mission::view::LiveView::start(cfg) {
+            Ok(v) => {
+                println!("live view: {}   (open it in a browser)", v.url());
+                Some(std::sync::Arc::new(v))
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    } else {
+        None
+    };
     let mut run_dirs = Vec::new();
     for ctrl in controllers {
         let out = match (&a.out, comparing) {
@@ -380,6 +414,7 @@ fn fly_cmd(a: FlyArgs) -> ExitCode {
             max_sim_s: a.max_sim_time,
             progress: !a.no_progress,
             stop: stop.clone(),
+            view: view.clone(),
             ..Default::default()
         };
         println!(
@@ -563,6 +598,8 @@ struct SitlArgs {
     tcp: Option<std::net::SocketAddr>,
     log_dir: Option<PathBuf>,
     ulog: UlogChoice,
+    /// The live view's port, if asked for.
+    view: Option<u16>,
     autopilot_args: Vec<String>,
 }
 
@@ -606,9 +643,39 @@ fn sitl(a: SitlArgs) -> ExitCode {
             return ExitCode::from(1);
         }
     }
+    let view = match a.view {
+        Some(port) => {
+            let cfg = mission::view::ViewConfig {
+                port,
+                title: format!("{} ({})", scn.meta.name, controller.name()),
+                setpoint: if airborne {
+                    mission::view::SetpointSource::Profile(scn.setpoint)
+                } else {
+                    mission::view::SetpointSource::Live(None)
+                },
+                mavlink_tap: true,
+                ..Default::default()
+            };
+            match mission::view::LiveView::start(cfg) {
+                Ok(v) => Some(v),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            }
+        }
+        None => None,
+    };
+    // The view's MAVLink tap is one more ground-station target of the autopilot.
+    let gcs_udp = match view.as_ref().and_then(|v| v.tap_addr()) {
+        Some(tap) if a.gcs_udp.trim().is_empty() => tap.to_string(),
+        Some(tap) => format!("{},{tap}", a.gcs_udp),
+        None => a.gcs_udp.clone(),
+    };
     let spec = StackSpec {
         speed: a.speed,
         sim_addr: std::net::SocketAddr::from(([127, 0, 0, 1], a.sim_port)),
+        sim_truth_udp: view.as_ref().map(|v| v.truth_addr()),
         sim_scenario: Some(path.clone()),
         model: Some(model),
         // An airborne start needs a controller from t = 0: the autopilot flies the
@@ -621,7 +688,7 @@ fn sitl(a: SitlArgs) -> ExitCode {
             scn.params.clone()
         },
         autopilot_args: {
-            let mut v = vec!["--gcs-udp".to_string(), a.gcs_udp.clone()];
+            let mut v = vec!["--gcs-udp".to_string(), gcs_udp.clone()];
             match a.tcp {
                 Some(t) => v.extend(["--tcp".to_string(), t.to_string()]),
                 None => v.push("--no-tcp".to_string()),
@@ -698,6 +765,9 @@ fn sitl(a: SitlArgs) -> ExitCode {
     println!(
         "  scripts         tools/fly_mission.py, tools/record_telemetry.py, tools/tune_live.py"
     );
+    if let Some(v) = &view {
+        println!("live view       {}   (open it in a browser)", v.url());
+    }
     match &a.ulog {
         UlogChoice::Off => println!("no ULog flight logs (--no-ulog)"),
         UlogChoice::DataDir => println!(

@@ -101,6 +101,8 @@ pub struct StackSpec {
     pub sim_trace: Option<PathBuf>,
     /// `sim_bridge --seed`.
     pub seed: Option<u64>,
+    /// `sim_bridge --truth-udp`: the truth stream for the live view.
+    pub sim_truth_udp: Option<SocketAddr>,
     /// Scenario file for the autopilot (`--scenario`: arms and flies its profile itself).
     pub autopilot_scenario: Option<PathBuf>,
     /// `autopilot --controller`.
@@ -130,6 +132,7 @@ impl Default for StackSpec {
             sim_duration_s: None,
             sim_trace: None,
             seed: None,
+            sim_truth_udp: None,
             autopilot_scenario: None,
             controller: None,
             params: Vec::new(),
@@ -170,6 +173,10 @@ impl StackSpec {
         if let Some(s) = self.seed {
             a.push("--seed".into());
             a.push(s.to_string());
+        }
+        if let Some(t) = self.sim_truth_udp {
+            a.push("--truth-udp".into());
+            a.push(t.to_string());
         }
         a
     }
@@ -509,13 +516,14 @@ mod tests {
             controller: Some(Controller::Pbc),
             params: vec![("ESO_METHOD".into(), 2.0)],
             autopilot_args: vec!["--x".into()],
+            sim_truth_udp: Some("127.0.0.1:5000".parse().unwrap()),
             ..StackSpec::default()
         };
         let s = spec.sim_args().join(" ");
         assert_eq!(
             s,
             "--speed 0 --bind 127.0.0.1:4999 --scenario case1.toml --model longitudinal \
-             --duration 60 --trace t.csv"
+             --duration 60 --trace t.csv --truth-udp 127.0.0.1:5000"
         );
         let a = spec.autopilot_args().join(" ");
         assert_eq!(

@@ -36,6 +36,7 @@ use hil_wire::{AutopilotMessage, CommandAck, SensorEncoder};
 use sim_bridge::command as sim_command;
 use sim_bridge::link::frame::sensor_frame;
 use sim_bridge::link::socket::SimSocket;
+use sim_bridge::link::truth_udp::TruthStream;
 use sim_bridge::lockstep::{Action, LinkState, Lockstep, LockstepConfig, Pacing, ReplyOutcome};
 use sim_bridge::params::PlantConfig;
 use sim_bridge::plant::{InitialConditions, ModelKind, Plant};
@@ -104,6 +105,13 @@ struct Cli {
     /// Write the true state at every exchange to this CSV file (see `TRACE_HEADER`).
     #[arg(long, value_name = "FILE")]
     trace: Option<PathBuf>,
+    /// Send the true state as JSON datagrams to this UDP address, for a live viewer
+    /// (`mission sitl --view`; see `sim_bridge::link::truth_udp`). Never blocks.
+    #[arg(long, value_name = "ADDR")]
+    truth_udp: Option<SocketAddr>,
+    /// Rate of the truth stream, Hz of simulated time (rounded to whole exchanges).
+    #[arg(long, value_name = "HZ", default_value_t = 50.0)]
+    truth_rate: f64,
     /// Pin to a CPU: `auto` = in lockstep (`--speed 0`) the CPU the autopilot picks too
     /// (chosen from the HIL port), not pinned otherwise; `none` = never; N = CPU N.
     #[arg(long, value_name = "auto|none|N", default_value_t = CpuChoice::Auto)]
@@ -352,6 +360,22 @@ fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Resu
         }
         None => None,
     };
+    let mut truth_stream = match cli.truth_udp {
+        Some(to) => {
+            if !(cli.truth_rate.is_finite() && cli.truth_rate > 0.0) {
+                return Err(format!("--truth-rate must be > 0 Hz, got {}", cli.truth_rate));
+            }
+            let every = (1e6 / (cli.truth_rate * period_us as f64)).round().max(1.0) as u64;
+            let s = TruthStream::new(to, every)
+                .map_err(|e| format!("--truth-udp {to}: {e}"))?;
+            info!(
+                "truth stream to udp://{to} every {every} exchanges ({:.1} Hz simulated)",
+                1e6 / (every * period_us) as f64
+            );
+            Some(s)
+        }
+        None => None,
+    };
     let mut encoder = SensorEncoder::default();
     // COMMAND_ACKs to send after a receive (forwarded ground-station commands).
     let mut acks: Vec<CommandAck> = Vec::with_capacity(4);
@@ -405,6 +429,10 @@ fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Resu
                         error!("trace: {e}; tracing stops");
                         trace = None;
                     }
+                }
+                if let Some(ts) = truth_stream.as_mut() {
+                    let cmd = if autopilot_armed { command } else { [0.0; 4] };
+                    ts.on_exchange(plant.truth(), &cmd, autopilot_armed);
                 }
                 let readings = sensors.sample(plant.truth());
                 let frame_data = sensor_frame(time_usec, frame == 0, &readings);
@@ -488,6 +516,10 @@ fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Resu
         "{}",
         stats_line(&lockstep, &socket, &plant, first_frame_wall)
     );
+    if let Some(ts) = &truth_stream {
+        let c = ts.counters();
+        info!("truth stream: sent={} failed={}", c.sent, c.failed);
+    }
     if let Some(mut w) = trace {
         w.flush().map_err(|e| format!("trace: {e}"))?;
     }

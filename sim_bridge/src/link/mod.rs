@@ -6,10 +6,13 @@
 //! - [`frame`]: sensor readings → the typed [`hil_wire::SensorFrame`] (pure; also used by the
 //!   in-process runner, so both feed the autopilot the same groups);
 //! - [`socket`]: the UDP socket and the peer (no `udpin`), decoding with
-//!   [`hil_wire::decode_autopilot_datagram`].
+//!   [`hil_wire::decode_autopilot_datagram`];
+//! - [`truth_udp`]: the optional truth stream for live viewers (`--truth-udp`), a side
+//!   channel that never touches the HIL link.
 //!
 //! The pacing/resend logic is the pure state machine [`crate::lockstep`]; commands are
 //! executed by [`crate::command`].
 
 pub mod frame;
 pub mod socket;
+pub mod truth_udp;
