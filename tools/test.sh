@@ -16,6 +16,20 @@ fi
 .venv/bin/pip install --quiet --disable-pip-version-check -r tools/requirements.txt
 export SLUNG_PYTHON="$PWD/.venv/bin/python"
 
+echo "== Chromium for the live-view browser test (Debian's package; Playwright downloads nothing)"
+if ! command -v chromium >/dev/null 2>&1; then
+  if [ "$(id -u)" -eq 0 ] && command -v apt-get >/dev/null 2>&1; then
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq
+    apt-get install -y -qq --no-install-recommends chromium >/dev/null
+  else
+    echo "chromium is not installed: run 'sudo apt-get install chromium' (or set SLUNG_CHROMIUM)" >&2
+    exit 1
+  fi
+fi
+export SLUNG_CHROMIUM="${SLUNG_CHROMIUM:-$(command -v chromium)}"
+"$SLUNG_CHROMIUM" --version
+
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
 

@@ -776,8 +776,7 @@ fn start_ulog(cli: &Cli) -> Result<Option<Recorder>, String> {
         origin: parse_home(&cli.home)?,
         ..LogConfig::default()
     };
-    let r = Recorder::start(&dir, cfg)
-        .map_err(|e| format!("--log-dir {}: {e}", dir.display()))?;
+    let r = Recorder::start(&dir, cfg).map_err(|e| format!("--log-dir {}: {e}", dir.display()))?;
     info!("ULog flight logs (one per arming) in {}", r.dir().display());
     Ok(Some(r))
 }

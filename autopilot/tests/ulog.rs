@@ -328,7 +328,11 @@ fn check_log(bytes: &[u8]) -> Checked {
     assert_eq!(msgs[0].kind, b'B', "flag bits first");
     assert_eq!(msgs[0].body.len(), 40, "flag bits exactly 40 bytes");
     assert_eq!(&msgs[0].body[8..16], &[0; 8], "no incompatible flags");
-    assert_eq!(msgs[0].body[0] & 1, 1, "DEFAULT_PARAMETERS: Q messages present");
+    assert_eq!(
+        msgs[0].body[0] & 1,
+        1,
+        "DEFAULT_PARAMETERS: Q messages present"
+    );
     let mut in_definitions = true;
     let mut subs: HashMap<u16, String> = HashMap::new();
     for m in &msgs[1..] {
@@ -348,7 +352,8 @@ fn check_log(bytes: &[u8]) -> Checked {
                 assert!(ty == "float" || ty == "int32_t", "param type {ty}");
                 assert_eq!(v.len(), 4);
                 if in_definitions {
-                    c.params_at_start.insert(name.to_string(), (ty.to_string(), v));
+                    c.params_at_start
+                        .insert(name.to_string(), (ty.to_string(), v));
                 } else {
                     c.param_changes.push((name.to_string(), v));
                 }
@@ -387,13 +392,8 @@ fn check_log(bytes: &[u8]) -> Checked {
                 let text = String::from_utf8(m.body[9..].to_vec()).unwrap();
                 c.strings.push((level, ts, text));
             }
-            b'O' => c
-                .dropouts
-                .push(u16::from_le_bytes([m.body[0], m.body[1]])),
-            b'S' => assert_eq!(
-                m.body,
-                [0x2F, 0x73, 0x13, 0x20, 0x25, 0x0C, 0xBB, 0x12]
-            ),
+            b'O' => c.dropouts.push(u16::from_le_bytes([m.body[0], m.body[1]])),
+            b'S' => assert_eq!(m.body, [0x2F, 0x73, 0x13, 0x20, 0x25, 0x0C, 0xBB, 0x12]),
             other => panic!("unexpected message type {:?}", other as char),
         }
     }
@@ -407,7 +407,13 @@ fn check_log(bytes: &[u8]) -> Checked {
 }
 
 /// Flies the logger over `ticks` 4 ms ticks: armed from tick `arm` to tick `disarm`.
-fn fly(log: &mut FlightLog, reg: &mut ParamRegistry, arm: u64, disarm: u64, ticks: u64) -> Vec<Vec<u8>> {
+fn fly(
+    log: &mut FlightLog,
+    reg: &mut ParamRegistry,
+    arm: u64,
+    disarm: u64,
+    ticks: u64,
+) -> Vec<Vec<u8>> {
     let mut files = Vec::new();
     let mut cur: Option<Vec<u8>> = None;
     for k in 0..ticks {
@@ -442,7 +448,10 @@ fn a_flight_log_follows_the_spec_and_holds_the_flight() {
     // in between, then disarmed
     let mut log = FlightLog::new(LogConfig::default());
     let mut reg = ParamRegistry::new();
-    log.status_text(1_000_000 + 9 * 4000, &StatusText::new(severity::INFO, "Armed by GCS"));
+    log.status_text(
+        1_000_000 + 9 * 4000,
+        &StatusText::new(severity::INFO, "Armed by GCS"),
+    );
     let files = fly(&mut log, &mut reg, 10, 510, 600);
     // Then one log, read by the spec's rules
     assert_eq!(files.len(), 1);

@@ -572,7 +572,10 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
         );
     }
     let mut progress = Progress::new(opt.progress);
-    let mut feed = opt.view.as_ref().map(|v| ViewFeed::new(v.clone(), target, controller));
+    let mut feed = opt
+        .view
+        .as_ref()
+        .map(|v| ViewFeed::new(v.clone(), target, controller));
     let flown = run_flight(
         target,
         opt,
@@ -864,7 +867,8 @@ fn run_flight(
 /// the current mission item's target as the setpoint (as the trace does).
 struct ViewFeed {
     view: std::sync::Arc<LiveView>,
-    targets: Option<(Vec<Option<[f64; 3]>>, [f64; 3])>,
+    /// Plans: the local target of each mission item.
+    targets: Option<Vec<Option<[f64; 3]>>>,
     current: [f64; 3],
     last: Option<Instant>,
 }
@@ -873,14 +877,16 @@ impl ViewFeed {
     fn new(view: std::sync::Arc<LiveView>, target: &FlyTarget, controller: Controller) -> Self {
         let title = format!("{} ({}, mission fly)", target.name(), controller.name());
         let (setpoint, targets, current) = match target {
-            FlyTarget::Scenario { scenario, .. } => {
-                (ViewSetpoint::Profile(scenario.setpoint), None, [f64::NAN; 3])
-            }
+            FlyTarget::Scenario { scenario, .. } => (
+                ViewSetpoint::Profile(scenario.setpoint),
+                None,
+                [f64::NAN; 3],
+            ),
             FlyTarget::Plan { plan, scenario, .. } => {
                 let start = scenario.plant.initial.position_m;
                 (
                     ViewSetpoint::Live(Some(start)),
-                    Some((mission_targets(plan, &GeoOrigin::default()), start)),
+                    Some(mission_targets(plan, &GeoOrigin::default())),
                     start,
                 )
             }
@@ -910,12 +916,13 @@ impl ViewFeed {
                 source: "ground station".into(),
             });
         }
-        if let Some((targets, _start)) = &self.targets {
+        if let Some(targets) = &self.targets {
             if let Some((seq, _, _)) = v.mission_current {
                 if let Some(Some(tg)) = targets.get(usize::from(seq)) {
-                    for i in 0..3 {
-                        if tg[i].is_finite() {
-                            self.current[i] = tg[i];
+                    // Items without a horizontal target keep the previous one (as the trace).
+                    for (c, t) in self.current.iter_mut().zip(tg) {
+                        if t.is_finite() {
+                            *c = *t;
                         }
                     }
                 }

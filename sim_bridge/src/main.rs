@@ -363,11 +363,13 @@ fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Resu
     let mut truth_stream = match cli.truth_udp {
         Some(to) => {
             if !(cli.truth_rate.is_finite() && cli.truth_rate > 0.0) {
-                return Err(format!("--truth-rate must be > 0 Hz, got {}", cli.truth_rate));
+                return Err(format!(
+                    "--truth-rate must be > 0 Hz, got {}",
+                    cli.truth_rate
+                ));
             }
             let every = (1e6 / (cli.truth_rate * period_us as f64)).round().max(1.0) as u64;
-            let s = TruthStream::new(to, every)
-                .map_err(|e| format!("--truth-udp {to}: {e}"))?;
+            let s = TruthStream::new(to, every).map_err(|e| format!("--truth-udp {to}: {e}"))?;
             info!(
                 "truth stream to udp://{to} every {every} exchanges ({:.1} Hz simulated)",
                 1e6 / (every * period_us) as f64

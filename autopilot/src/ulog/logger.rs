@@ -159,7 +159,9 @@ pub fn utc_fields(unix_us: u64) -> (i64, u32, u32, u32, u32, u32) {
 
 fn param_value(kind: ParamKind, v: f64) -> ParamValue {
     match kind {
-        ParamKind::Int => ParamValue::Int(v.round().clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32),
+        ParamKind::Int => {
+            ParamValue::Int(v.round().clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32)
+        }
         ParamKind::Float => ParamValue::Float(v as f32),
     }
 }
@@ -429,12 +431,7 @@ impl FlightLog {
             }
             if let Some(e) = &s.estimator {
                 if subscribe_estimator {
-                    encode::subscription(
-                        b,
-                        0,
-                        id::ESTIMATOR_STATES,
-                        topics::ESTIMATOR_STATES.name,
-                    );
+                    encode::subscription(b, 0, id::ESTIMATOR_STATES, topics::ESTIMATOR_STATES.name);
                 }
                 encode::data(b, id::ESTIMATOR_STATES, |p| {
                     topics::write_estimator_states(p, s, e)

@@ -135,7 +135,10 @@ impl Writer {
                 self.file = Some((path, f, 0));
             }
             Err(e) => {
-                warn!("ULog: cannot create {}: {e}; this flight is not logged", path.display());
+                warn!(
+                    "ULog: cannot create {}: {e}; this flight is not logged",
+                    path.display()
+                );
                 self.shared.errors.fetch_add(1, Ordering::Relaxed);
                 self.failed = true;
             }
@@ -154,7 +157,10 @@ impl Writer {
                     .fetch_add(bytes.len() as u64, Ordering::Relaxed);
             }
             Err(e) => {
-                warn!("ULog: cannot write {}: {e}; the rest of this flight is not logged", path.display());
+                warn!(
+                    "ULog: cannot write {}: {e}; the rest of this flight is not logged",
+                    path.display()
+                );
                 self.shared.errors.fetch_add(1, Ordering::Relaxed);
                 self.file = None;
                 self.failed = true;
@@ -277,7 +283,10 @@ impl LogSink {
         if lost_before > 0 {
             // The first chunk after a loss says how long the loss was.
             let mut mark = Vec::with_capacity(5);
-            encode::dropout(&mut mark, lost_before.div_ceil(1000).min(u64::from(u16::MAX)) as u16);
+            encode::dropout(
+                &mut mark,
+                lost_before.div_ceil(1000).min(u64::from(u16::MAX)) as u16,
+            );
             chunk.bytes.splice(0..0, mark);
         }
         let sent = match (&self.tx, self.pending.is_empty()) {

@@ -492,7 +492,8 @@ pub fn write_actuator_motors(p: &mut Payload<'_>, s: &LogSample) {
 /// component ids.
 pub fn write_status(p: &mut Payload<'_>, s: &LogSample, armed_time_us: u64, ids: (u8, u8)) {
     let st = &s.status;
-    p.u64(s.timestamp_us).u64(if st.armed { armed_time_us } else { 0 });
+    p.u64(s.timestamp_us)
+        .u64(if st.armed { armed_time_us } else { 0 });
     p.u8(if st.armed {
         arming_state::ARMED
     } else {

@@ -77,7 +77,10 @@ mod tests {
         // (a setpoint), and one that is flat from the start (a hover altitude)
         let n = 15_001;
         let x: Vec<f64> = (0..n).map(|i| i as f64 * 0.004).collect();
-        let step: Vec<f64> = x.iter().map(|&t| if t < 10.0 { 0.0 } else { 2.0 }).collect();
+        let step: Vec<f64> = x
+            .iter()
+            .map(|&t| if t < 10.0 { 0.0 } else { 2.0 })
+            .collect();
         let flat = vec![10.0; n];
         for y in [&step, &flat] {
             // When decimated to the report's 2000 points

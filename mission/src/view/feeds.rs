@@ -109,9 +109,9 @@ pub fn spawn_mavlink_tap(
                     }
                     match m {
                         MavMessage::HEARTBEAT(h) => {
-                            let armed = h
-                                .base_mode
-                                .contains(mavlink::dialects::common::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+                            let armed = h.base_mode.contains(
+                                mavlink::dialects::common::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED,
+                            );
                             lock(&state).set_status(Status {
                                 armed: Some(armed),
                                 mode: px4_mode_name(h.custom_mode).to_string(),

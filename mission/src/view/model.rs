@@ -28,8 +28,8 @@ pub const HISTORY: usize = 3000;
 pub const HELLO_SAMPLES: usize = 1500;
 /// Column names of a sample row.
 pub const COLUMNS: [&str; 21] = [
-    "t", "x", "y", "z", "roll", "pitch", "yaw", "px", "py", "pz", "theta_l", "phi_l", "c1",
-    "c2", "c3", "c4", "spx", "spy", "spz", "armed", "taut",
+    "t", "x", "y", "z", "roll", "pitch", "yaw", "px", "py", "pz", "theta_l", "phi_l", "c1", "c2",
+    "c3", "c4", "spx", "spy", "spz", "armed", "taut",
 ];
 
 /// One sample of the simulator's truth stream.

@@ -129,7 +129,13 @@ fn handle(stream: TcpStream, app: App) {
         ("GET", "/ws") => {
             if app.clients.fetch_add(1, Ordering::SeqCst) >= MAX_CLIENTS {
                 app.clients.fetch_sub(1, Ordering::SeqCst);
-                respond(stream, len, "503 Service Unavailable", text, b"too many viewers\n");
+                respond(
+                    stream,
+                    len,
+                    "503 Service Unavailable",
+                    text,
+                    b"too many viewers\n",
+                );
                 return;
             }
             websocket(stream, &app);
