@@ -38,6 +38,11 @@
 //! `--scenario` runs do not read or write the file unless `--params-file` is given (a
 //! scenario is reproducible from its file alone).
 //!
+//! Flight logs: `--log-dir DIR` writes one ULog (`.ulg`, PX4's format: [`autopilot::ulog`])
+//! per arming into DIR (`--log-dir` without a value: `log/` in `--data-dir`), the topics at
+//! every control tick (`--log-rate HZ` for fewer), by a writer thread that never holds up the
+//! control loop. Off unless asked for (`mission fly` and `mission sitl` ask for it).
+//!
 //! No frame for more than `--sim-timeout-ms` of wall clock → "simulator not responding"
 //! (once), motors off, a CRITICAL STATUSTEXT; keep waiting and heartbeating. Ctrl-C (or
 //! SIGTERM) exits cleanly: pending parameter saves finish, the counters are logged (also
@@ -58,6 +63,7 @@ use autopilot::link::signing_store;
 use autopilot::navigator::GeoOrigin;
 use autopilot::params::ParamRegistry;
 use autopilot::profile::SetpointProfile;
+use autopilot::ulog::{LogConfig, Recorder};
 use autopilot::vehicle::{ExternalSource, Vehicle, VehicleConfig};
 use clap::{Parser, ValueEnum};
 use hil_wire::constants::{AUTOPILOT_SYSTEM_ID, SIM_COMPONENT_ID, SIM_SYSTEM_ID};
@@ -173,6 +179,13 @@ struct Cli {
         allow_hyphen_values = true
     )]
     home: String,
+    /// Write a ULog flight log per arming into DIR (without a value: `log/` in the data
+    /// directory).
+    #[arg(long, value_name = "DIR")]
+    log_dir: Option<Option<PathBuf>>,
+    /// Rate of the control-rate ULog topics, Hz (default: every control tick).
+    #[arg(long, value_name = "HZ")]
+    log_rate: Option<f64>,
 }
 
 /// What a scenario file gives the autopilot.
@@ -509,8 +522,15 @@ const GCS_TIME_PER_PASS: Duration = Duration::from_micros(500);
 fn send_gcs(
     gcs: &mut GcsIo,
     out: impl Iterator<Item = (autopilot::gcs::Destination, GcsOutbound)>,
+    ulog: &mut Option<Recorder>,
+    now_s: f64,
 ) {
     for (dest, msg) in out {
+        if let GcsOutbound::StatusText(t) = &msg {
+            if let Some(r) = ulog.as_mut() {
+                r.on_status_text(now_s, t);
+            }
+        }
         gcs.send(dest, msg);
     }
 }
@@ -528,6 +548,8 @@ struct Shell {
     save_requested: u64,
     /// Parameter generation of the newest save finished.
     save_done: u64,
+    /// The ULog recorder (`--log-dir`), if logging.
+    ulog: Option<Recorder>,
 }
 
 impl Shell {
@@ -551,7 +573,7 @@ impl Shell {
                 continue;
             }
             let out = vehicle.on_gcs_message(gcs_now, &f);
-            send_gcs(&mut self.gcs, out);
+            send_gcs(&mut self.gcs, out, &mut self.ulog, gcs_now);
         }
     }
 
@@ -559,13 +581,17 @@ impl Shell {
     fn persist_params(&mut self, vehicle: &mut Vehicle) {
         while let Some(done) = self.saver.try_result() {
             self.save_done = self.save_done.max(done.generation);
+            let now_s = vehicle.clock_s();
             let out = vehicle.params_saved(
                 done.generation,
                 done.result.as_ref().map(|_| ()).map_err(String::as_str),
             );
-            send_gcs(&mut self.gcs, out);
+            send_gcs(&mut self.gcs, out, &mut self.ulog, now_s);
         }
         if vehicle.take_params_changed() {
+            if let Some(r) = self.ulog.as_mut() {
+                r.on_params_changed(vehicle);
+            }
             self.save_requested = vehicle.params_generation();
             self.saver
                 .save_params(self.save_requested, vehicle.registry().clone());
@@ -620,6 +646,7 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
         counters: LoopCounters::default(),
         save_requested: 0,
         save_done: 0,
+        ulog: start_ulog(&cli)?,
     };
 
     let spin = Duration::from_micros(cli.spin_us);
@@ -709,11 +736,16 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
                     intervals.record(received.duration_since(prev));
                 }
                 last_step = Some(received);
-                vehicle.set_unix_time_us(unix_us());
+                let unix = unix_us();
+                if let Some(r) = shell.ulog.as_mut() {
+                    r.on_tick(&vehicle, frame.time_usec, unix);
+                }
+                vehicle.set_unix_time_us(unix);
                 let errors = shell.gcs.stats().decode_errors();
                 vehicle.set_comm_errors(errors.min(u64::from(u32::MAX)) as u32);
-                let out = vehicle.poll_gcs(vehicle.clock_s());
-                send_gcs(&mut shell.gcs, out);
+                let now_s = vehicle.clock_s();
+                let out = vehicle.poll_gcs(now_s);
+                send_gcs(&mut shell.gcs, out, &mut shell.ulog, now_s);
                 shell.gcs.set_armed(vehicle.commander().armed());
             }
             if sim_lost {
@@ -788,7 +820,7 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
             vehicle.set_unix_time_us(unix_us());
             vehicle.set_link_clock_s(wall.duration_since(started).as_secs_f64());
             let out = vehicle.poll_gcs(t);
-            send_gcs(&mut shell.gcs, out);
+            send_gcs(&mut shell.gcs, out, &mut shell.ulog, t);
             shell.gcs.set_armed(vehicle.commander().armed());
         }
         if wall >= next_stats {
@@ -804,23 +836,57 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
             .wait_for(shell.save_requested, Duration::from_secs(10))
         {
             Some(done) => {
+                let now_s = vehicle.clock_s();
                 let out = vehicle.params_saved(
                     done.generation,
                     done.result.as_ref().map(|_| ()).map_err(String::as_str),
                 );
-                send_gcs(&mut shell.gcs, out);
+                send_gcs(&mut shell.gcs, out, &mut shell.ulog, now_s);
             }
             None => warn!("the last parameter save did not finish within 10 s"),
         }
     }
     info!("{}", stats_line(&shell, &vehicle));
     info!("{}", intervals.summary());
-    let Shell { gcs, saver, .. } = shell;
+    let Shell {
+        gcs, saver, ulog, ..
+    } = shell;
     if let Err(e) = gcs.shutdown() {
         warn!("{e}");
     }
     saver.finish();
+    if let Some(r) = ulog {
+        info!("{}", r.finish());
+    }
     Ok(())
+}
+
+/// The ULog recorder `--log-dir` asks for (its writer thread started, the directory made).
+fn start_ulog(cli: &Cli) -> Result<Option<Recorder>, String> {
+    let Some(dir) = &cli.log_dir else {
+        return Ok(None);
+    };
+    let dir = match dir {
+        Some(d) => d.clone(),
+        None => cli
+            .data_dir
+            .clone()
+            .unwrap_or_else(default_data_dir)
+            .join("log"),
+    };
+    let interval_us = match cli.log_rate {
+        None => 0,
+        Some(hz) if hz.is_finite() && hz > 0.0 => (1e6 / hz).round() as u64,
+        Some(hz) => return Err(format!("--log-rate {hz}: must be a positive rate in Hz")),
+    };
+    let cfg = LogConfig {
+        interval_us,
+        origin: parse_home(&cli.home)?,
+        ..LogConfig::default()
+    };
+    let r = Recorder::start(&dir, cfg).map_err(|e| format!("--log-dir {}: {e}", dir.display()))?;
+    info!("ULog flight logs (one per arming) in {}", r.dir().display());
+    Ok(Some(r))
 }
 
 fn vehicle_period_s(v: &Vehicle) -> f64 {

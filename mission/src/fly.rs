@@ -6,7 +6,9 @@
 //! the directory: `flight.tlog` (every frame the ground station received, wall-clock
 //! stamps), `sim_trace.csv` (the simulator's truth per exchange), `trace.csv` (the columns of
 //! `mission run`, see [`crate::sitl_trace`]), `metrics.json` (same schema), `params.json`,
-//! `report.html`, and the two processes' logs `sim_bridge.log`, `autopilot.log`.
+//! `report.html`, the two processes' logs `sim_bridge.log`, `autopilot.log`, and the
+//! autopilot's ULog flight logs in `ulog/` (one per arming; `flight.ulg` links the last one,
+//! and the report links them all).
 //!
 //! Sequence (both kinds): start the autopilot (ground-station UDP endpoint sending to our
 //! client's port; its HIL link aimed at a free simulator port; a private parameter directory so
@@ -51,6 +53,7 @@ use crate::scenario::{Controller, Model, Scenario};
 use crate::sitl::{Stack, StackSpec, StopSignal, AUTOPILOT_BIN, SIM_BIN};
 use crate::sitl_trace::{self, SetpointSource};
 use crate::trace::TraceRow;
+use crate::view::{model::px4_mode_name, LiveView, SetpointSource as ViewSetpoint, Status};
 
 /// The scenario a plan is flown in unless another is given: on the ground at home.
 pub const GROUND_SCENARIO: &str = "ground";
@@ -192,6 +195,9 @@ pub struct FlyOptions {
     pub progress: bool,
     /// Ctrl-C / SIGTERM.
     pub stop: StopSignal,
+    /// A live view to feed (`--view`): the simulator's truth stream goes to it, and the
+    /// ground-station client's mode, armed state and setpoint.
+    pub view: Option<std::sync::Arc<LiveView>>,
 }
 
 impl Default for FlyOptions {
@@ -209,6 +215,7 @@ impl Default for FlyOptions {
             bin_dir: crate::sitl::bin_dir(),
             progress: true,
             stop: StopSignal::manual(),
+            view: None,
         }
     }
 }
@@ -282,6 +289,78 @@ pub struct FlyOutput {
     pub items_reached: Vec<u16>,
     /// Things worth telling (refused rate requests, lost telemetry, …).
     pub notes: Vec<String>,
+    /// The autopilot's ULog flight logs of this flight (`ulog/`, one per arming), in order.
+    pub ulogs: Vec<PathBuf>,
+}
+
+/// The directory of a flight's ULog files in its output directory.
+pub const ULOG_DIR: &str = "ulog";
+/// The link to the flight's (last) ULog in its output directory.
+pub const FLIGHT_ULOG: &str = "flight.ulg";
+
+/// The `.ulg` files in `dir`, sorted by name (= by sequence number).
+pub fn ulog_files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "ulg"))
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// Points `<out>/flight.ulg` at the last log (a relative symbolic link; a copy where links
+/// are not available).
+fn link_flight_ulog(out: &Path, logs: &[PathBuf]) -> std::io::Result<()> {
+    let link = out.join(FLIGHT_ULOG);
+    let _ = std::fs::remove_file(&link);
+    let Some(last) = logs.last() else {
+        return Ok(());
+    };
+    let name = last.file_name().unwrap_or_default();
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(Path::new(ULOG_DIR).join(name), &link)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = name;
+        std::fs::copy(last, &link).map(|_| ())
+    }
+}
+
+/// Adds a "Flight logs" line with a link per ULog to the report (after the runs line).
+fn link_ulogs_in_report(report: &Path, logs: &[PathBuf]) -> std::io::Result<()> {
+    if logs.is_empty() || !report.is_file() {
+        return Ok(());
+    }
+    let html = std::fs::read_to_string(report)?;
+    let mut line = String::from(
+        "<p id=\"flight-logs\">Flight logs (ULog, one per arming; pyulog, PlotJuggler, \
+         Flight Review): ",
+    );
+    for (i, l) in logs.iter().enumerate() {
+        let name = l
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let name = name
+            .replace('&', "&amp;")
+            .replace('<', "&lt;")
+            .replace('"', "&quot;");
+        if i > 0 {
+            line.push_str(", ");
+        }
+        line.push_str(&format!("<a href=\"{ULOG_DIR}/{name}\">{name}</a>"));
+    }
+    line.push_str("</p>\n");
+    let html = match html.find("<nav>") {
+        Some(at) => format!("{}{line}{}", &html[..at], &html[at..]),
+        None => html.replacen("</body>", &format!("{line}</body>"), 1),
+    };
+    std::fs::write(report, html)
 }
 
 /// A free UDP port on 127.0.0.1 (bound, then released).
@@ -431,6 +510,11 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
     let sim_trace = dir.join("sim_trace.csv");
     let _ = std::fs::remove_file(&sim_trace);
     let tlog = crate::gcs_client::tlog_path(&dir);
+    // This flight's ULogs only (the directory is ours, like trace.csv).
+    let ulog_dir = dir.join(ULOG_DIR);
+    for old in ulog_files(&ulog_dir) {
+        let _ = std::fs::remove_file(old);
+    }
 
     let sim_port = match opt.sim_port {
         Some(p) => p,
@@ -462,10 +546,15 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
         ),
         sim_duration_s: (!is_plan).then_some(scn.meta.duration_s),
         sim_trace: Some(sim_trace.clone()),
+        sim_truth_udp: opt.view.as_ref().map(|v| v.truth_addr()),
         autopilot_scenario: (!is_plan).then(|| scenario_path.clone()),
         controller: Some(controller),
         params: cli_params.clone(),
-        autopilot_args: autopilot_gcs_args(gcs_port, &home),
+        autopilot_args: {
+            let mut a = autopilot_gcs_args(gcs_port, &home);
+            a.extend(["--log-dir".into(), ulog_dir.display().to_string()]);
+            a
+        },
         log_dir: Some(dir.clone()),
         work_dir: None,
         rust_log: Some(std::env::var("RUST_LOG").unwrap_or_else(|_| "info".into())),
@@ -478,6 +567,10 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
     let wall0 = Instant::now();
     let mut notes: Vec<String> = Vec::new();
     let mut progress = Progress::new(opt.progress);
+    let mut feed = opt
+        .view
+        .as_ref()
+        .map(|v| ViewFeed::new(v.clone(), target, controller));
     let flown = run_flight(
         target,
         opt,
@@ -487,6 +580,7 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
         controller,
         &mut notes,
         &mut progress,
+        &mut feed,
         wall0,
     );
     progress.done();
@@ -506,6 +600,16 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
     let outputs = write_outputs(
         target, &dir, &sim_trace, &telemetry, controller, model, &params,
     );
+    let ulogs = ulog_files(&ulog_dir);
+    if let Err(e) = link_flight_ulog(&dir, &ulogs) {
+        notes.push(format!("cannot link {FLIGHT_ULOG}: {e}"));
+    }
+    if let Err(e) = link_ulogs_in_report(&dir.join("report.html"), &ulogs) {
+        notes.push(format!("cannot link the ULogs in report.html: {e}"));
+    }
+    if ulogs.is_empty() {
+        notes.push("the autopilot wrote no ULog (it never armed?)".into());
+    }
     let flight_end = match &flown {
         Ok(t) => Some(*t),
         Err(_) => None,
@@ -531,6 +635,7 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
                 wall_s,
                 items_reached: view.items_reached,
                 notes,
+                ulogs,
             })
         }
     }
@@ -594,6 +699,7 @@ fn run_flight(
     controller: Controller,
     notes: &mut Vec<String>,
     progress: &mut Progress,
+    feed: &mut Option<ViewFeed>,
     wall0: Instant,
 ) -> Result<f64, FlyError> {
     // The vehicle's heartbeat (the autopilot's GCS link is up).
@@ -637,6 +743,9 @@ fn run_flight(
                 }
                 check_stack(stack, opt, wall0)?;
                 let v = client.view();
+                if let Some(f) = feed.as_mut() {
+                    f.update(&v);
+                }
                 progress.show(v.sim_time_s, Some(total), None, &state_text(&v));
                 std::thread::sleep(Duration::from_millis(5));
             }
@@ -697,6 +806,9 @@ fn run_flight(
             loop {
                 check_stack(stack, opt, wall0)?;
                 let v = client.view();
+                if let Some(f) = feed.as_mut() {
+                    f.update(&v);
+                }
                 let seq = v.mission_current.map_or(0, |m| m.0);
                 progress.show(
                     v.sim_time_s,
@@ -742,6 +854,75 @@ fn run_flight(
                 }
                 std::thread::sleep(Duration::from_millis(5));
             }
+        }
+    }
+}
+
+/// Feeds the live view from the ground-station client: mode, armed state and, for plans,
+/// the current mission item's target as the setpoint (as the trace does).
+struct ViewFeed {
+    view: std::sync::Arc<LiveView>,
+    /// Plans: the local target of each mission item.
+    targets: Option<Vec<Option<[f64; 3]>>>,
+    current: [f64; 3],
+    last: Option<Instant>,
+}
+
+impl ViewFeed {
+    fn new(view: std::sync::Arc<LiveView>, target: &FlyTarget, controller: Controller) -> Self {
+        let title = format!("{} ({}, mission fly)", target.name(), controller.name());
+        let (setpoint, targets, current) = match target {
+            FlyTarget::Scenario { scenario, .. } => (
+                ViewSetpoint::Profile(scenario.setpoint),
+                None,
+                [f64::NAN; 3],
+            ),
+            FlyTarget::Plan { plan, scenario, .. } => {
+                let start = scenario.plant.initial.position_m;
+                (
+                    ViewSetpoint::Live(Some(start)),
+                    Some(mission_targets(plan, &GeoOrigin::default())),
+                    start,
+                )
+            }
+        };
+        view.reset(&title, setpoint);
+        Self {
+            view,
+            targets,
+            current,
+            last: None,
+        }
+    }
+
+    /// At most 20 updates per second of wall time.
+    fn update(&mut self, v: &crate::gcs_client::VehicleView) {
+        if self
+            .last
+            .is_some_and(|t| t.elapsed() < Duration::from_millis(50))
+        {
+            return;
+        }
+        self.last = Some(Instant::now());
+        if v.heartbeats > 0 {
+            self.view.set_status(Status {
+                armed: Some(v.armed),
+                mode: px4_mode_name(v.custom_mode).to_string(),
+                source: "ground station".into(),
+            });
+        }
+        if let Some(targets) = &self.targets {
+            if let Some((seq, _, _)) = v.mission_current {
+                if let Some(Some(tg)) = targets.get(usize::from(seq)) {
+                    // Items without a horizontal target keep the previous one (as the trace).
+                    for (c, t) in self.current.iter_mut().zip(tg) {
+                        if t.is_finite() {
+                            *c = *t;
+                        }
+                    }
+                }
+            }
+            self.view.set_live_setpoint(Some(self.current));
         }
     }
 }

@@ -22,3 +22,4 @@ pub mod sitl_trace;
 pub mod sweep;
 pub mod tlog;
 pub mod trace;
+pub mod view;

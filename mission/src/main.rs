@@ -18,6 +18,8 @@
 //! until Ctrl-C, printing where ground stations connect (default scenario `ground`: disarmed
 //! on the ground at home, payload on the ground; default speed 1 = real time). If either
 //! process dies, the other is stopped and the exit code is 1 (nothing restarts silently).
+//! The autopilot writes a ULog flight log per arming (`--ulog-dir DIR`, default the
+//! `--log-dir` directory or `log/` in its data directory; `--no-ulog`).
 //!
 //! `--sensing` picks the sensing profile the simulator measures with (default: the
 //! scenario's `[scenario] sensing`, else `ideal` for `run` and
@@ -27,7 +29,8 @@
 //! `mission fly <scenario | plan file> [--controller] [--model] [--sensing] [--speed N] [--out DIR]
 //! [--scenario NAME] [--sim-port P] [--gcs-port P] [--max-sim-time S] [--no-progress]` flies
 //! it over MAVLink against both binaries as a ground station (see `mission::fly`) and
-//! writes `flight.tlog`, `trace.csv`, `metrics.json`, `params.json`, `report.html` (default
+//! writes `flight.tlog`, `trace.csv`, `metrics.json`, `params.json`, `report.html`, the
+//! autopilot's ULogs in `ulog/` with `flight.ulg` linking the last (default
 //! DIR `out/fly-<name>-<controller>-<model>`). Exit 130 on Ctrl-C (partial outputs kept).
 //! A scenario with a `[mission] plan` flies its plan from the ground in its plant (payload,
 //! swing kicks, wind) with its parameters, over MAVLink with `mission fly` or in-process
@@ -147,6 +150,20 @@ enum Command {
         /// and MAVSDK is printed. Unsigned commands are then refused.
         #[arg(long)]
         sign: bool,
+        /// Where the autopilot writes its ULog flight logs, one per arming (default: the
+        /// --log-dir directory if given, else `log/` in the autopilot's data directory,
+        /// `$XDG_DATA_HOME/slung-sitl/log` or `~/.local/share/slung-sitl/log`).
+        #[arg(long, value_name = "DIR", conflicts_with = "no_ulog")]
+        ulog_dir: Option<PathBuf>,
+        /// No ULog flight logs.
+        #[arg(long)]
+        no_ulog: bool,
+        /// Serve a live view of the vehicle and its payload on http://127.0.0.1:PORT/.
+        #[arg(long)]
+        view: bool,
+        /// The live view's port on 127.0.0.1.
+        #[arg(long, value_name = "PORT", default_value_t = mission::view::DEFAULT_PORT)]
+        view_port: u16,
         /// Further autopilot arguments, after `--` (e.g. `-- --param FS_GCS_ACTION=0`).
         #[arg(last = true, value_name = "AUTOPILOT_ARGS")]
         autopilot_args: Vec<String>,
@@ -305,6 +322,10 @@ fn main() -> ExitCode {
             no_tcp,
             log_dir,
             sign,
+            ulog_dir,
+            no_ulog,
+            view,
+            view_port,
             autopilot_args,
         } => sitl(SitlArgs {
             speed,
@@ -315,8 +336,17 @@ fn main() -> ExitCode {
             sim_port,
             gcs_udp,
             tcp: (!no_tcp).then_some(tcp),
+            ulog: if no_ulog {
+                UlogChoice::Off
+            } else {
+                match ulog_dir.or_else(|| log_dir.clone()) {
+                    Some(d) => UlogChoice::Dir(d),
+                    None => UlogChoice::DataDir,
+                }
+            },
             log_dir,
             sign,
+            view: view.then_some(view_port),
             autopilot_args,
         }),
         Command::Fly(args) => fly_cmd(args),
@@ -367,6 +397,12 @@ struct FlyArgs {
     /// No progress line.
     #[arg(long)]
     no_progress: bool,
+    /// Serve a live view of the vehicle and its payload on http://127.0.0.1:PORT/.
+    #[arg(long)]
+    view: bool,
+    /// The live view's port on 127.0.0.1.
+    #[arg(long, value_name = "PORT", default_value_t = mission::view::DEFAULT_PORT)]
+    view_port: u16,
 }
 
 /// `mission fly`: one flight, or one per controller plus a comparison report.
@@ -386,6 +422,25 @@ fn fly_cmd(a: FlyArgs) -> ExitCode {
     };
     let comparing = controllers.len() > 1;
     let stop = mission::sitl::StopSignal::install();
+    let view = if a.view {
+        let cfg = mission::view::ViewConfig {
+            port: a.view_port,
+            title: tgt.name(),
+            ..Default::default()
+        };
+        match mission::view::LiveView::start(cfg) {
+            Ok(v) => {
+                println!("live view: {}   (open it in a browser)", v.url());
+                Some(std::sync::Arc::new(v))
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    } else {
+        None
+    };
     let mut run_dirs = Vec::new();
     for ctrl in controllers {
         let out = match (&a.out, comparing) {
@@ -412,6 +467,7 @@ fn fly_cmd(a: FlyArgs) -> ExitCode {
             max_sim_s: a.max_sim_time,
             progress: !a.no_progress,
             stop: stop.clone(),
+            view: view.clone(),
             ..Default::default()
         };
         println!(
@@ -443,9 +499,13 @@ fn fly_cmd(a: FlyArgs) -> ExitCode {
                 }
                 print_metrics_table(&o.metrics);
                 println!(
-                    "wrote {} (flight.tlog, trace.csv, metrics.json, params.json, report.html, sim_trace.csv, sim_bridge.log, autopilot.log)",
-                    o.dir.display()
+                    "wrote {} (flight.tlog, trace.csv, metrics.json, params.json, report.html, sim_trace.csv, sim_bridge.log, autopilot.log{})",
+                    o.dir.display(),
+                    if o.ulogs.is_empty() { "" } else { ", flight.ulg" }
                 );
+                for u in &o.ulogs {
+                    println!("ULog flight log: {}", u.display());
+                }
                 run_dirs.push(o.dir);
             }
             Err(e) => {
@@ -580,7 +640,20 @@ struct SitlArgs {
     tcp: Option<std::net::SocketAddr>,
     log_dir: Option<PathBuf>,
     sign: bool,
+    ulog: UlogChoice,
+    /// The live view's port, if asked for.
+    view: Option<u16>,
     autopilot_args: Vec<String>,
+}
+
+/// Where `mission sitl`'s autopilot writes its ULogs.
+enum UlogChoice {
+    /// Nowhere.
+    Off,
+    /// `log/` in the autopilot's data directory (`autopilot --log-dir` without a value).
+    DataDir,
+    /// This directory.
+    Dir(PathBuf),
 }
 
 /// `--sign`: the passphrase (made once in the autopilot's data directory: `--data-dir` among
@@ -645,9 +718,39 @@ fn sitl(a: SitlArgs) -> ExitCode {
     } else {
         None
     };
+    let view = match a.view {
+        Some(port) => {
+            let cfg = mission::view::ViewConfig {
+                port,
+                title: format!("{} ({})", scn.meta.name, controller.name()),
+                setpoint: if airborne {
+                    mission::view::SetpointSource::Profile(scn.setpoint)
+                } else {
+                    mission::view::SetpointSource::Live(None)
+                },
+                mavlink_tap: true,
+                ..Default::default()
+            };
+            match mission::view::LiveView::start(cfg) {
+                Ok(v) => Some(v),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            }
+        }
+        None => None,
+    };
+    // The view's MAVLink tap is one more ground-station target of the autopilot.
+    let gcs_udp = match view.as_ref().and_then(|v| v.tap_addr()) {
+        Some(tap) if a.gcs_udp.trim().is_empty() => tap.to_string(),
+        Some(tap) => format!("{},{tap}", a.gcs_udp),
+        None => a.gcs_udp.clone(),
+    };
     let spec = StackSpec {
         speed: a.speed,
         sim_addr: std::net::SocketAddr::from(([127, 0, 0, 1], a.sim_port)),
+        sim_truth_udp: view.as_ref().map(|v| v.truth_addr()),
         sim_scenario: Some(path.clone()),
         model: Some(model),
         sensing: Some(sensing),
@@ -661,13 +764,18 @@ fn sitl(a: SitlArgs) -> ExitCode {
             scn.params.clone()
         },
         autopilot_args: {
-            let mut v = vec!["--gcs-udp".to_string(), a.gcs_udp.clone()];
+            let mut v = vec!["--gcs-udp".to_string(), gcs_udp.clone()];
             match a.tcp {
                 Some(t) => v.extend(["--tcp".to_string(), t.to_string()]),
                 None => v.push("--no-tcp".to_string()),
             }
             if let Some((file, _)) = &signing {
                 v.extend(["--signing-key".to_string(), file.display().to_string()]);
+            }
+            match &a.ulog {
+                UlogChoice::Off => {}
+                UlogChoice::DataDir => v.push("--log-dir".to_string()),
+                UlogChoice::Dir(d) => v.extend(["--log-dir".to_string(), d.display().to_string()]),
             }
             v.extend(a.autopilot_args.iter().cloned());
             v
@@ -748,6 +856,16 @@ fn sitl(a: SitlArgs) -> ExitCode {
         println!("  MAVProxy        module load signing   then   signing key {pass}");
         println!("  MAVSDK          the mavsdk 4.1 Python package cannot sign: it sees the vehicle but its commands are refused (run without --sign)");
         println!("  signing off     a signed SETUP_SIGNING with an all-zero key, or remove mavlink-signing-key.bin from the data directory");
+    }
+    if let Some(v) = &view {
+        println!("live view       {}   (open it in a browser)", v.url());
+    }
+    match &a.ulog {
+        UlogChoice::Off => println!("no ULog flight logs (--no-ulog)"),
+        UlogChoice::DataDir => println!(
+            "ULog flight logs (one per arming): log/ in the autopilot's data directory (its output says where)"
+        ),
+        UlogChoice::Dir(d) => println!("ULog flight logs (one per arming): {}", d.display()),
     }
     println!("press Ctrl-C to stop");
     let _ = std::io::Write::flush(&mut std::io::stdout());
