@@ -450,6 +450,10 @@ impl FlightLog {
 /// The next due time after `due` for `interval`, never in the past of `now` (a clock jump
 /// does not trigger a burst).
 fn next(due: u64, interval: u64, now: u64) -> u64 {
+    if interval == 0 {
+        // Every sample: due again at once.
+        return now;
+    }
     let n = due.saturating_add(interval);
     if n + DUE_SLACK_US <= now {
         now + interval
