@@ -502,6 +502,48 @@ fn unix_us() -> u64 {
         .map_or(0, |d| d.as_micros().min(u128::from(u64::MAX)) as u64)
 }
 
+/// Whether the simulation runs ahead of real time: simulated seconds per wall second over
+/// the last window (about 0.5 s of wall time).
+struct Pace {
+    window_start: Option<(f64, Instant)>,
+    racing: bool,
+}
+
+impl Pace {
+    /// Simulated/wall speed above which the run counts as racing (lockstep `--speed 0` or
+    /// a speed-up); near real time the GCS queue never waits.
+    const RACING_RATIO: f64 = 1.5;
+    /// Longest wait for room in the GCS queue per pass while racing.
+    const MAX_WAIT: Duration = Duration::from_millis(50);
+
+    fn new() -> Self {
+        Self {
+            window_start: None,
+            racing: false,
+        }
+    }
+
+    /// The wait allowed for this pass's flush at simulated time `sim_s`, wall time `now`.
+    fn flush_wait(&mut self, sim_s: f64, now: Instant) -> Duration {
+        match self.window_start {
+            Some((s0, w0)) => {
+                let wall = now.duration_since(w0).as_secs_f64();
+                if wall >= 0.5 {
+                    let ratio = (sim_s - s0) / wall;
+                    self.racing = ratio.is_finite() && ratio > Self::RACING_RATIO;
+                    self.window_start = Some((sim_s, now));
+                }
+            }
+            None => self.window_start = Some((sim_s, now)),
+        }
+        if self.racing {
+            Self::MAX_WAIT
+        } else {
+            Duration::ZERO
+        }
+    }
+}
+
 /// Counters of the frame loop (HIL clock and control).
 #[derive(Debug, Default)]
 struct LoopCounters {
@@ -662,6 +704,7 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
     let mut next_idle_poll = Instant::now();
     let mut last_frame: Option<Instant> = None;
     let mut sim_lost = false;
+    let mut pace = Pace::new();
     let mut intervals = IntervalHistogram::new();
     let mut last_step: Option<Instant> = None;
 
@@ -696,8 +739,10 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
                     Duration::from_secs(1)
                 };
         }
-        // Hand this pass's messages to the GCS thread before waiting.
-        shell.gcs.flush();
+        // Hand this pass's messages to the GCS thread before waiting; while the simulation
+        // races ahead of real time (lockstep, nobody waits in wall time) a full queue is
+        // waited for instead of dropping telemetry a ground station asked for.
+        shell.gcs.flush(pace.flush_wait(vehicle.clock_s(), now));
         let deadline = next_heartbeat.min(now + Duration::from_millis(20));
         // Frames off the simulator's timeline (reordered, duplicated, absurd time) are
         // dropped unanswered and counted (`hil_sync`).

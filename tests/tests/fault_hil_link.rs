@@ -90,9 +90,11 @@ fn reordered_and_duplicated_hil_frames_never_reset_the_control_core() {
     // Then no frame is taken for a simulator restart (before the fix: hundreds of resets)
     let a = ap.counters();
     assert_eq!(a["resets"], 0.0, "autopilot: {a:?}");
+    // (A late frame is dropped as stale, or, when the simulator's resend of the same frame
+    // overtook it, answered again as a repeat: which one depends on timing, not on the code.)
     assert!(
-        a["stale"] > 0.0,
-        "reordered frames are dropped and counted: {a:?}"
+        a["stale"] + a["repeats"] > 0.0,
+        "reordered and duplicated frames are dropped or re-answered, and counted: {a:?}"
     );
     // And, lockstep, the flight is the clean one, frame for frame
     assert_eq!(rows.len(), clean.len());

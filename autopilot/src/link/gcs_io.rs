@@ -12,9 +12,11 @@
 //!   drains them;
 //! - outbound typed messages ([`GcsIo::send`] collects them, [`GcsIo::flush`] hands them over
 //!   as one batch: one wake-up of the I/O thread per control pass, not one per message):
-//!   [`OUTBOUND_BATCHES`] batches; never blocks the control loop: when full, the batch's
-//!   broadcast telemetry is dropped and counted ([`GcsIo::dropped`]), its replies and
-//!   STATUSTEXTs wait for the next flush. Encoding, per-peer budgets and
+//!   [`OUTBOUND_BATCHES`] batches; never blocks the control loop in real time: when full,
+//!   the batch's broadcast telemetry is dropped and counted ([`GcsIo::dropped`]), its
+//!   replies and STATUSTEXTs wait for the next flush. While the simulation races ahead of
+//!   real time (lockstep) the shell lets a flush wait for room instead (bounded), so a fast
+//!   run keeps every telemetry sample a ground station asked for. Encoding, per-peer budgets and
 //!   the system calls happen on the I/O thread.
 //!
 //! Start-up: default ports that are taken fall back (an ephemeral UDP port, no TCP server)
@@ -307,21 +309,45 @@ impl GcsIo {
         self.batch.push((dest, msg));
     }
 
-    /// Hand the collected messages to the I/O thread. Never blocks: a full queue drops
-    /// them (counted).
-    pub fn flush(&mut self) {
+    /// Hand the collected messages to the I/O thread. With `may_wait` zero it never
+    /// blocks. When the queue is full it waits up to `may_wait` for room (the shell passes
+    /// a wait only while the simulation races ahead of real time in lockstep: then no peer
+    /// in wall time is delayed, and a ground station that asked for a rate gets every
+    /// sample instead of losing them to the I/O thread's slower pace). Still full: the
+    /// batch's broadcast telemetry is dropped (counted) and its replies and STATUSTEXTs
+    /// are held for the next flush (at most [`MAX_HELD`], the oldest dropped first).
+    pub fn flush(&mut self, may_wait: std::time::Duration) {
         if self.batch.is_empty() {
             return;
         }
-        let batch = std::mem::replace(&mut self.batch, Vec::with_capacity(64));
-        if let Err(e) = self.outbound.try_send(batch) {
-            let n = match e {
-                mpsc::error::TrySendError::Full(b) | mpsc::error::TrySendError::Closed(b) => {
-                    b.len()
+        let mut batch = std::mem::replace(&mut self.batch, Vec::with_capacity(64));
+        let waited_since = std::time::Instant::now();
+        loop {
+            match self.outbound.try_send(batch) {
+                Ok(()) => return,
+                Err(mpsc::error::TrySendError::Closed(b)) => {
+                    self.dropped.fetch_add(b.len() as u64, Ordering::Relaxed);
+                    return;
                 }
-            };
-            self.dropped.fetch_add(n as u64, Ordering::Relaxed);
+                Err(mpsc::error::TrySendError::Full(b)) => {
+                    batch = b;
+                    if waited_since.elapsed() >= may_wait {
+                        break;
+                    }
+                    std::thread::sleep(std::time::Duration::from_micros(100));
+                }
+            }
         }
+        let before = batch.len();
+        batch.retain(|(dest, msg)| {
+            matches!(dest, Destination::Peer(_)) || matches!(msg, GcsOutbound::StatusText(_))
+        });
+        if batch.len() > MAX_HELD {
+            batch.drain(..batch.len() - MAX_HELD);
+        }
+        self.dropped
+            .fetch_add((before - batch.len()) as u64, Ordering::Relaxed);
+        self.batch = batch;
     }
 
     /// Tell the I/O thread whether the vehicle is armed (SETUP_SIGNING is refused then).
@@ -355,7 +381,7 @@ impl GcsIo {
     }
 
     fn stop_thread(&mut self) -> io::Result<()> {
-        self.flush();
+        self.flush(std::time::Duration::from_millis(200));
         if let Some(s) = self.shutdown.take() {
             let _ = s.send(());
         }

@@ -221,7 +221,7 @@ mod tests {
     #[test]
     fn request_heads() {
         let (n, r) = parse_head(b"GET /ws?x=1 HTTP/1.1\r\nHost: a\r\n\r\nrest").unwrap();
-        assert_eq!(n, 35);
+        assert_eq!(n, 33);
         assert_eq!(r.method, "GET");
         assert_eq!(r.path, "/ws");
         assert!(parse_head(b"GET / HTTP/1.1\r\nHost: a\r\n").is_none());
