@@ -124,9 +124,23 @@ enum Command {
         /// `mission::sitl::DEFAULT_SITL_SENSING`).
         #[arg(long, value_enum, value_name = "PROFILE")]
         sensing: Option<SensingProfile>,
-        /// The simulator's HIL UDP port on 127.0.0.1.
-        #[arg(long, default_value_t = 4560)]
-        sim_port: u16,
+        /// Which autopilot flies: ours (started here), or PX4 / ArduPilot SITL, which you
+        /// start yourself (only sim_bridge is started; the exact command is printed).
+        #[arg(long, value_enum, default_value_t = AutopilotChoice::Ours)]
+        autopilot: AutopilotChoice,
+        /// PX4 / ArduPilot: the airframe it is configured for (default x).
+        #[arg(long, value_enum)]
+        frame: Option<sim_bridge::protocol::airframe::Frame>,
+        /// PX4 / ArduPilot: where the payload telemetry (swing, tension) goes, UDP.
+        #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:14551")]
+        payload_telemetry: std::net::SocketAddr,
+        /// PX4 / ArduPilot: no payload telemetry.
+        #[arg(long)]
+        no_payload_telemetry: bool,
+        /// The simulator's port on 127.0.0.1 (default 4560: HIL UDP for ours, TCP for PX4;
+        /// 9002 UDP for ArduPilot).
+        #[arg(long)]
+        sim_port: Option<u16>,
         /// Ground-station UDP targets the autopilot sends to (and answers on),
         /// comma-separated (autopilot `--gcs-udp`).
         #[arg(
@@ -183,6 +197,17 @@ enum Command {
         #[arg(long, default_value = "report.html")]
         out: PathBuf,
     },
+}
+
+/// `mission sitl --autopilot`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum AutopilotChoice {
+    /// Our autopilot (both binaries started).
+    Ours,
+    /// PX4 SITL (sim_bridge --protocol px4; start PX4 yourself).
+    Px4,
+    /// ArduPilot SITL, JSON backend (sim_bridge --protocol ardupilot; start it yourself).
+    Ardupilot,
 }
 
 /// `--controller`: one controller, or several for a comparison report.
@@ -316,6 +341,10 @@ fn main() -> ExitCode {
             scenario,
             model,
             sensing,
+            autopilot,
+            frame,
+            payload_telemetry,
+            no_payload_telemetry,
             sim_port,
             gcs_udp,
             tcp,
@@ -333,6 +362,9 @@ fn main() -> ExitCode {
             scenario,
             model,
             sensing,
+            autopilot,
+            frame,
+            payload_telemetry: (!no_payload_telemetry).then_some(payload_telemetry),
             sim_port,
             gcs_udp,
             tcp: (!no_tcp).then_some(tcp),
@@ -635,7 +667,10 @@ struct SitlArgs {
     scenario: String,
     model: Option<Model>,
     sensing: Option<SensingProfile>,
-    sim_port: u16,
+    autopilot: AutopilotChoice,
+    frame: Option<sim_bridge::protocol::airframe::Frame>,
+    payload_telemetry: Option<std::net::SocketAddr>,
+    sim_port: Option<u16>,
     gcs_udp: String,
     tcp: Option<std::net::SocketAddr>,
     log_dir: Option<PathBuf>,
@@ -694,6 +729,14 @@ fn sitl(a: SitlArgs) -> ExitCode {
         eprintln!("error: --speed must be >= 0, got {}", a.speed);
         return ExitCode::from(2);
     }
+    if a.autopilot != AutopilotChoice::Ours {
+        return sitl_external(a, &path, &scn);
+    }
+    if a.frame.is_some() {
+        eprintln!("error: --frame applies to --autopilot px4|ardupilot (ours flies the paper's \"+\")");
+        return ExitCode::from(2);
+    }
+    let sim_port = a.sim_port.unwrap_or(4560);
     let airborne = !scn.plant.initial.on_ground;
     let controller = a.controller.unwrap_or(scn.meta.controller);
     let model = a.model.unwrap_or(scn.meta.model);
@@ -749,7 +792,7 @@ fn sitl(a: SitlArgs) -> ExitCode {
     };
     let spec = StackSpec {
         speed: a.speed,
-        sim_addr: std::net::SocketAddr::from(([127, 0, 0, 1], a.sim_port)),
+        sim_addr: std::net::SocketAddr::from(([127, 0, 0, 1], sim_port)),
         sim_truth_udp: view.as_ref().map(|v| v.truth_addr()),
         sim_scenario: Some(path.clone()),
         model: Some(model),
@@ -798,7 +841,7 @@ fn sitl(a: SitlArgs) -> ExitCode {
     };
     println!(
         "SITL running: sim_bridge (HIL on udp 127.0.0.1:{}, {speed}, sensing {sensing}) + autopilot ({} controller, {} model)",
-        a.sim_port,
+        sim_port,
         controller.name(),
         model.name()
     );
@@ -889,6 +932,151 @@ fn sitl(a: SitlArgs) -> ExitCode {
             };
             eprintln!("stopping {other}; nothing is restarted");
             stack.stop(std::time::Duration::from_secs(5));
+            return ExitCode::from(1);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}
+
+/// `mission sitl --autopilot px4|ardupilot`: start only `sim_bridge` in that protocol, print
+/// the exact command for the autopilot's own SITL binary and the parameters it needs, write
+/// them to DIR (`--log-dir`, else `out/sitl-<autopilot>`), run until Ctrl-C.
+fn sitl_external(a: SitlArgs, path: &std::path::Path, scn: &Scenario) -> ExitCode {
+    use sim_bridge::protocol::Protocol;
+    let (protocol, name) = match a.autopilot {
+        AutopilotChoice::Px4 => (Protocol::Px4, "px4"),
+        AutopilotChoice::Ardupilot => (Protocol::Ardupilot, "ardupilot"),
+        AutopilotChoice::Ours => unreachable!("handled by sitl()"),
+    };
+    let frame = a.frame.unwrap_or_default();
+    let port = a.sim_port.unwrap_or(match protocol {
+        Protocol::Ardupilot => 9002,
+        _ => 4560,
+    });
+    if protocol == Protocol::Px4 && mission::sitl::px4_instance_for_port(port).is_none() {
+        eprintln!("error: PX4 connects to TCP 4560 + its instance: --sim-port must be ≥ 4560, got {port}");
+        return ExitCode::from(2);
+    }
+    if a.controller.is_some() || !a.autopilot_args.is_empty() {
+        eprintln!("error: --controller and autopilot arguments are for --autopilot ours");
+        return ExitCode::from(2);
+    }
+    let sim_addr = std::net::SocketAddr::from(([127, 0, 0, 1], port));
+    // PX4 flies on raw sensors: the gps profile unless the command line or the scenario says
+    // otherwise. ArduPilot simulates its own sensors.
+    let sensing = match protocol {
+        Protocol::Px4 => Some(a.sensing.or(scn.meta.sensing).unwrap_or(SensingProfile::Gps)),
+        _ => None,
+    };
+    let config = match scn
+        .plant
+        .config_for(sensing.unwrap_or_default(), scn.plant.noise)
+    {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let dir = a
+        .log_dir
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("sitl-{name}")));
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        eprintln!("error: {}: {e}", dir.display());
+        return ExitCode::from(1);
+    }
+    let dir = dir.canonicalize().unwrap_or(dir);
+    let instructions = match protocol {
+        Protocol::Px4 => {
+            let text = mission::sitl::px4_instructions(sim_addr, frame, &config);
+            let file = dir.join("px4-params.txt");
+            let lines: String = text
+                .lines()
+                .filter(|l| l.trim_start().starts_with("param set"))
+                .map(|l| format!("{}\n", l.trim_start()))
+                .collect();
+            if let Err(e) = std::fs::write(&file, lines) {
+                eprintln!("error: {}: {e}", file.display());
+                return ExitCode::from(1);
+            }
+            text
+        }
+        _ => {
+            let file = dir.join(format!("slung-{}.parm", frame.name()));
+            if let Err(e) =
+                std::fs::write(&file, mission::sitl::ardupilot_param_file(frame, &config))
+            {
+                eprintln!("error: {}: {e}", file.display());
+                return ExitCode::from(1);
+            }
+            let h = &config.sensors.home;
+            mission::sitl::ardupilot_instructions(
+                sim_addr,
+                &file,
+                (h.latitude_deg, h.longitude_deg, h.altitude_msl_m),
+            )
+        }
+    };
+    let model = a.model.unwrap_or(scn.meta.model);
+    let spec = StackSpec {
+        // ArduPilot sets the pace; PX4 in lockstep at most --speed × real time.
+        speed: if protocol == Protocol::Ardupilot {
+            0.0
+        } else {
+            a.speed
+        },
+        sim_addr,
+        sim_scenario: Some(path.to_path_buf()),
+        model: Some(model),
+        sensing,
+        protocol,
+        frame: Some(frame),
+        payload_telemetry: a.payload_telemetry,
+        log_dir: a.log_dir.clone(),
+        ..StackSpec::default()
+    };
+    let stop = StopSignal::install();
+    let mut stack = match Stack::start_only(&spec, SIM_BIN) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    println!(
+        "sim_bridge running for {name}: {} on 127.0.0.1:{port}, {} frame, {} model, scenario {}{}",
+        if protocol == Protocol::Px4 { "TCP" } else { "UDP" },
+        frame.name(),
+        model.name(),
+        scn.meta.name,
+        sensing.map_or(String::new(), |s| format!(", sensing {s}"))
+    );
+    if !scn.plant.initial.on_ground {
+        println!("  note: the scenario starts in the air; the plant falls until {name} is armed and flying");
+    }
+    print!("{instructions}");
+    println!("  (written to {})", dir.display());
+    if let Some(t) = a.payload_telemetry {
+        println!(
+            "payload telemetry (swing, tension; DEBUG_VECT / NAMED_VALUE_FLOAT from system 51, component 51) to udp://{t}: add it as a second UDP link in your ground station (QGroundControl: Comm Links, UDP, port {}; MAVProxy: --master=udpin:{t})",
+            t.port()
+        );
+    }
+    println!("press Ctrl-C to stop");
+    let _ = std::io::Write::flush(&mut std::io::stdout());
+    loop {
+        if stop.raised() {
+            println!("stopping sim_bridge");
+            stack.stop(std::time::Duration::from_secs(5));
+            return ExitCode::SUCCESS;
+        }
+        if let Some(x) = stack.poll() {
+            std::thread::sleep(std::time::Duration::from_millis(300));
+            if stop.raised() {
+                continue;
+            }
+            eprintln!("error: {x}");
             return ExitCode::from(1);
         }
         std::thread::sleep(std::time::Duration::from_millis(50));

@@ -32,6 +32,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use crate::scenario::{Controller, Model};
+use sim_bridge::params::PlantConfig;
+use sim_bridge::protocol::airframe::{ardupilot_parameters, px4_parameters, Frame};
+use sim_bridge::protocol::Protocol;
 use sim_bridge::sensors::SensingProfile;
 
 /// The sensing profile of `mission sitl` and `mission fly` when neither `--sensing` nor the
@@ -161,6 +164,13 @@ pub struct StackSpec {
     pub env: Vec<(String, PathBuf)>,
     /// `RUST_LOG` of both processes (None = inherit).
     pub rust_log: Option<String>,
+    /// `sim_bridge --protocol`: our autopilot (default), or PX4 / ArduPilot SITL, which
+    /// the user starts (`mission sitl --autopilot`; only the simulator is started here).
+    pub protocol: Protocol,
+    /// `sim_bridge --frame` (PX4 / ArduPilot).
+    pub frame: Option<Frame>,
+    /// `sim_bridge --payload-telemetry ADDR` (PX4 / ArduPilot).
+    pub payload_telemetry: Option<SocketAddr>,
 }
 
 impl Default for StackSpec {
@@ -184,6 +194,9 @@ impl Default for StackSpec {
             work_dir: None,
             env: Vec::new(),
             rust_log: None,
+            protocol: Protocol::Ours,
+            frame: None,
+            payload_telemetry: None,
         }
     }
 }
@@ -225,6 +238,18 @@ impl StackSpec {
             a.push("--truth-udp".into());
             a.push(t.to_string());
         }
+        if self.protocol != Protocol::Ours {
+            a.push("--protocol".into());
+            a.push(self.protocol.name().into());
+            if let Some(f) = self.frame {
+                a.push("--frame".into());
+                a.push(f.name().into());
+            }
+            if let Some(t) = self.payload_telemetry {
+                a.push("--payload-telemetry".into());
+                a.push(t.to_string());
+            }
+        }
         a
     }
 
@@ -246,6 +271,119 @@ impl StackSpec {
         a.extend(self.autopilot_args.iter().cloned());
         a
     }
+}
+
+/// The PX4 instance whose `simulator_mavlink` connects to `port` (PX4 connects to TCP
+/// 4560 + its instance, `px4-rc.simulator`); `None` below 4560.
+pub fn px4_instance_for_port(port: u16) -> Option<u16> {
+    port.checked_sub(4560)
+}
+
+/// What the user runs to fly PX4 SITL on the simulator at `sim_addr` with `frame`, and the
+/// parameters to set once (PX4 `ROMFS/px4fmu_common/init.d-posix/px4-rc.simulator`: any
+/// airframe that is not SIH/Gazebo/jMAVSim starts `simulator_mavlink start -c 4560+instance`;
+/// `airframes/10016_none_iris` is the quad-x airframe for an external simulator; `rcS` takes
+/// `PX4_SYS_AUTOSTART` first, `PX4_SIM_MODEL=none_iris` names the same airframe, as
+/// `make px4_sitl none_iris` sets it).
+pub fn px4_instructions(sim_addr: SocketAddr, frame: Frame, config: &PlantConfig) -> String {
+    let instance = px4_instance_for_port(sim_addr.port()).unwrap_or(0);
+    let i_arg = if instance > 0 {
+        format!(" -i {instance}")
+    } else {
+        String::new()
+    };
+    let mut out = String::new();
+    out.push_str("start PX4 SITL yourself (PX4-Autopilot v1.14 or later, built with `make px4_sitl`), in its source tree:
+");
+    out.push_str(&format!(
+        "  PX4_SYS_AUTOSTART=10016 PX4_SIM_MODEL=none_iris ./build/px4_sitl_default/bin/px4{i_arg}
+"
+    ));
+    if instance == 0 {
+        out.push_str("  (or: make px4_sitl none_iris)
+");
+    }
+    out.push_str(&format!(
+        "  it connects to this simulator on tcp://{sim_addr} (4560 + instance){}
+",
+        if sim_addr.ip().is_loopback() {
+            String::new()
+        } else {
+            format!("; from another host: PX4_SIM_HOST_ADDR={}", sim_addr.ip())
+        }
+    ));
+    out.push_str(&format!(
+        "once, in its pxh> shell, match the airframe to this plant ({} frame; kept in the SITL parameter file), then restart PX4:
+",
+        frame.name()
+    ));
+    for p in px4_parameters(frame, config) {
+        out.push_str(&format!("  param set {} {}    # {}
+", p.name, p.value, p.why));
+    }
+    out.push_str("ground stations connect to PX4 as usual (QGroundControl: UDP 14550; MAVSDK: udp://:14540)
+");
+    out
+}
+
+/// The ArduCopter parameter file for `frame` on this plant (`NAME VALUE` lines, `#`
+/// comments: the format of `--add-param-file` / `--defaults`).
+pub fn ardupilot_param_file(frame: Frame, config: &PlantConfig) -> String {
+    let mut out = format!(
+        "# ArduCopter on the slung-sitl plant, {} frame (sim_bridge --protocol ardupilot --frame {})
+",
+        frame.name(),
+        frame.name()
+    );
+    for p in ardupilot_parameters(frame, config) {
+        out.push_str(&format!("{} {}    # {}
+", p.name, p.value, p.why));
+    }
+    out
+}
+
+/// What the user runs to fly ArduCopter SITL's JSON backend on the simulator at `sim_addr`
+/// (ArduPilot `libraries/SITL/examples/JSON/readme.md`: `--model JSON:<simulator IP>`, the
+/// backend sends to UDP 9002 = `--sim-port-out`, `AP_HAL_SITL/SITL_cmdline.cpp`; `-f quad`
+/// for `sim_vehicle.py`'s copter defaults, the model overridden), with the parameter file at
+/// `param_file`; `home` = (lat, lon, alt MSL) of the simulator's origin.
+pub fn ardupilot_instructions(
+    sim_addr: SocketAddr,
+    param_file: &Path,
+    home: (f64, f64, f64),
+) -> String {
+    let ip = sim_addr.ip();
+    let (lat, lon, alt) = home;
+    let port_arg = if sim_addr.port() == 9002 {
+        String::new()
+    } else {
+        format!(" -A \"--sim-port-out={}\"", sim_addr.port())
+    };
+    let bin_port_arg = if sim_addr.port() == 9002 {
+        String::new()
+    } else {
+        format!(" --sim-port-out={}", sim_addr.port())
+    };
+    let mut out = String::new();
+    out.push_str("start ArduCopter SITL yourself (ArduPilot 4.1 or later, JSON backend), in its source tree:
+");
+    out.push_str(&format!(
+        "  Tools/autotest/sim_vehicle.py -v ArduCopter -f quad --model JSON:{ip} --add-param-file={} --custom-location={lat},{lon},{alt},0{port_arg} --console --map
+",
+        param_file.display()
+    ));
+    out.push_str("  or the binary (then connect a ground station to its TCP 5760, e.g. mavproxy.py --master tcp:127.0.0.1:5760):
+");
+    out.push_str(&format!(
+        "  ./build/sitl/bin/arducopter --model JSON:{ip}{bin_port_arg} --defaults Tools/autotest/default_params/copter.parm,{} --home {lat},{lon},{alt},0 -I0
+",
+        param_file.display()
+    ));
+    out.push_str(&format!(
+        "  its servo packets come to udp://{sim_addr}; the simulator answers each one (lockstep; ArduPilot sets the pace: SIM_SPEEDUP / --speedup)
+"
+    ));
+    out
 }
 
 /// One child process.
