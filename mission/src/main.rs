@@ -733,7 +733,9 @@ fn sitl(a: SitlArgs) -> ExitCode {
         return sitl_external(a, &path, &scn);
     }
     if a.frame.is_some() {
-        eprintln!("error: --frame applies to --autopilot px4|ardupilot (ours flies the paper's \"+\")");
+        eprintln!(
+            "error: --frame applies to --autopilot px4|ardupilot (ours flies the paper's \"+\")"
+        );
         return ExitCode::from(2);
     }
     let sim_port = a.sim_port.unwrap_or(4560);
@@ -954,7 +956,9 @@ fn sitl_external(a: SitlArgs, path: &std::path::Path, scn: &Scenario) -> ExitCod
         _ => 4560,
     });
     if protocol == Protocol::Px4 && mission::sitl::px4_instance_for_port(port).is_none() {
-        eprintln!("error: PX4 connects to TCP 4560 + its instance: --sim-port must be ≥ 4560, got {port}");
+        eprintln!(
+            "error: PX4 connects to TCP 4560 + its instance: --sim-port must be ≥ 4560, got {port}"
+        );
         return ExitCode::from(2);
     }
     if a.controller.is_some() || !a.autopilot_args.is_empty() {
@@ -965,7 +969,11 @@ fn sitl_external(a: SitlArgs, path: &std::path::Path, scn: &Scenario) -> ExitCod
     // PX4 flies on raw sensors: the gps profile unless the command line or the scenario says
     // otherwise. ArduPilot simulates its own sensors.
     let sensing = match protocol {
-        Protocol::Px4 => Some(a.sensing.or(scn.meta.sensing).unwrap_or(SensingProfile::Gps)),
+        Protocol::Px4 => Some(
+            a.sensing
+                .or(scn.meta.sensing)
+                .unwrap_or(SensingProfile::Gps),
+        ),
         _ => None,
     };
     let config = match scn
@@ -1046,7 +1054,11 @@ fn sitl_external(a: SitlArgs, path: &std::path::Path, scn: &Scenario) -> ExitCod
     };
     println!(
         "sim_bridge running for {name}: {} on 127.0.0.1:{port}, {} frame, {} model, scenario {}{}",
-        if protocol == Protocol::Px4 { "TCP" } else { "UDP" },
+        if protocol == Protocol::Px4 {
+            "TCP"
+        } else {
+            "UDP"
+        },
         frame.name(),
         model.name(),
         scn.meta.name,

@@ -286,58 +286,61 @@ pub fn px4_instance_for_port(port: u16) -> Option<u16> {
 /// `PX4_SYS_AUTOSTART` first, `PX4_SIM_MODEL=none_iris` names the same airframe, as
 /// `make px4_sitl none_iris` sets it).
 pub fn px4_instructions(sim_addr: SocketAddr, frame: Frame, config: &PlantConfig) -> String {
+    use std::fmt::Write as _;
     let instance = px4_instance_for_port(sim_addr.port()).unwrap_or(0);
     let i_arg = if instance > 0 {
         format!(" -i {instance}")
     } else {
         String::new()
     };
+    let remote = if sim_addr.ip().is_loopback() {
+        String::new()
+    } else {
+        format!("; from another host: PX4_SIM_HOST_ADDR={}", sim_addr.ip())
+    };
     let mut out = String::new();
-    out.push_str("start PX4 SITL yourself (PX4-Autopilot v1.14 or later, built with `make px4_sitl`), in its source tree:
-");
-    out.push_str(&format!(
-        "  PX4_SYS_AUTOSTART=10016 PX4_SIM_MODEL=none_iris ./build/px4_sitl_default/bin/px4{i_arg}
-"
-    ));
+    // Writing to a String cannot fail.
+    let _ = writeln!(
+        out,
+        "start PX4 SITL yourself (PX4-Autopilot v1.14 or later, built with `make px4_sitl`), in its source tree:"
+    );
+    let _ = writeln!(
+        out,
+        "  PX4_SYS_AUTOSTART=10016 PX4_SIM_MODEL=none_iris ./build/px4_sitl_default/bin/px4{i_arg}"
+    );
     if instance == 0 {
-        out.push_str("  (or: make px4_sitl none_iris)
-");
+        let _ = writeln!(out, "  (or: make px4_sitl none_iris)");
     }
-    out.push_str(&format!(
-        "  it connects to this simulator on tcp://{sim_addr} (4560 + instance){}
-",
-        if sim_addr.ip().is_loopback() {
-            String::new()
-        } else {
-            format!("; from another host: PX4_SIM_HOST_ADDR={}", sim_addr.ip())
-        }
-    ));
-    out.push_str(&format!(
-        "once, in its pxh> shell, match the airframe to this plant ({} frame; kept in the SITL parameter file), then restart PX4:
-",
+    let _ = writeln!(
+        out,
+        "  it connects to this simulator on tcp://{sim_addr} (4560 + instance){remote}"
+    );
+    let _ = writeln!(
+        out,
+        "once, in its pxh> shell, match the airframe to this plant ({} frame; kept in the SITL parameter file), then restart PX4:",
         frame.name()
-    ));
+    );
     for p in px4_parameters(frame, config) {
-        out.push_str(&format!("  param set {} {}    # {}
-", p.name, p.value, p.why));
+        let _ = writeln!(out, "  param set {} {}    # {}", p.name, p.value, p.why);
     }
-    out.push_str("ground stations connect to PX4 as usual (QGroundControl: UDP 14550; MAVSDK: udp://:14540)
-");
+    let _ = writeln!(
+        out,
+        "ground stations connect to PX4 as usual (QGroundControl: UDP 14550; MAVSDK: udp://:14540)"
+    );
     out
 }
 
 /// The ArduCopter parameter file for `frame` on this plant (`NAME VALUE` lines, `#`
 /// comments: the format of `--add-param-file` / `--defaults`).
 pub fn ardupilot_param_file(frame: Frame, config: &PlantConfig) -> String {
+    use std::fmt::Write as _;
     let mut out = format!(
-        "# ArduCopter on the slung-sitl plant, {} frame (sim_bridge --protocol ardupilot --frame {})
-",
+        "# ArduCopter on the slung-sitl plant, {} frame (sim_bridge --protocol ardupilot --frame {})\n",
         frame.name(),
         frame.name()
     );
     for p in ardupilot_parameters(frame, config) {
-        out.push_str(&format!("{} {}    # {}
-", p.name, p.value, p.why));
+        let _ = writeln!(out, "{} {}    # {}", p.name, p.value, p.why);
     }
     out
 }
@@ -352,37 +355,42 @@ pub fn ardupilot_instructions(
     param_file: &Path,
     home: (f64, f64, f64),
 ) -> String {
+    use std::fmt::Write as _;
     let ip = sim_addr.ip();
     let (lat, lon, alt) = home;
-    let port_arg = if sim_addr.port() == 9002 {
+    let default_port = sim_addr.port() == 9002;
+    let port_arg = if default_port {
         String::new()
     } else {
         format!(" -A \"--sim-port-out={}\"", sim_addr.port())
     };
-    let bin_port_arg = if sim_addr.port() == 9002 {
+    let bin_port_arg = if default_port {
         String::new()
     } else {
         format!(" --sim-port-out={}", sim_addr.port())
     };
+    let file = param_file.display();
     let mut out = String::new();
-    out.push_str("start ArduCopter SITL yourself (ArduPilot 4.1 or later, JSON backend), in its source tree:
-");
-    out.push_str(&format!(
-        "  Tools/autotest/sim_vehicle.py -v ArduCopter -f quad --model JSON:{ip} --add-param-file={} --custom-location={lat},{lon},{alt},0{port_arg} --console --map
-",
-        param_file.display()
-    ));
-    out.push_str("  or the binary (then connect a ground station to its TCP 5760, e.g. mavproxy.py --master tcp:127.0.0.1:5760):
-");
-    out.push_str(&format!(
-        "  ./build/sitl/bin/arducopter --model JSON:{ip}{bin_port_arg} --defaults Tools/autotest/default_params/copter.parm,{} --home {lat},{lon},{alt},0 -I0
-",
-        param_file.display()
-    ));
-    out.push_str(&format!(
-        "  its servo packets come to udp://{sim_addr}; the simulator answers each one (lockstep; ArduPilot sets the pace: SIM_SPEEDUP / --speedup)
-"
-    ));
+    let _ = writeln!(
+        out,
+        "start ArduCopter SITL yourself (ArduPilot 4.1 or later, JSON backend), in its source tree:"
+    );
+    let _ = writeln!(
+        out,
+        "  Tools/autotest/sim_vehicle.py -v ArduCopter -f quad --model JSON:{ip} --add-param-file={file} --custom-location={lat},{lon},{alt},0{port_arg} --console --map"
+    );
+    let _ = writeln!(
+        out,
+        "  or the binary (then connect a ground station to its TCP 5760, e.g. mavproxy.py --master tcp:127.0.0.1:5760):"
+    );
+    let _ = writeln!(
+        out,
+        "  ./build/sitl/bin/arducopter --model JSON:{ip}{bin_port_arg} --defaults Tools/autotest/default_params/copter.parm,{file} --home {lat},{lon},{alt},0 -I0"
+    );
+    let _ = writeln!(
+        out,
+        "  its servo packets come to udp://{sim_addr}; the simulator answers each one (lockstep; ArduPilot sets the pace: SIM_SPEEDUP / --speedup)"
+    );
     out
 }
 

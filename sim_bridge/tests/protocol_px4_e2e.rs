@@ -283,7 +283,13 @@ fn a_frame_not_answered_is_not_stepped_and_repeated_answers_step_once() {
     assert_eq!(px4.sensor(HUNG).unwrap().time_usec, next.time_usec + 4000);
     let log = sim.stop();
     let c = counters(&log);
-    assert!(counter(&c, "duplicates") >= 2, "{c:?}");
+    // The two repeats are counted, never stepped: `duplicates` when they arrive before frame
+    // K+1 is sent, `stale` (an answer to an earlier frame) after it; which one depends on how
+    // TCP delivers the three messages, so only their sum is fixed
+    assert!(
+        counter(&c, "duplicates") + counter(&c, "stale") >= 2,
+        "{c:?}"
+    );
     // And the trace has one row per frame sent, up to the last one
     let rows = read_trace(&trace);
     assert_eq!(rows.len() as u64, counter(&c, "frames_sent"));
@@ -474,4 +480,92 @@ fn the_protocol_flags_are_checked() {
         assert!(String::from_utf8_lossy(&out.stderr).contains("px4|ardupilot"));
     }
     let _ = MavlinkVersion::V2;
+}
+
+#[test]
+fn the_payload_is_on_record_in_the_trace_and_the_telemetry_stream_alike() {
+    use std::net::UdpSocket;
+    let dir = scratch("px4-payload");
+    let trace = dir.join("trace.csv");
+    // Given a ground station's port, the vehicle in the air with the payload swung 10° to
+    // the side, a trace, and PX4 hovering for 0.3 s
+    let gcs = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let gcs_addr = gcs.local_addr().unwrap().to_string();
+    let (sim, port) = start(&[
+        "--altitude",
+        "10",
+        "--initial-swing-deg",
+        "0",
+        "10",
+        "--payload-telemetry",
+        &gcs_addr,
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
+    let mut px4 = Px4::connect(port);
+    px4.heartbeat();
+    let hover = (1.7 * 9.81 / 40.0) as f32;
+    let mut f = px4.sensor(HUNG).unwrap();
+    while f.time_usec < 300_000 {
+        px4.actuators(f.time_usec, [hover; 4], true);
+        f = px4.sensor(HUNG).unwrap();
+    }
+    sim.stop();
+    // When the ground station reads what reached it (all datagrams are queued by now)
+    gcs.set_read_timeout(Some(Duration::from_millis(500)))
+        .unwrap();
+    let mut swing = Vec::new();
+    let mut tension = Vec::new();
+    let mut buf = [0u8; 2048];
+    while let Ok((n, _)) = gcs.recv_from(&mut buf) {
+        let mut r = mavlink::MavlinkReader::new(&buf[..n]);
+        while let Ok((h, m)) = r.read_any_message::<MavMessage>() {
+            // Then everything comes from system 51 / component 51, never the vehicle's id
+            assert_eq!((h.system_id, h.component_id), (51, 51));
+            match m {
+                MavMessage::DEBUG_VECT(d) if d.name.to_str() == Ok("SWING") => swing.push(d),
+                MavMessage::NAMED_VALUE_FLOAT(v) if v.name.to_str() == Ok("TENSION") => {
+                    tension.push(v)
+                }
+                _ => {}
+            }
+        }
+    }
+    // And at 50 Hz of simulated time: 0.3 s → 15 or 16 samples of each
+    assert!((15..=16).contains(&swing.len()), "{} SWING", swing.len());
+    assert_eq!(swing.len(), tension.len());
+    // And each sample is the trace's row at its instant (float32 on the wire)
+    let rows = read_trace(&trace);
+    let row_at = |t_s: f64| {
+        rows.iter()
+            .find(|r| (r["time_s"] - t_s).abs() < 1e-9)
+            .unwrap_or_else(|| panic!("no trace row at {t_s} s"))
+    };
+    for s in &swing {
+        let r = row_at(s.time_usec as f64 * 1e-6);
+        assert!(
+            (f64::from(s.x) - r["theta_l_rad"]).abs() < 1e-6,
+            "{s:?} vs {r:?}"
+        );
+        assert!(
+            (f64::from(s.y) - r["phi_l_rad"]).abs() < 1e-6,
+            "{s:?} vs {r:?}"
+        );
+    }
+    for v in &tension {
+        let r = row_at(f64::from(v.time_boot_ms) * 1e-3);
+        assert!(
+            (f64::from(v.value) - r["tension_n"]).abs() < 1e-5 * r["tension_n"].max(1.0),
+            "{v:?} vs {r:?}"
+        );
+    }
+    // And the payload really swings: φ_l starts at 10° and falls back towards the vertical
+    // (a 0.7 m pendulum, period ≈ 1.7 s: 0.3 s is well before the first zero crossing)
+    assert!((f64::from(swing[0].y) - 10f64.to_radians()).abs() < 1e-6);
+    let last = swing.last().unwrap();
+    assert!(
+        f64::from(last.y) < 0.9 * 10f64.to_radians() && last.y > 0.0,
+        "φ_l {}",
+        last.y
+    );
 }
