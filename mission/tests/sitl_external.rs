@@ -319,9 +319,11 @@ fn mission_sitl_autopilot_px4_starts_only_sim_bridge_for_px4_and_prints_the_comm
         "{params}"
     );
     // When a PX4 stand-in connects over TCP and says hello
+    let end = Instant::now() + HUNG;
     let stream = loop {
         match TcpStream::connect(("127.0.0.1", port)) {
             Ok(s) => break s,
+            Err(e) if Instant::now() > end => panic!("nothing listens on TCP {port}: {e}"),
             Err(_) => std::thread::sleep(Duration::from_millis(50)),
         }
     };
