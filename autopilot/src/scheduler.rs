@@ -33,6 +33,9 @@
 //!    a switch between controllers is bumpless for the observers, and the total-disturbance
 //!    telemetry is always available. (The λ pair of the angle/rate loops changes with the
 //!    controller, Tables 4/5, so the torque may step slightly at a switch.)
+//!    A live switch to or from the swing controller starts from the outgoing loop's last
+//!    attitude setpoint and blends into the incoming one with a decaying offset
+//!    (`control::swing_transfer`, τ = 0.1 s), so neither the tilt nor the thrust steps.
 //! 4. Angle loop (λθ) → body-rate setpoint; rate loop (λω) → torques (paper 3.3).
 //! 5. Mixer (inverse eqs. 16–19, attitude-first saturation) → rotor thrusts.
 //! 6. ADRC `commit` with the collective thrust the mixer actually produced.
@@ -49,6 +52,7 @@ use crate::control::pbc::{Pbc, SwingEstimate};
 use crate::control::rate::RateController;
 use crate::control::swing::{SwingAxes, SwingController};
 use crate::control::swing_design::DesignError;
+use crate::control::swing_transfer::BumplessTransfer;
 use crate::estimation::cdkf::{Cdkf, CdkfParams};
 use crate::estimation::swing_estimator::{SwingEstimator, SwingEstimatorInput, SwingObservation};
 use crate::params::{ControlConfig, OuterController, ParamError, ParamRegistry};
@@ -169,6 +173,10 @@ pub struct FlightControl {
     last_swing: SwingMeasurement,
     needs_reset: bool,
     last_attitude_sp: AttitudeSetpoint,
+    /// The outer loop that flew the last good tick (None after a reset).
+    last_outer: Option<OuterController>,
+    /// Blends the attitude setpoint across a switch to or from the swing controller.
+    transfer: BumplessTransfer,
 }
 
 fn all_finite(v: &[f64]) -> bool {
@@ -217,6 +225,8 @@ impl FlightControl {
             last_swing: SwingMeasurement::default(),
             needs_reset: true,
             last_attitude_sp: AttitudeSetpoint::default(),
+            last_outer: None,
+            transfer: BumplessTransfer::default(),
         })
     }
 
@@ -266,6 +276,8 @@ impl FlightControl {
             thrust_n: 0.0,
             euler_rad: [0.0, 0.0, state.euler_rad[2]],
         };
+        self.last_outer = None;
+        self.transfer.reset();
     }
 
     /// Live tuning: apply a new configuration keeping the estimator states (ESO states,
@@ -467,6 +479,15 @@ impl FlightControl {
                 adrc_sp.thrust_n,
             ),
         };
+        // A switch to or from the swing controller in flight starts from the outgoing
+        // command and blends into the incoming one (control::swing_transfer).
+        if let Some(prev) = self.last_outer {
+            if prev != outer && (prev == OuterController::Swing || outer == OuterController::Swing)
+            {
+                self.transfer.start(&self.last_attitude_sp, &att_sp);
+            }
+        }
+        let att_sp = self.transfer.apply(att_sp, dt, self.cfg.tilt_max_rad);
 
         // 4. Nested loops (paper 3.3).
         let att = self
@@ -515,6 +536,7 @@ impl FlightControl {
             return self.fault_output(t);
         }
         self.last_attitude_sp = att_sp;
+        self.last_outer = Some(outer);
         out
     }
 }

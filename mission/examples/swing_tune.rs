@@ -1,378 +1,483 @@
 //! # Design tool for the swing controller's weights (not part of the test suite)
 //!
-//! Flies Case 1 and Case 2 in-process with the swing controller and searches its LQR
-//! tolerances at random (seeded, deterministic):
-//! - `swing_tune SEED ITERS [NAME=VALUE ...]`: nominal payload, objective
-//!   max(case1 swing<2° / 1.2 s, case2 swing<2° / 2.5 s) + a penalty above |x| 0.14 m;
-//! - `swing_tune grid SEED ITERS`: the 4 × 4 robustness grid too, searching the tolerances
-//!   and extra exponents A, B applied per payload on top of the built-in
-//!   `SwingWeights::scaled_for` rule (lengths × (l/l0)^A, rates × ω/ω0, swing × (μ/μ0)^B;
-//!   A = B = 0 and the rates' ω/ω0 removed would be neutral — the built-in exponents
-//!   were found with this mode before the rule moved into the design);
-//! - `swing_tune check [NAME=VALUE ...]`: prints every figure (sources, grid, 30 % errors).
+//! Flies Case 1 and a shortened Case 2 (the 3 m/s ramp stops at 15 s instead of 50 s; the
+//! figures of both windows are the same once the cruise is steady) in-process with the
+//! swing controller, over the nominal payload and the 4 × 4 robustness grid of
+//! `mission/tests/swing_controller.rs` (0.25–1 kg × 0.5–1.5 m: the true payload changed
+//! through appended `[plant.physical]` tables and `PAY_MASS`, `PAY_CABLE_LEN` set to it),
+//! and searches at random (seeded, deterministic) the reference tolerances and the
+//! exponents of the payload rule of `SwingWeights::scaled_for`:
+//! position, velocity × (l/l0)^A, velocity also × (ω/ω0)^D, swing angle and rate ×
+//! (μ/μ0)^B (l/l0)^E, rate also × ω/ω0, tilt × (l/l0)^C.
+//! The candidate rule is applied by dividing out the built-in one, so the search does not
+//! need a rebuild; put the result into `swing_design.rs` and the table defaults.
 //!
-//! Run: `cargo run --profile ci -p mission --example swing_tune -- check`.
+//! Objective: the worst ratio of a grid figure to its nominal value (swing < 2° and
+//! < 0.5°, x settle in every window, Case 1 x peak), plus penalties when the nominal
+//! figures leave the targets (1.2 s, 0.15 m, 2.5 s) with a margin.
 //!
-//! Known limit: the grid modes change the true payload through `plant.config`, which the
-//! in-process runner stopped reading when sensing profiles arrived (it re-resolves the
-//! scenario's `[plant]` text); until ported to appended `[plant.physical]` tables (as
-//! `mission/tests/swing_controller.rs` does) their off-nominal true payload is Table 1's.
+//! - `swing_tune grid SEED ITERS [START=v,v,...]`: the search (prints each improvement).
+//! - `swing_tune check v,v,...`: every figure of one candidate.
+//!
+//! Run: `cargo run --profile ci -p mission --example swing_tune -- check 0.328,...`.
+use autopilot::control::swing_design::{SwingPlant, SwingWeights, REFERENCE_PAYLOAD};
 use mission::inprocess::{run, RunOptions};
+use mission::metrics::WindowMetrics;
 use mission::scenario::{Controller, Scenario};
 
-fn eval(base1: &Scenario, base2: &Scenario, p: &[(&str, f64)]) -> Option<(f64, [f64; 6])> {
-    let mut s1 = base1.clone();
-    let mut s2 = base2.clone();
-    for (n, v) in p {
-        s1.params.push((n.to_string(), *v));
-        s2.params.push((n.to_string(), *v));
+const MASSES: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
+const LENGTHS: [f64; 4] = [0.5, 0.5 + 1.0 / 3.0, 0.5 + 2.0 / 3.0, 1.5];
+
+/// Scenario text with the true payload replaced.
+fn load(name: &str, payload: Option<(f64, f64)>, short: bool) -> Scenario {
+    let path = mission::scenario::resolve(name).unwrap();
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    if short {
+        text = text
+            .replace("until_s = 50.0", "until_s = 15.0")
+            .replace("end_s = 50.0", "end_s = 15.0")
+            .replace("duration_s = 100.0", "duration_s = 15.0");
+        // The stop window mirrors the cruise start (same figures to 1 ms): cruise only.
+        if let Some(i) = text.find("[[metrics.window]]\nname = \"stop\"") {
+            text.truncate(i);
+        }
     }
-    let o1 = run(
-        &s1,
-        &RunOptions {
-            controller: Some(Controller::Swing),
-            duration_s: Some(6.0),
-            ..Default::default()
-        },
-    )
-    .ok()?;
-    let w1 = &o1.metrics.windows[0];
-    let o2 = run(
-        &s2,
-        &RunOptions {
-            controller: Some(Controller::Swing),
-            duration_s: Some(10.0),
-            ..Default::default()
-        },
-    )
-    .ok()?;
-    let w2 = &o2.metrics.windows[0];
-    let (a, b, x) = (
-        w1.swing_settle_2deg_s?,
-        w2.swing_settle_2deg_s?,
-        w1.x_peak_err_m?,
-    );
-    let c = (a / 1.2).max(b / 2.5) + 20.0 * (x - 0.14).max(0.0);
-    Some((
-        c,
-        [
-            a,
-            w1.swing_settle_0p5deg_s.unwrap_or(99.0),
-            x,
-            b,
-            w2.swing_peak_deg.unwrap_or(0.0),
-            w1.pitch_peak_deg.unwrap_or(0.0),
-        ],
-    ))
+    if let Some((m, l)) = payload {
+        text.push_str(&format!(
+            "\n[plant.physical]\npayload_mass_kg = {m:?}\ncable_length_m = {l:?}\n"
+        ));
+    }
+    let dir = path.parent().unwrap().to_path_buf();
+    Scenario::from_toml_str_in(&text, &path.display().to_string(), &dir).unwrap()
 }
 
-/// (swing < 2°, swing < 0.5°, x peak, x 2 % settle, swing peak) of the first window.
-type Figures = (
-    Option<f64>,
-    Option<f64>,
-    Option<f64>,
-    Option<f64>,
-    Option<f64>,
-);
+/// The candidate: 5 reference tolerances, exponents A, B, C, D, E.
+type Cand = [f64; 10];
 
-fn metrics(
-    scn: &Scenario,
-    dur: f64,
-    extra: &[(String, f64)],
-    plant_ml: Option<f64>,
-    plant_l: Option<f64>,
-) -> Figures {
+fn tolerances(v: &Cand, m: f64, l: f64) -> Vec<(String, f64)> {
+    let plant = SwingPlant {
+        payload_mass_kg: m,
+        cable_length_m: l,
+        ..REFERENCE_PAYLOAD
+    };
+    let mu = |p: &SwingPlant| p.payload_mass_kg / p.total_mass_kg();
+    let lr = l / REFERENCE_PAYLOAD.cable_length_m;
+    let wr = plant.swing_frequency_rad_s() / REFERENCE_PAYLOAD.swing_frequency_rad_s();
+    let mr = mu(&plant) / mu(&REFERENCE_PAYLOAD);
+    let (a, b, c, d, e) = (v[5], v[6], v[7], v[8], v[9]);
+    let builtin = SwingWeights {
+        position_m: 1.0,
+        velocity_m_s: 1.0,
+        swing_rad: 1.0,
+        swing_rate_rad_s: 1.0,
+        tilt_rad: 1.0,
+    }
+    .scaled_for(&plant);
+    vec![
+        (
+            "SWING_POS_TOL".into(),
+            v[0] * lr.powf(a) / builtin.position_m,
+        ),
+        (
+            "SWING_VEL_TOL".into(),
+            v[1] * lr.powf(a) * wr.powf(d) / builtin.velocity_m_s,
+        ),
+        (
+            "SWING_ANG_TOL".into(),
+            v[2] * mr.powf(b) * lr.powf(e) / builtin.swing_rad,
+        ),
+        (
+            "SWING_RATE_TOL".into(),
+            v[3] * wr * mr.powf(b) * lr.powf(e) / builtin.swing_rate_rad_s,
+        ),
+        (
+            "SWING_TILT_TOL".into(),
+            v[4] * lr.powf(c) / builtin.tilt_rad,
+        ),
+        ("PAY_MASS".into(), m),
+        ("PAY_CABLE_LEN".into(), l),
+    ]
+}
+
+/// [swing<2°, swing<0.5°, x settle] per window (case1, cruise, stop) and the case1 x peak.
+type Figs = ([[f64; 3]; 3], f64);
+
+fn fly(scn: &Scenario, p: &[(String, f64)], dur: Option<f64>) -> Option<Vec<WindowMetrics>> {
     let mut s = scn.clone();
-    s.params.extend(extra.iter().cloned());
-    if let Some(m) = plant_ml {
-        s.plant.config.physical.payload_mass_kg = m;
-    }
-    if let Some(l) = plant_l {
-        s.plant.config.physical.cable_length_m = l;
-    }
+    s.params.extend(p.iter().cloned());
     let o = run(
         &s,
         &RunOptions {
             controller: Some(Controller::Swing),
-            duration_s: Some(dur),
+            duration_s: dur,
             ..Default::default()
         },
     )
-    .unwrap();
-    let w = &o.metrics.windows[0];
-    (
-        w.swing_settle_2deg_s,
-        w.swing_settle_0p5deg_s,
-        w.x_peak_err_m,
-        w.x_settle_2pct_s,
-        w.swing_peak_deg,
-    )
+    .ok()?;
+    if o.stopped_at_s.is_some() {
+        return None;
+    }
+    Some(o.metrics.windows)
 }
 
-fn check(fixed: &[(String, f64)]) {
-    let s1 = Scenario::find_and_load("case1").unwrap();
-    let s2 = Scenario::find_and_load("case2").unwrap();
-    let f = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.3}"));
-    for src in [2.0, 0.0, 1.0] {
-        let mut p = fixed.to_vec();
-        p.push(("SWING_SRC".into(), src));
-        let a = metrics(&s1, 8.0, &p, None, None);
-        let b = metrics(&s2, 12.0, &p, None, None);
-        println!(
-            "SRC={src}: c1 s2={} s05={} xpk={} | c2 s2={} s05={} xset={} pk={}",
-            f(a.0),
-            f(a.1),
-            f(a.2),
-            f(b.0),
-            f(b.1),
-            f(b.3),
-            f(b.4)
-        );
-    }
-    let alpha: f64 = std::env::var("SCALE_A")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0.0);
-    let wexp: f64 = std::env::var("SCALE_W")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0.0);
-    for ml in [0.25f64, 0.5, 0.75, 1.0] {
-        for l in [0.5, 0.5 + 1.0 / 3.0, 0.5 + 2.0 / 3.0, 1.5] {
-            let mut p = fixed.to_vec();
-            let w: f64 = ((1.2f64 + ml) / (1.2 * l) / (1.7 / (1.2 * 0.7))).sqrt();
-            let lr: f64 = l / 0.7;
-            for (n, v) in p.iter_mut() {
-                match n.as_str() {
-                    "SWING_POS_TOL" => *v *= lr.powf(alpha),
-                    "SWING_VEL_TOL" => *v *= lr.powf(alpha) * w.powf(wexp),
-                    "SWING_RATE_TOL" => *v *= w.powf(wexp),
-                    _ => {}
-                }
-            }
-            p.push(("PAY_MASS".into(), ml));
-            p.push(("PAY_CABLE_LEN".into(), l));
-            let a = metrics(&s1, 10.0, &p, Some(ml), Some(l));
-            let b = metrics(&s2, 14.0, &p, Some(ml), Some(l));
-            println!(
-                "grid m={ml} l={l:.3}: c1 s2={} s05={} xpk={} | c2 s2={} s05={} xset={}",
-                f(a.0),
-                f(a.1),
-                f(a.2),
-                f(b.0),
-                f(b.1),
-                f(b.3)
-            );
+fn figures(v: &Cand, m: f64, l: f64) -> Option<Figs> {
+    let p = tolerances(v, m, l);
+    let w1 = fly(&load("case1", Some((m, l)), false), &p, Some(8.0))?;
+    let w2 = fly(&load("case2", Some((m, l)), true), &p, None)?;
+    let f = |w: &WindowMetrics| -> Option<[f64; 3]> {
+        Some([
+            w.swing_settle_2deg_s?,
+            w.swing_settle_0p5deg_s?,
+            w.x_settle_2pct_s?,
+        ])
+    };
+    let c = f(&w2[0])?;
+    Some(([f(&w1[0])?, c, c], w1[0].x_peak_err_m?))
+}
+
+fn points() -> Vec<(f64, f64)> {
+    let mut p = vec![(0.5, 0.7)];
+    for m in MASSES {
+        for l in LENGTHS {
+            p.push((m, l));
         }
     }
-    for (fm, fl) in [(1.3, 1.3), (0.7, 0.7), (1.3, 0.7), (0.7, 1.3)] {
-        let mut p = fixed.to_vec();
-        p.push(("PAY_MASS".into(), 0.5 * fm));
-        p.push(("PAY_CABLE_LEN".into(), 0.7 * fl));
-        let a = metrics(&s1, 10.0, &p, None, None);
-        let b = metrics(&s2, 14.0, &p, None, None);
-        println!(
-            "err m x{fm} l x{fl}: c1 s2={} s05={} xpk={} | c2 s2={} s05={} xset={}",
-            f(a.0),
-            f(a.1),
-            f(a.2),
-            f(b.0),
-            f(b.1),
-            f(b.3)
-        );
+    p
+}
+
+fn all_figures(v: &Cand) -> Vec<Option<Figs>> {
+    let pts = points();
+    std::thread::scope(|sc| {
+        let (h1, h2) = pts.split_at(pts.len() / 2);
+        let t = sc.spawn(|| {
+            h1.iter()
+                .map(|&(m, l)| figures(v, m, l))
+                .collect::<Vec<_>>()
+        });
+        let mut r2: Vec<_> = h2.iter().map(|&(m, l)| figures(v, m, l)).collect();
+        let mut r = t.join().unwrap();
+        r.append(&mut r2);
+        r
+    })
+}
+
+fn score(res: &[Option<Figs>]) -> Option<(f64, String)> {
+    let (n, nx) = res[0]?;
+    let pen = 20.0
+        * ((n[0][0] - 1.16).max(0.0)
+            + (nx - 0.146).max(0.0)
+            + (n[1][0] - 2.44).max(0.0)
+            + (n[2][0] - 2.44).max(0.0));
+    let mut worst = 0.0f64;
+    let mut arg = String::new();
+    let pts = points();
+    for (k, r) in res.iter().enumerate().skip(1) {
+        let (f, x) = (*r)?;
+        for w in 0..3 {
+            for j in 0..3 {
+                let q = f[w][j] / n[w][j];
+                if q > worst {
+                    worst = q;
+                    arg = format!("{:?} win {w} fig {j}", pts[k]);
+                }
+            }
+        }
+        if x / nx > worst {
+            worst = x / nx;
+            arg = format!("{:?} x peak", pts[k]);
+        }
     }
+    Some((
+        worst + pen,
+        format!(
+            "worst {worst:.3} at {arg} | nominal c1 {:.3}/{:.3} s xpk {nx:.3} | cruise {:.3}/{:.3} xs {:.2} | stop {:.3}/{:.3} xs {:.2}",
+            n[0][0], n[0][1], n[1][0], n[1][1], n[1][2], n[2][0], n[2][1], n[2][2]
+        ),
+    ))
+}
+
+fn parse(s: &str) -> Cand {
+    let v: Vec<f64> = s.split(',').map(|x| x.parse().unwrap()).collect();
+    let mut c = [0.328, 2.898, 0.232, 3.467, 0.3, 0.692, 1.087, 0.0, 1.0, 0.0];
+    c[..v.len()].copy_from_slice(&v);
+    c
 }
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    if args.get(1).map(String::as_str) == Some("grid") {
-        grid_search(args[2].parse().unwrap(), args[3].parse().unwrap());
-        return;
-    }
-    if args.get(1).map(String::as_str) == Some("check") {
-        let fixed: Vec<(String, f64)> = args[2..]
-            .iter()
-            .filter_map(|a| {
-                a.split_once('=')
-                    .map(|(n, v)| (n.to_string(), v.parse().unwrap()))
-            })
-            .collect();
-        check(&fixed);
-        return;
-    }
-    let seed: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1);
-    let iters: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200);
-    let fixed: Vec<(String, f64)> = args[3.min(args.len())..]
-        .iter()
-        .filter_map(|a| {
-            a.split_once('=')
-                .map(|(n, v)| (n.to_string(), v.parse().unwrap()))
-        })
-        .collect();
-    let s1 = Scenario::find_and_load("case1").unwrap();
-    let s2 = Scenario::find_and_load("case2").unwrap();
-    let names = [
-        "SWING_POS_TOL",
-        "SWING_VEL_TOL",
-        "SWING_ANG_TOL",
-        "SWING_RATE_TOL",
-        "SWING_TILT_TOL",
-        "ATT_LAM_SWING",
-        "RATE_LAM_SWING",
-    ];
-    let lo = [0.02, 0.05, 0.01, 0.05, 0.05, 3.0, 3.0];
-    let hi = [10.0, 20.0, 5.0, 100.0, 10.0, 40.0, 60.0];
-    let mut cur: Vec<f64> = vec![0.4, 0.9, 0.23, 8.0, 1.0, 10.0, 5.0];
-    for (i, n) in names.iter().enumerate() {
-        if let Some((_, v)) = fixed.iter().find(|(f, _)| f == n) {
-            cur[i] = *v;
+    match args.get(1).map(String::as_str) {
+        Some("check") => {
+            let v = parse(args.get(2).map_or("0.328", String::as_str));
+            let res = all_figures(&v);
+            for (p, r) in points().iter().zip(&res) {
+                println!("{p:?}: {r:?}");
+            }
+            println!("{:?}", score(&res));
         }
-    }
-    let free: Vec<bool> = names
-        .iter()
-        .map(|n| !fixed.iter().any(|(f, _)| f == n))
-        .collect();
-    let mut state = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    let mut rnd = || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((state >> 11) as f64) / ((1u64 << 53) as f64)
-    };
-    let pairs =
-        |v: &[f64]| -> Vec<(&str, f64)> { names.iter().zip(v).map(|(n, x)| (*n, *x)).collect() };
-    let mut best = eval(&s1, &s2, &pairs(&cur)).map(|r| r.0).unwrap_or(1e9);
-    println!("start {best:.3} {cur:?}");
-    for it in 0..iters {
-        let step = if it < iters / 2 { 0.6 } else { 0.25 };
-        let mut cand = cur.clone();
-        for i in 0..cand.len() {
-            if free[i] && rnd() < 0.5 {
-                let z = (rnd() + rnd() + rnd() - 1.5) * 2.0;
-                cand[i] = (cand[i] * (step * z).exp()).clamp(lo[i], hi[i]);
-                if i >= 5 {
-                    cand[i] = (cand[i] * 10.0).round() / 10.0;
+        Some("grid") => {
+            let seed: u64 = args[2].parse().unwrap();
+            let iters: usize = args[3].parse().unwrap();
+            let mut cur = parse(args.get(4).map_or("0.328", String::as_str));
+            let lo = [0.02, 0.05, 0.01, 0.05, 0.05, -0.5, -1.0, -1.5, -1.0, -1.5];
+            let hi = [10.0, 20.0, 5.0, 100.0, 10.0, 1.5, 2.5, 1.5, 2.5, 1.5];
+            let mut state = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let mut rnd = || {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((state >> 11) as f64) / ((1u64 << 53) as f64)
+            };
+            let mut best = score(&all_figures(&cur)).map_or(1e9, |r| {
+                println!("start {:.3} {}", r.0, r.1);
+                r.0
+            });
+            for it in 0..iters {
+                let step = if it < iters / 2 { 0.3 } else { 0.12 };
+                let mut cand = cur;
+                for (i, c) in cand.iter_mut().enumerate() {
+                    if rnd() < 0.35 {
+                        let z = (rnd() + rnd() + rnd() - 1.5) * 2.0;
+                        *c = if i >= 5 {
+                            *c + step * z
+                        } else {
+                            *c * (step * z).exp()
+                        }
+                        .clamp(lo[i], hi[i]);
+                    }
+                }
+                if let Some((c, info)) = score(&all_figures(&cand)) {
+                    if c < best {
+                        best = c;
+                        cur = cand;
+                        let r: Vec<String> = cand.iter().map(|v| format!("{v:.4}")).collect();
+                        println!("{it} {c:.3} {info} | {}", r.join(","));
+                    }
                 }
             }
         }
-        if let Some((c, m)) = eval(&s1, &s2, &pairs(&cand)) {
-            if c < best {
-                best = c;
-                cur = cand.clone();
-                println!("{it} {c:.3} c1 s2={:.2} s05={:.2} xpk={:.3} pitch={:.1} | c2 s2={:.2} pk={:.1} | {:?}", m[0], m[1], m[2], m[5], m[3], m[4], cand.iter().map(|v| (v * 1000.0).round() / 1000.0).collect::<Vec<_>>());
-            }
-        }
-    }
-}
-
-/// Grid-aware search (mode `grid SEED ITERS`): tolerances at the nominal payload, scaled per
-/// grid point by (l/l0)^A for lengths, (ω/ω0) for rates, (μ/μ0)^B for the swing tolerance.
-pub fn grid_search(seed: u64, iters: usize) {
-    let s1 = Scenario::find_and_load("case1").unwrap();
-    let s2 = Scenario::find_and_load("case2").unwrap();
-    let eval = |v: &[f64]| -> Option<(f64, String)> {
-        let (a_exp, b_exp) = (v[5], v[6]);
-        let pts: Vec<(f64, f64)> = [0.5f64, 0.25, 0.75, 1.0]
-            .iter()
-            .flat_map(|&m| {
-                [0.7f64, 0.5, 0.5 + 1.0 / 3.0, 0.5 + 2.0 / 3.0, 1.5].map(move |l| (m, l))
-            })
-            .filter(|&(m, l)| (m == 0.5 && l == 0.7) || l != 0.7)
-            .collect();
-        let run_pt = |&(ml, l): &(f64, f64)| {
-            let w = ((1.2 + ml) / (1.2 * l) / (1.7 / (1.2 * 0.7))).sqrt();
-            let lr = l / 0.7;
-            let mu = (ml / (1.2 + ml)) / (0.5 / 1.7);
-            let p = vec![
-                ("SWING_POS_TOL".to_string(), v[0] * lr.powf(a_exp)),
-                ("SWING_VEL_TOL".to_string(), v[1] * lr.powf(a_exp) * w),
-                ("SWING_ANG_TOL".to_string(), v[2] * mu.powf(b_exp)),
-                ("SWING_RATE_TOL".to_string(), v[3] * w * mu.powf(b_exp)),
-                ("SWING_TILT_TOL".to_string(), v[4]),
-                ("ATT_LAM_SWING".to_string(), 15.0),
-                ("RATE_LAM_SWING".to_string(), 25.0),
-                ("PAY_MASS".to_string(), ml),
-                ("PAY_CABLE_LEN".to_string(), l),
-            ];
-            let a = metrics(&s1, 8.0, &p, Some(ml), Some(l));
-            let b = metrics(&s2, 12.0, &p, Some(ml), Some(l));
-            (a, b)
-        };
-        let res: Vec<_> = std::thread::scope(|sc| {
-            let (h1, h2) = pts.split_at(pts.len() / 2);
-            let t = sc.spawn(|| h1.iter().map(run_pt).collect::<Vec<_>>());
-            let mut r2: Vec<_> = h2.iter().map(run_pt).collect();
-            let mut r = t.join().unwrap();
-            r.append(&mut r2);
-            r
-        });
-        let (n1, n2) = res[0];
-        let (ns2, ns05, nx) = (n1.0?, n1.1?, n1.2?);
-        let (cs2, cxs) = (n2.0?, n2.3?);
-        let pen = 10.0 * ((ns2 - 1.15).max(0.0) + (cs2 - 2.42).max(0.0) + (nx - 0.145).max(0.0));
-        let mut worst = 0.0f64;
-        let mut arg = String::from("nominal");
-        for (i, (a, b)) in res.iter().enumerate().skip(1) {
-            let r = [
-                a.0? / (2.0 * ns2),
-                a.1? / (2.0 * ns05),
-                a.2? / (2.0 * nx),
-                b.0? / (2.0 * cs2),
-                b.3? / (2.0 * cxs),
-            ];
-            for (j, x) in r.iter().enumerate() {
-                if *x > worst {
-                    worst = *x;
-                    arg = format!("pt {:?} fig {j}", pts[i]);
+        Some("nominal") => {
+            // `nominal SEED ITERS XMAX [V,...]`: the reference tolerances minimising the
+            // Case 1 swing < 2° time with |x| ≤ XMAX and Case 2 < 2° within 2.45 s.
+            let seed: u64 = args[2].parse().unwrap();
+            let iters: usize = args[3].parse().unwrap();
+            let xmax: f64 = args[4].parse().unwrap();
+            let mut cur = parse(args.get(5).map_or("0.328", String::as_str));
+            let cost = |v: &Cand| -> Option<(f64, String)> {
+                let (f, x) = figures(v, 0.5, 0.7)?;
+                let c = f[0][0]
+                    + 50.0 * (x - xmax).max(0.0)
+                    + 20.0 * (f[1][0] - 2.45).max(0.0)
+                    + 0.05 * f[0][1];
+                Some((c, format!("{f:.3?} x {x:.4}")))
+            };
+            let mut state = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let mut rnd = || {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((state >> 11) as f64) / ((1u64 << 53) as f64)
+            };
+            let mut best = cost(&cur).map_or(1e9, |r| {
+                println!("start {:.3} {}", r.0, r.1);
+                r.0
+            });
+            for it in 0..iters {
+                let step = if it < iters / 2 { 0.3 } else { 0.1 };
+                let mut cand = cur;
+                for c in cand.iter_mut().take(5) {
+                    if rnd() < 0.5 {
+                        *c *= (step * (rnd() + rnd() + rnd() - 1.5) * 2.0).exp();
+                    }
+                }
+                if let Some((c, info)) = cost(&cand) {
+                    if c < best {
+                        best = c;
+                        cur = cand;
+                        let r: Vec<String> = cand.iter().map(|v| format!("{v:.4}")).collect();
+                        println!("{it} {c:.3} {info} | {}", r.join(","));
+                    }
                 }
             }
         }
-        Some((worst + pen, format!("{arg} w={worst:.3} | nominal c1 s2={ns2:.3} s05={ns05:.3} xpk={nx:.3} c2 s2={cs2:.3} xset={cxs:.2}")))
-    };
-    let mut cur: Vec<f64> = std::env::var("START")
-        .ok()
-        .map(|v| v.split(',').map(|x| x.parse().unwrap()).collect())
-        .unwrap_or(vec![0.328, 2.898, 0.232, 3.467, 0.3, 0.0, 0.0]);
-    let lo = [0.02, 0.05, 0.01, 0.05, 0.05, 0.0, -1.5];
-    let hi = [10.0, 20.0, 5.0, 100.0, 10.0, 1.5, 1.5];
-    let mut state = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    let mut rnd = || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((state >> 11) as f64) / ((1u64 << 53) as f64)
-    };
-    let mut best = eval(&cur).map(|r| r.0).unwrap_or(1e9);
-    println!("start {best:.3} {cur:?}");
-    for it in 0..iters {
-        let step = if it < iters / 2 { 0.5 } else { 0.2 };
-        let mut cand = cur.clone();
-        for i in 0..cand.len() {
-            if rnd() < 0.4 {
-                let z = (rnd() + rnd() + rnd() - 1.5) * 2.0;
-                cand[i] = if i >= 5 {
-                    cand[i] + 0.5 * step * z
-                } else {
-                    cand[i] * (step * z).exp()
+        Some("rule") => {
+            // `rule SEED ITERS [P1..P5,Q1..Q5]`: search the power-law rule tolerance_i =
+            // reference_i (l/l0)^P_i (μ/μ0)^Q_i (nominal unchanged) over the grid.
+            let seed: u64 = args[2].parse().unwrap();
+            let iters: usize = args[3].parse().unwrap();
+            let mut cur = [0.0f64; 10];
+            if let Some(a) = args.get(4) {
+                for (c, x) in cur.iter_mut().zip(a.split(',')) {
+                    *c = x.parse().unwrap();
+                }
+            }
+            let base = parse("0.328");
+            let eval = |e: &[f64; 10]| -> Option<(f64, String)> {
+                let pts = points();
+                let run_pt = |&(m, l): &(f64, f64)| {
+                    let lr: f64 = l / 0.7;
+                    let mr: f64 = (m / (1.2 + m)) / (0.5 / 1.7);
+                    let plant = SwingPlant {
+                        payload_mass_kg: m,
+                        cable_length_m: l,
+                        ..REFERENCE_PAYLOAD
+                    };
+                    let wr =
+                        plant.swing_frequency_rad_s() / REFERENCE_PAYLOAD.swing_frequency_rad_s();
+                    let mu0 = (0.5f64 / 1.7).powf(0.0);
+                    let _ = mu0;
+                    // Undo the candidate-independent parts `tolerances` applies (A..E = 0
+                    // except the rate's ω/ω0) so only the power law acts.
+                    let mut c = base;
+                    c[5] = 0.0;
+                    c[6] = 0.0;
+                    c[7] = 0.0;
+                    c[8] = 0.0;
+                    c[9] = 0.0;
+                    for i in 0..5 {
+                        c[i] *= lr.powf(e[i]) * mr.powf(e[5 + i]);
+                    }
+                    c[3] /= wr;
+                    figures(&c, m, l)
                 };
-                cand[i] = cand[i].clamp(lo[i], hi[i]);
+                let res: Vec<_> = std::thread::scope(|sc| {
+                    let (h1, h2) = pts.split_at(pts.len() / 2);
+                    let t = sc.spawn(|| h1.iter().map(run_pt).collect::<Vec<_>>());
+                    let mut r2: Vec<_> = h2.iter().map(run_pt).collect();
+                    let mut r = t.join().unwrap();
+                    r.append(&mut r2);
+                    r
+                });
+                score(&res)
+            };
+            let mut state = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let mut rnd = || {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((state >> 11) as f64) / ((1u64 << 53) as f64)
+            };
+            let mut best = eval(&cur).map_or(1e9, |r| {
+                println!("start {:.3} {}", r.0, r.1);
+                r.0
+            });
+            for it in 0..iters {
+                let step = if it < iters / 2 { 0.4 } else { 0.15 };
+                let mut cand = cur;
+                for c in cand.iter_mut() {
+                    if rnd() < 0.3 {
+                        *c += step * (rnd() + rnd() + rnd() - 1.5) * 2.0;
+                    }
+                }
+                if let Some((c, info)) = eval(&cand) {
+                    if c < best {
+                        best = c;
+                        cur = cand;
+                        let r: Vec<String> = cand.iter().map(|v| format!("{v:.3}")).collect();
+                        println!("{it} {c:.3} {info} | {}", r.join(","));
+                    }
+                }
             }
         }
-        if let Some((c, info)) = eval(&cand) {
-            if c < best {
-                best = c;
-                cur = cand.clone();
-                println!(
-                    "{it} {c:.3} {info} | {:?}",
-                    cand.iter()
-                        .map(|v| (v * 1000.0).round() / 1000.0)
-                        .collect::<Vec<_>>()
-                );
+        Some("psearch") => {
+            // `psearch M L ITERS V,V,...`: random search of five tolerance multipliers at
+            // one grid point, minimising the worst ratio to the candidate's nominal figures.
+            let (m, l): (f64, f64) = (args[2].parse().unwrap(), args[3].parse().unwrap());
+            let iters: usize = args[4].parse().unwrap();
+            let v = parse(args.get(5).map_or("0.328", String::as_str));
+            let (n, nx) = figures(&v, 0.5, 0.7).unwrap();
+            let ratio = |k: &[f64; 5]| -> Option<(f64, Vec<f64>)> {
+                let mut c = v;
+                for i in 0..5 {
+                    c[i] *= k[i];
+                }
+                let (f, x) = figures(&c, m, l)?;
+                let mut q: Vec<f64> = Vec::new();
+                for w in 0..3 {
+                    for j in 0..3 {
+                        q.push(f[w][j] / n[w][j]);
+                    }
+                }
+                q.push(x / nx);
+                Some((q.iter().cloned().fold(0.0, f64::max), q))
+            };
+            let mut state = 7u64;
+            let mut rnd = || {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((state >> 11) as f64) / ((1u64 << 53) as f64)
+            };
+            let mut cur = [1.0; 5];
+            let mut best = ratio(&cur).map_or(1e9, |r| r.0);
+            for it in 0..iters {
+                let mut cand = cur;
+                for c in cand.iter_mut() {
+                    if rnd() < 0.5 {
+                        *c *= (0.4 * (rnd() + rnd() + rnd() - 1.5) * 2.0).exp();
+                    }
+                }
+                if let Some((r, q)) = ratio(&cand) {
+                    if r < best {
+                        best = r;
+                        cur = cand;
+                        println!(
+                            "{it} {r:.3} k {:?} | {}",
+                            cand.map(|x| (x * 1000.0).round() / 1000.0),
+                            q.iter()
+                                .map(|x| format!("{x:.2}"))
+                                .collect::<Vec<_>>()
+                                .join(" ")
+                        );
+                    }
+                }
             }
         }
+        Some("point") => {
+            // `point M L V,V,...`: scan multipliers of the position and swing tolerances
+            // at one grid point, ratios to the candidate's nominal figures.
+            let (m, l): (f64, f64) = (args[2].parse().unwrap(), args[3].parse().unwrap());
+            let v = parse(args.get(4).map_or("0.328", String::as_str));
+            let (n, nx) = figures(&v, 0.5, 0.7).unwrap();
+            for kp in [0.4, 0.55, 0.7, 0.85, 1.0, 1.2] {
+                for ks in [0.5, 0.7, 1.0, 1.4, 2.0] {
+                    for kt in [0.7, 1.0, 1.4] {
+                        let mut c = v;
+                        c[0] *= kp;
+                        c[1] *= kp;
+                        c[2] *= ks;
+                        c[3] *= ks;
+                        c[4] *= kt;
+                        let r = figures(&c, m, l).map(|(f, x)| {
+                            let mut q: Vec<f64> = Vec::new();
+                            for w in 0..3 {
+                                for j in 0..3 {
+                                    q.push(f[w][j] / n[w][j]);
+                                }
+                            }
+                            q.push(x / nx);
+                            q
+                        });
+                        match r {
+                            Some(q) => println!(
+                                "kp {kp} ks {ks} kt {kt}: max {:.3} | {}",
+                                q.iter().cloned().fold(0.0, f64::max),
+                                q.iter()
+                                    .map(|x| format!("{x:.2}"))
+                                    .collect::<Vec<_>>()
+                                    .join(" ")
+                            ),
+                            None => println!("kp {kp} ks {ks} kt {kt}: unsettled"),
+                        }
+                    }
+                }
+            }
+        }
+        _ => eprintln!("usage: swing_tune check V,V,... | grid SEED ITERS [V,V,...]"),
     }
 }

@@ -220,9 +220,10 @@ fn robust_over_payload_mass_and_cable_length() {
     // PAY_MASS and PAY_CABLE_LEN), Then every run settles and each figure stays within 2 ×
     // its nominal value — except on the l = 1.5 m column, where the Case 1 swing time and
     // x peak reach up to 2.28 × (a known shortfall of this LQR family against the issue's
-    // 2 ×: the centre-of-mass offset to recover there is 2.1–3.3 × the nominal one; an
-    // open-loop optimum of the linear model still reaches 2° in 1.3 s with |x| ≤ 0.27 m, so
-    // a constrained law, e.g. MPC, could close it). Grid points run on two threads.
+    // 2 ×: the x peak grows about as 0.2 l; a search of the weight rule over the grid
+    // reached 2.26 ×, a free search of the five weights at (1 kg, 1.5 m) alone 2.08 ×, so
+    // closing it needs a different law, e.g. a constrained one such as MPC; off that
+    // column the worst figure is 1.96 ×). Grid points run on two threads.
     let nominal = case_figures(&[], None, true);
     print("nominal", &nominal);
     let points: Vec<(f64, f64)> = MASSES
@@ -384,6 +385,9 @@ fn live_switch_adrc_to_swing_and_back_is_bumpless_and_damps() {
     let mut rows = Vec::new();
     let mut prev_thrust: Option<f64> = None;
     let mut worst_thrust_step: f64 = 0.0;
+    let mut prev_tilt: Option<[f64; 2]> = None;
+    let mut worst_tilt_step: f64 = 0.0;
+    let mut typical_tilt_step: f64 = 0.0;
     while !runner.finished() {
         let t = rows.len() as f64 / 250.0;
         let switch = if (t - 1.0).abs() < 1e-9 {
@@ -404,6 +408,16 @@ fn live_switch_adrc_to_swing_and_back_is_bumpless_and_damps() {
             }
         }
         prev_thrust = Some(row.thrust_n);
+        let tilt = [row.attitude_sp_rad[0], row.attitude_sp_rad[1]];
+        if let Some(p) = prev_tilt {
+            let step = (tilt[0] - p[0]).hypot(tilt[1] - p[1]);
+            if (t > 0.98 && t < 1.1) || (t > 5.98 && t < 6.1) {
+                worst_tilt_step = worst_tilt_step.max(step);
+            } else if t > 0.1 {
+                typical_tilt_step = typical_tilt_step.max(step);
+            }
+        }
+        prev_tilt = Some(tilt);
         rows.push(row);
     }
     let swing_deg: Vec<f64> = rows
@@ -416,11 +430,21 @@ fn live_switch_adrc_to_swing_and_back_is_bumpless_and_damps() {
         .filter(|(r, s)| r.time_s < 6.0 && **s >= 2.0)
         .map(|(r, _)| r.time_s)
         .fold(0.0, f64::max);
-    println!("live switch at 1 s: swing < 2° from {last_above:.3} s; largest thrust step near a switch {worst_thrust_step:.3} N");
+    println!(
+        "live switch at 1 s: swing < 2° from {last_above:.3} s; largest step near a switch: \
+         thrust {worst_thrust_step:.3} N, tilt setpoint {worst_tilt_step:.4} rad/tick (largest \
+         elsewhere {typical_tilt_step:.4})"
+    );
     let adrc = fly(&scn, Controller::Adrc, Some(15.0));
     let adrc_t = adrc.metrics.windows[0].swing_settle_2deg_s.unwrap();
     assert!(last_above < adrc_t, "{last_above} vs ADRC {adrc_t}");
     assert!(worst_thrust_step < 1.0, "thrust step {worst_thrust_step} N");
+    // Bumpless: the tilt setpoint moves no faster across a switch than the controllers
+    // move it on their own (the transfer blends the outgoing command into the incoming).
+    assert!(
+        worst_tilt_step <= typical_tilt_step.max(0.02),
+        "tilt setpoint step {worst_tilt_step} rad at a switch (elsewhere {typical_tilt_step})"
+    );
     let tilt_max = rows
         .iter()
         .map(|r| r.attitude_sp_rad[0].hypot(r.attitude_sp_rad[1]))

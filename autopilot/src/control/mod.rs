@@ -7,7 +7,8 @@
 //! - [`mixer`]: inverse of eqs. 16–19 → four rotor thrusts, with saturation.
 //! - [`swing`]: swing-damping LQR outer loop (`CTRL_OUTER = 2`); [`swing_design`] its
 //!   design model and Riccati solution (gains from m_Q, m_l, l, g, λθ, λω, T);
-//!   [`swing_limits`] the physical lower bound on the time to remove a swing.
+//!   [`swing_limits`] the physical lower bound on the time to remove a swing;
+//!   [`swing_transfer`] the bumpless transfer at a switch to or from it.
 
 pub mod adrc;
 pub mod attitude;
@@ -17,3 +18,4 @@ pub mod rate;
 pub mod swing;
 pub mod swing_design;
 pub mod swing_limits;
+pub mod swing_transfer;

@@ -47,8 +47,13 @@
 //! `mission/examples/swing_tune.rs` tool) on the 4 × 4 robustness grid of the tests
 //! (0.25–1 kg × 0.5–1.5 m), together with the tolerances, to keep every settling time and
 //! the peak excursion closest to their nominal values while the nominal targets hold:
-//! worst figure 2.28 × nominal (at l = 1.5 m), against 2.8 × with pure time scaling and
-//! 2.6 × with fixed tolerances. The discrete algebraic Riccati
+//! worst figure 2.28 × nominal (Case 1 x peak and swing < 2° at l = 1.5 m), against 2.57 ×
+//! with pure time scaling (lengths ∝ l, rates ∝ ω) and 2.57 × with the tolerances fixed
+//! but the swing rate's ∝ ω (measured with the tool on the grid with the true payload
+//! changed). A power-law search over separate length and mass-ratio exponents per
+//! tolerance reached 2.26 ×, and a free search of the five tolerances at one grid point
+//! (1 kg, 1.5 m) 2.08 ×: at l = 1.5 m the Case 1 x peak (≈ 0.2 l for this law) is what no
+//! choice of weights brings under 2 × the nominal 0.141 m. The discrete algebraic Riccati
 //! equation is solved with the structure-preserving doubling algorithm (quadratic
 //! convergence, no eigen-decomposition), and the solution checked by its residual. LQR
 //! full-state feedback has a guaranteed gain margin of [½, ∞) and 60° phase margin at the
