@@ -14,8 +14,10 @@
 //!   clock the shell keeps advancing, so heartbeats continue) → due telemetry;
 //! - [`Vehicle::on_sim_link_lost`] when frames stop: motors off, a CRITICAL STATUSTEXT.
 //!
-//! Per frame (the commander/navigator recipe of their tests): commander step (with the
-//! navigator's status of the previous frame) → navigator step (its request, speed, home,
+//! Per frame (the commander/navigator recipe of their tests): the geofence verdict of the
+//! state (the FENCE plan's [`Geofence`], rebuilt when a new one is stored; `GF_MAX_*`
+//! limits; home) handed to the commander, and the RALLY points to the navigator when new →
+//! commander step (with the navigator's status of the previous frame) → navigator step (its request, speed, home,
 //! offboard setpoint, the mission store) → if the motors are enabled, the navigator is
 //! active and the state is valid: [`FlightControl::tick`] with the navigator's setpoint; else
 //! all-zero commands. Commands are clamped to 0..1; a non-finite command becomes 0 (never
@@ -50,6 +52,7 @@
 //! [`Vehicle::set_durable_param_echo`] the PARAM_VALUE echo waits for
 //! [`Vehicle::params_saved`].
 
+use crate::commander::command::mav_frame;
 use crate::commander::command::{mav_cmd, Command, CommandOutcome};
 use crate::commander::offboard::OffboardSetpoint;
 use crate::commander::status::{severity, StatusText};
@@ -59,8 +62,11 @@ use crate::commander::{
 use crate::control::pbc::SwingEstimate;
 use crate::gcs::messages::{Destination, GcsInbound, GcsOutbound, InboundFrame};
 use crate::gcs::params_service::ParamHost;
+use crate::gcs::telemetry::SetpointSnapshot;
 use crate::gcs::{GcsConfig, GcsServices, VehicleContext, VehicleSnapshot};
-use crate::mission::{MissionMsg, MissionProtocol, MissionProtocolParams, MissionReplies, PeerId};
+use crate::mission::{
+    Geofence, MissionMsg, MissionProtocol, MissionProtocolParams, MissionReplies, PeerId,
+};
 use crate::navigator::{mission_state, NavInputs, NavStatus, Navigator};
 use crate::params::{ParamChange, ParamRegistry};
 use crate::profile::SetpointProfile;
@@ -141,6 +147,14 @@ impl ParamHost for Ctx<'_> {
 
 impl VehicleContext for Ctx<'_> {
     fn handle_command(&mut self, now_s: f64, cmd: &Command) -> CommandOutcome {
+        if cmd.command == mav_cmd::DO_SET_MISSION_CURRENT {
+            // The mission store's business (its MISSION_CURRENT goes out with the next poll).
+            let result = self.mission.set_current_command(cmd.param(1), cmd.param(2));
+            let text = (result != crate::commander::mav_result::ACCEPTED).then(|| {
+                StatusText::new(severity::WARNING, "Set mission current: item out of range")
+            });
+            return CommandOutcome::Ack { result, text };
+        }
         // An upload may have completed since the last step.
         self.commander
             .set_mission_count(self.mission.store().count());
@@ -198,6 +212,11 @@ pub struct Vehicle {
     counters: VehicleCounters,
     /// Frames lost before the next sensor frame (HIL-loss failsafe).
     hil_frames_lost: u64,
+    /// The stored FENCE plan as geometry, and the fence store generation it was built from.
+    geofence: Geofence,
+    fence_generation: Option<u32>,
+    /// The rally store generation (and home) the navigator's rally points come from.
+    rally_generation: Option<(u32, [u64; 3])>,
 }
 
 impl Vehicle {
@@ -233,6 +252,9 @@ impl Vehicle {
             snapshot: VehicleSnapshot::at_rest(),
             counters: VehicleCounters::default(),
             hil_frames_lost: 0,
+            geofence: Geofence::empty(),
+            fence_generation: None,
+            rally_generation: None,
         })
     }
 
@@ -419,6 +441,7 @@ impl Vehicle {
         let st = self.state.unwrap_or_default();
         let state_valid = self.state.is_some_and(|s| state_finite(&s));
 
+        self.update_fence_and_rally(&st, state_valid);
         let inputs = CommanderInputs {
             state: st,
             state_valid,
@@ -459,6 +482,52 @@ impl Vehicle {
         } else {
             self.motors_off()
         }
+    }
+
+    /// The geometry of a newly stored FENCE plan, the RALLY points in the local frame, and
+    /// the fence verdict of the state for the commander.
+    fn update_fence_and_rally(&mut self, st: &VehicleState, state_valid: bool) {
+        let origin = *self.navigator.origin();
+        let fence = self.mission.fence_store();
+        if self.fence_generation != Some(fence.generation()) {
+            self.fence_generation = Some(fence.generation());
+            // A stored plan always validates; should it not, no zones rather than stale ones.
+            self.geofence = Geofence::from_items(fence.items(), &origin).unwrap_or_default();
+        }
+        let home = self.commander.home();
+        let rally = self.mission.rally_store();
+        let home_z = home.map_or(0.0, |h| h[2]);
+        let key = (
+            rally.generation(),
+            home.unwrap_or_default().map(f64::to_bits),
+        );
+        if self.rally_generation != Some(key) {
+            self.rally_generation = Some(key);
+            // Only when the rally plan (or home) changed: a small allocation is fine here.
+            let points: Vec<[f64; 3]> = rally
+                .items()
+                .iter()
+                .filter_map(|it| {
+                    let [x, y] = origin.to_local_xy_e7(it.x, it.y)?;
+                    let z = f64::from(it.z);
+                    let z = if mav_frame::is_relative_alt(it.frame) {
+                        home_z + z
+                    } else {
+                        origin.z_from_amsl(z)
+                    };
+                    Some([x, y, z])
+                })
+                .collect();
+            self.navigator.set_rally_points(&points);
+        }
+        let violation = match home {
+            Some(h) if state_valid => {
+                let limits = self.commander.params().geofence.limits();
+                self.geofence.check(st.position_m, h, &limits)
+            }
+            _ => None,
+        };
+        self.commander.note_geofence(violation);
     }
 
     fn external_setpoint(&mut self, t: f64, state_valid: bool) -> Option<PositionSetpoint> {
@@ -604,6 +673,7 @@ impl Vehicle {
 
     fn fill_snapshot(&mut self, now_s: f64) {
         let external = self.external_active();
+        let full_thrust_n = 4.0 * self.registry.get(crate::params::ParamId::MixThrMax);
         let s = &mut self.snapshot;
         s.time_s = now_s;
         s.unix_time_us = self.unix_time_us;
@@ -628,10 +698,17 @@ impl Vehicle {
                 s.total_disturbance = o.telemetry.total_disturbance;
                 s.rotor_thrust_n = o.rotor_thrust_n;
                 s.rotor_command = o.rotor_command;
+                s.setpoints = self.last_setpoint.map(|position| SetpointSnapshot {
+                    position,
+                    attitude_euler_rad: o.attitude_setpoint.euler_rad,
+                    body_rate_rad_s: o.rate_setpoint_rad_s,
+                    thrust_normalised: o.attitude_setpoint.thrust_n / full_thrust_n,
+                });
             }
             None => {
                 s.rotor_thrust_n = [0.0; 4];
                 s.rotor_command = [0.0; 4];
+                s.setpoints = None;
             }
         }
         if let Some(co) = &self.cmd_out {

@@ -26,12 +26,14 @@ pub mod mav_cmd {
     pub const NAV_TAKEOFF: u16 = 22;
     /// Set mode (PX4 encoding in params 1–3).
     pub const DO_SET_MODE: u16 = 176;
-    /// Jump in mission (not supported).
+    /// Jump in mission: param1 target item, param2 repeat count.
     pub const DO_JUMP: u16 = 177;
     /// Change speed.
     pub const DO_CHANGE_SPEED: u16 = 178;
     /// Reposition to a global position.
     pub const DO_REPOSITION: u16 = 192;
+    /// Set the current mission item (param1 seq, −1 keep; param2 1 = reset jump counters).
+    pub const DO_SET_MISSION_CURRENT: u16 = 224;
     /// Set a standard mode.
     pub const DO_SET_STANDARD_MODE: u16 = 262;
     /// Start the mission.
@@ -46,6 +48,18 @@ pub mod mav_cmd {
     pub const REQUEST_MESSAGE: u16 = 512;
     /// Request AUTOPILOT_VERSION, deprecated (shell).
     pub const REQUEST_AUTOPILOT_CAPABILITIES: u16 = 520;
+    /// Fence return point (ArduPlane's GUIDED breach action; refused here).
+    pub const NAV_FENCE_RETURN_POINT: u16 = 5000;
+    /// Vertex of an inclusion polygon (param1 vertex count, param2 inclusion group).
+    pub const NAV_FENCE_POLYGON_VERTEX_INCLUSION: u16 = 5001;
+    /// Vertex of an exclusion polygon (param1 vertex count).
+    pub const NAV_FENCE_POLYGON_VERTEX_EXCLUSION: u16 = 5002;
+    /// Inclusion circle (param1 radius m, param2 inclusion group).
+    pub const NAV_FENCE_CIRCLE_INCLUSION: u16 = 5003;
+    /// Exclusion circle (param1 radius m).
+    pub const NAV_FENCE_CIRCLE_EXCLUSION: u16 = 5004;
+    /// Rally (safe return) point.
+    pub const NAV_RALLY_POINT: u16 = 5100;
 }
 
 /// `MAV_RESULT` values (common.xml) for COMMAND_ACK.

@@ -9,12 +9,14 @@
 //!
 //! Files: [`modes`] (mode encoding, client name mappings), [`command`] (ids, command and
 //! outcome types), [`offboard`] (SET_POSITION_TARGET_LOCAL_NED semantics), [`params`],
-//! [`land_detector`], [`failsafe`] (ground-station loss), [`status`] (STATUSTEXT,
+//! [`land_detector`], [`failsafe`] (ground-station loss), [`geofence`] (the geofence
+//! breach action, `GF_ACTION`), [`status`] (STATUSTEXT,
 //! allocation-free outbox), [`state_machine`] (the commander itself).
 
 pub mod battery_failsafe;
 pub mod command;
 pub mod failsafe;
+pub mod geofence;
 pub mod hil_loss;
 pub mod land_detector;
 pub mod modes;
@@ -24,6 +26,7 @@ pub mod state_machine;
 pub mod status;
 
 pub use command::{mav_cmd, mav_frame, mav_result, Command, CommandCoords, CommandOutcome};
+pub use geofence::{GeofenceAction, GeofenceParams};
 pub use modes::{FlightMode, Px4Mode};
 pub use offboard::OffboardSetpoint;
 pub use params::{CommanderParams, GcsLossAction};

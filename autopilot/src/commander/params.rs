@@ -5,6 +5,7 @@
 //! [`crate::commander::Commander`] and its land detector.
 
 use super::battery_failsafe::BatteryFailsafeParams;
+use super::geofence::GeofenceParams;
 use super::hil_loss::HilLossParams;
 use serde::{Deserialize, Serialize};
 
@@ -80,6 +81,8 @@ pub struct CommanderParams {
     pub hil_loss: HilLossParams,
     /// `BAT_*_THR`, `COM_LOW_BAT_ACT`: the battery failsafe.
     pub battery: BatteryFailsafeParams,
+    /// `GF_ACTION`, `GF_MAX_HOR_DIST`, `GF_MAX_VER_DIST`: the geofence.
+    pub geofence: GeofenceParams,
 }
 
 impl Default for CommanderParams {
@@ -99,6 +102,7 @@ impl Default for CommanderParams {
             land_trigger_s: 0.5,
             hil_loss: HilLossParams::default(),
             battery: BatteryFailsafeParams::default(),
+            geofence: GeofenceParams::default(),
         }
     }
 }

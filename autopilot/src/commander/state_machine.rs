@@ -29,6 +29,10 @@
 //! - Simulator link loss: motors off at once (disarm), a CRITICAL STATUSTEXT, arming
 //!   refused until the link is back.
 //! - A lost state estimate in flight: Land (the best a blind vehicle can do).
+//! - Geofence ([`GeofenceMonitor`]; the verdict comes from [`Commander::note_geofence`]):
+//!   on a breach in flight, `GF_ACTION` once — warn, hold, return, land, or terminate
+//!   (motors off) — with a CRITICAL STATUSTEXT naming the breach; Return and Land are not
+//!   interrupted by a hold, nor Land by a return. Arming is refused outside the fence.
 //!
 //! Frames: local paper frame (x north, y west, z up), SI; MAVLink yaw (NED heading) is
 //! converted with [`hil_wire::frames::paper_euler_from_ned`].
@@ -36,12 +40,14 @@
 use super::battery_failsafe::{BatteryEvent, BatteryLevel, BatteryMonitor};
 use super::command::{mav_cmd, mav_frame, mav_result, Command, CommandOutcome, FORCE_ARM_MAGIC};
 use super::failsafe::{GcsLossEvent, GcsLossMonitor};
+use super::geofence::{GeofenceAction, GeofenceEvent, GeofenceMonitor};
 use super::hil_loss::{HilLossEvent, HilLossMonitor};
 use super::land_detector::LandDetector;
 use super::modes::{FlightMode, Px4Mode};
 use super::offboard::OffboardSetpoint;
 use super::params::{CommanderParams, GcsLossAction};
 use super::status::{severity, Outbox, StatusText};
+use crate::mission::FenceViolation;
 use crate::navigator::request::{HoldTarget, NavRequest, NavStatus, SpeedRequest};
 use crate::types::VehicleState;
 use hil_wire::GeoOrigin;
@@ -85,6 +91,8 @@ pub enum Failsafe {
     HilLoss,
     /// Battery at its critical or emergency level: return or land.
     LowBattery,
+    /// Geofence breached: the `GF_ACTION` is flying.
+    Geofence,
 }
 
 /// What the commander reads each step.
@@ -159,6 +167,8 @@ pub struct Commander {
     gcs: GcsLossMonitor,
     hil_loss: HilLossMonitor,
     battery: BatteryMonitor,
+    geofence: GeofenceMonitor,
+    fence_violation: Option<FenceViolation>,
     offboard: Option<OffboardSetpoint>,
     offboard_at_s: f64,
     failsafe: Option<Failsafe>,
@@ -205,6 +215,8 @@ impl Commander {
             gcs: GcsLossMonitor::default(),
             hil_loss: HilLossMonitor::default(),
             battery: BatteryMonitor::default(),
+            geofence: GeofenceMonitor::default(),
+            fence_violation: None,
             offboard: None,
             offboard_at_s: f64::NEG_INFINITY,
             failsafe: None,
@@ -221,6 +233,12 @@ impl Commander {
     /// counter's gap): feeds the HIL-loss failsafe.
     pub fn note_hil_frame(&mut self, now_s: f64, lost: u64) {
         self.hil_loss.on_frame(now_s, lost, &self.params.hil_loss);
+    }
+
+    /// The geofence verdict of the current state estimate (`None`: inside, or no fence),
+    /// for the next [`Self::step`] and arming checks.
+    pub fn note_geofence(&mut self, violation: Option<FenceViolation>) {
+        self.fence_violation = violation;
     }
 
     /// Replace the parameters (live tuning).
@@ -304,6 +322,10 @@ impl Commander {
             Some("Arming denied: no offboard setpoints")
         } else if self.mode == FlightMode::Mission && self.inputs.mission_count == 0 {
             Some("Arming denied: mission mode, no mission")
+        } else if self.fence_violation.is_some()
+            && self.params.geofence.action != GeofenceAction::None
+        {
+            Some("Arming denied: outside geofence")
         } else {
             None
         }
@@ -314,9 +336,10 @@ impl Commander {
         self.flown_since_arming = false;
         self.landed_since_s = None;
         self.gcs.reset();
+        self.geofence.reset();
         if matches!(
             self.failsafe,
-            Some(Failsafe::GcsLoss | Failsafe::OffboardLoss)
+            Some(Failsafe::GcsLoss | Failsafe::OffboardLoss | Failsafe::Geofence)
         ) {
             self.failsafe = None;
         }
@@ -518,6 +541,56 @@ impl Commander {
             Some(GcsLossEvent::Act(_)) | None => {}
         }
         self.step_link_and_battery_failsafes(now, inputs);
+        if self.armed {
+            self.step_geofence(now);
+        }
+    }
+
+    fn step_geofence(&mut self, now: f64) {
+        let flying = !self.landed;
+        let params = self.params.geofence;
+        let event = self
+            .geofence
+            .update(now, self.fence_violation, flying, &params);
+        let Some(GeofenceEvent::Breached { violation, action }) = event else {
+            if event == Some(GeofenceEvent::Cleared) && self.failsafe == Some(Failsafe::Geofence) {
+                self.failsafe = None;
+            }
+            return;
+        };
+        let landing = self.mode == FlightMode::Land;
+        let returning = self.mode == FlightMode::Return;
+        let (what, mode) = match action {
+            GeofenceAction::None => return,
+            GeofenceAction::Warn => ("", None),
+            GeofenceAction::Hold if landing || returning => ("", None),
+            GeofenceAction::Hold => (", holding", Some(FlightMode::Hold)),
+            GeofenceAction::Return if landing || returning => ("", None),
+            GeofenceAction::Return => (", returning", Some(FlightMode::Return)),
+            GeofenceAction::Land if landing => ("", None),
+            GeofenceAction::Land => (", landing", Some(FlightMode::Land)),
+            GeofenceAction::Terminate => (", motors off", None),
+        };
+        self.texts.push(StatusText::fmt(
+            severity::CRITICAL,
+            format_args!("Geofence breached: {violation}{what}"),
+        ));
+        if action != GeofenceAction::Warn {
+            self.failsafe = Some(Failsafe::Geofence);
+        }
+        match (action, mode) {
+            (GeofenceAction::Terminate, _) => {
+                self.disarm("Flight termination (geofence)", severity::EMERGENCY);
+            }
+            (_, Some(FlightMode::Hold)) => {
+                self.set_mode(FlightMode::Hold, Some(NavRequest::Hold { target: None }))
+            }
+            (_, Some(FlightMode::Return)) => {
+                self.set_mode(FlightMode::Return, Some(NavRequest::Return))
+            }
+            (_, Some(FlightMode::Land)) => self.set_mode(FlightMode::Land, Some(NavRequest::Land)),
+            _ => {}
+        }
     }
 
     // ---- HIL-link loss and battery failsafes (hil_loss.rs, battery_failsafe.rs) ----

@@ -9,8 +9,8 @@
 //!   `base_mode` / `custom_mode` are the commander's PX4 encoding (main mode byte 2, sub
 //!   mode byte 3), `system_status` its `MAV_STATE`.
 //! - AUTOPILOT_VERSION: capabilities MAVLINK2 | MISSION_INT | COMMAND_INT |
-//!   PARAM_ENCODE_BYTEWISE | SET_POSITION_TARGET_LOCAL_NED. MISSION_FENCE and MISSION_RALLY
-//!   are deliberately NOT set (those plan types are refused). MAVSDK refuses mission
+//!   PARAM_ENCODE_BYTEWISE | SET_POSITION_TARGET_LOCAL_NED | MISSION_FENCE | MISSION_RALLY
+//!   (geofence and rally plans are stored and enforced). MAVSDK refuses mission
 //!   transfer without MISSION_INT; QGC and MAVSDK decode int32 parameters bytewise only
 //!   when PARAM_ENCODE_BYTEWISE is set.
 //! - SYS_STATUS, honest bits (`MAV_SYS_STATUS_SENSOR`): what exists in this SITL is the
@@ -53,7 +53,9 @@ pub const CAPABILITIES: u64 = capability::MAVLINK2
     | capability::MISSION_INT
     | capability::COMMAND_INT
     | capability::PARAM_ENCODE_BYTEWISE
-    | capability::SET_POSITION_TARGET_LOCAL_NED;
+    | capability::SET_POSITION_TARGET_LOCAL_NED
+    | capability::MISSION_FENCE
+    | capability::MISSION_RALLY;
 
 /// `MAV_SYS_STATUS_SENSOR` bits (common.xml).
 pub mod sensor {

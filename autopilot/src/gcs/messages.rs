@@ -39,6 +39,10 @@ pub mod msg_id {
     pub const MISSION_CURRENT: u32 = 42;
     /// VFR_HUD.
     pub const VFR_HUD: u32 = 74;
+    /// ATTITUDE_TARGET.
+    pub const ATTITUDE_TARGET: u32 = 83;
+    /// POSITION_TARGET_LOCAL_NED.
+    pub const POSITION_TARGET_LOCAL_NED: u32 = 85;
     /// TIMESYNC.
     pub const TIMESYNC: u32 = 111;
     /// BATTERY_STATUS.
@@ -178,6 +182,34 @@ pub struct LocalPositionNed {
     pub velocity_m_s: [f32; 3],
 }
 
+/// POSITION_TARGET_LOCAL_NED fields (frame LOCAL_NED; yaw rate not used).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PositionTargetLocalNed {
+    /// Time since boot, ms.
+    pub time_boot_ms: u32,
+    /// NED position setpoint, m.
+    pub position_m: [f32; 3],
+    /// NED velocity setpoint, m/s.
+    pub velocity_m_s: [f32; 3],
+    /// NED acceleration feed-forward, m/s².
+    pub acceleration_m_s2: [f32; 3],
+    /// Yaw setpoint (NED heading), rad.
+    pub yaw_rad: f32,
+}
+
+/// ATTITUDE_TARGET fields (attitude, body rates and thrust all used).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AttitudeTarget {
+    /// Time since boot, ms.
+    pub time_boot_ms: u32,
+    /// FRD→NED attitude setpoint quaternion [w, x, y, z].
+    pub q: [f32; 4],
+    /// FRD body-rate setpoint, rad/s.
+    pub body_rates_rad_s: [f32; 3],
+    /// Collective thrust, normalised 0..1 (of all rotors at full thrust).
+    pub thrust: f32,
+}
+
 /// GLOBAL_POSITION_INT fields.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GlobalPositionInt {
@@ -307,6 +339,10 @@ pub enum GcsOutbound {
     AttitudeQuaternion(AttitudeQuaternion),
     /// LOCAL_POSITION_NED.
     LocalPositionNed(LocalPositionNed),
+    /// POSITION_TARGET_LOCAL_NED.
+    PositionTargetLocalNed(PositionTargetLocalNed),
+    /// ATTITUDE_TARGET.
+    AttitudeTarget(AttitudeTarget),
     /// GLOBAL_POSITION_INT.
     GlobalPositionInt(GlobalPositionInt),
     /// GPS_RAW_INT.

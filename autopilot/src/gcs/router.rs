@@ -455,6 +455,14 @@ impl GcsServices {
             msg_id::ATTITUDE => t.attitude(s),
             msg_id::ATTITUDE_QUATERNION => t.attitude_quaternion(s),
             msg_id::LOCAL_POSITION_NED => t.local_position(s),
+            msg_id::POSITION_TARGET_LOCAL_NED => match t.position_target(s) {
+                Some(m) => m,
+                None => return,
+            },
+            msg_id::ATTITUDE_TARGET => match t.attitude_target(s) {
+                Some(m) => m,
+                None => return,
+            },
             msg_id::GLOBAL_POSITION_INT => t.global_position(s),
             msg_id::GPS_RAW_INT => t.gps_raw(s),
             msg_id::VFR_HUD => t.vfr_hud(s),

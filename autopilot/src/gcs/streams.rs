@@ -55,6 +55,10 @@ pub struct StreamRates {
     pub named_value_float: f64,
     /// DEBUG_VECT slung-load vectors, Hz. Default 10.
     pub debug_vect: f64,
+    /// POSITION_TARGET_LOCAL_NED (the navigator's setpoint, while flying), Hz. Default 10.
+    pub position_target_local_ned: f64,
+    /// ATTITUDE_TARGET (the attitude setpoint, while flying), Hz. Default 10.
+    pub attitude_target: f64,
 }
 
 impl Default for StreamRates {
@@ -76,13 +80,15 @@ impl Default for StreamRates {
             servo_output_raw: 5.0,
             named_value_float: 10.0,
             debug_vect: 10.0,
+            position_target_local_ned: 10.0,
+            attitude_target: 10.0,
         }
     }
 }
 
 impl StreamRates {
     /// (message id, Hz) for every stream, AUTOPILOT_VERSION included (request only).
-    pub fn table(&self) -> [(u32, f64); 17] {
+    pub fn table(&self) -> [(u32, f64); 19] {
         [
             (msg_id::HEARTBEAT, self.heartbeat),
             (msg_id::SYS_STATUS, self.sys_status),
@@ -100,6 +106,11 @@ impl StreamRates {
             (msg_id::SERVO_OUTPUT_RAW, self.servo_output_raw),
             (msg_id::NAMED_VALUE_FLOAT, self.named_value_float),
             (msg_id::DEBUG_VECT, self.debug_vect),
+            (
+                msg_id::POSITION_TARGET_LOCAL_NED,
+                self.position_target_local_ned,
+            ),
+            (msg_id::ATTITUDE_TARGET, self.attitude_target),
             (msg_id::AUTOPILOT_VERSION, 0.0),
         ]
     }

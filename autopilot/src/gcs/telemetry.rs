@@ -38,18 +38,24 @@
 //! flies on) are sent while that controller flies; they are not duplicated in a
 //! DEBUG_VECT, whose stream ground stations raise to the control rate.
 //!
+//! Setpoints (while the control core flies; not sent with the motors off):
+//! POSITION_TARGET_LOCAL_NED carries the navigator's position, velocity, acceleration and
+//! yaw setpoint (LOCAL_NED, yaw rate ignored), ATTITUDE_TARGET the attitude setpoint as a
+//! quaternion, the body-rate setpoint and the collective thrust normalised by the rotors'
+//! full thrust (PX4 streams both; traces of flights over MAVLink get the setpoints).
+//!
 //! Other honest choices: GPS_RAW_INT reports the simulator's position as a 3D fix (the
 //! "GPS-like position" the state message gives us) with a configurable satellite count;
 //! there is no airspeed sensor, so VFR_HUD airspeed = ground speed (still air); SYSTEM_TIME
 //! carries the unix time the shell supplies (0 if none).
 
 use super::messages::{
-    Attitude, AttitudeQuaternion, GcsOutbound, GlobalPositionInt, GpsRawInt, LocalPositionNed,
-    ShortName, VfrHud,
+    Attitude, AttitudeQuaternion, AttitudeTarget, GcsOutbound, GlobalPositionInt, GpsRawInt,
+    LocalPositionNed, PositionTargetLocalNed, ShortName, VfrHud,
 };
 use crate::commander::landed_state;
 use crate::control::pbc::SwingEstimate;
-use crate::types::{SwingMeasurement, VehicleState};
+use crate::types::{PositionSetpoint, SwingMeasurement, VehicleState};
 use hil_wire::frames;
 use hil_wire::GeoOrigin;
 
@@ -104,6 +110,21 @@ pub struct VehicleSnapshot {
     pub mission_total: u16,
     /// `MISSION_STATE`.
     pub mission_state: u8,
+    /// The setpoints of the last control tick (None while the motors are off).
+    pub setpoints: Option<SetpointSnapshot>,
+}
+
+/// The setpoints of one control tick (paper frame, SI).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SetpointSnapshot {
+    /// The navigator's position setpoint the outer loop tracked.
+    pub position: PositionSetpoint,
+    /// Attitude setpoint, paper Euler angles, rad.
+    pub attitude_euler_rad: [f64; 3],
+    /// Body-rate setpoint, paper body frame, rad/s.
+    pub body_rate_rad_s: [f64; 3],
+    /// Collective thrust / (rotors × full thrust), 0..1.
+    pub thrust_normalised: f64,
 }
 
 impl VehicleSnapshot {
@@ -281,6 +302,43 @@ impl TelemetryBuilder {
             heading_deg: (sat_i16(heading_deg(&s.state))) % 360,
             throttle_pct: sat_u16(throttle).min(100),
         })
+    }
+
+    /// POSITION_TARGET_LOCAL_NED (None while the motors are off).
+    pub fn position_target(&self, s: &VehicleSnapshot) -> Option<GcsOutbound> {
+        let sp = s.setpoints?.position;
+        let yaw = frames::ned_euler_from_paper([0.0, 0.0, sp.yaw_rad])[2];
+        Some(GcsOutbound::PositionTargetLocalNed(
+            PositionTargetLocalNed {
+                time_boot_ms: boot_ms(s.time_s),
+                position_m: f32s(frames::ned_from_paper(sp.position_m)),
+                velocity_m_s: f32s(frames::ned_from_paper(sp.velocity_m_s)),
+                acceleration_m_s2: f32s(frames::ned_from_paper(sp.acceleration_m_s2)),
+                yaw_rad: f32s([yaw, 0.0, 0.0])[0],
+            },
+        ))
+    }
+
+    /// ATTITUDE_TARGET (None while the motors are off).
+    pub fn attitude_target(&self, s: &VehicleSnapshot) -> Option<GcsOutbound> {
+        let sp = s.setpoints?;
+        let q = frames::ned_quaternion_from_paper_euler(sp.attitude_euler_rad);
+        let q = if q.iter().all(|c| c.is_finite()) {
+            q.map(|c| c as f32)
+        } else {
+            [1.0, 0.0, 0.0, 0.0]
+        };
+        let thrust = if sp.thrust_normalised.is_finite() {
+            sp.thrust_normalised.clamp(0.0, 1.0) as f32
+        } else {
+            0.0
+        };
+        Some(GcsOutbound::AttitudeTarget(AttitudeTarget {
+            time_boot_ms: boot_ms(s.time_s),
+            q,
+            body_rates_rad_s: f32s(frames::frd_from_paper_body(sp.body_rate_rad_s)),
+            thrust,
+        }))
     }
 
     /// SERVO_OUTPUT_RAW: rotor commands 0..1 as 1000–2000 µs.

@@ -34,14 +34,15 @@
 #![allow(clippy::needless_update)]
 
 use mavlink::dialects::common::{
-    GpsFixType, MavAutopilot, MavBatteryFunction, MavBatteryType, MavLandedState, MavMessage,
-    MavModeFlag, MavParamType, MavProtocolCapability, MavSeverity, MavState, MavSysStatusSensor,
-    MavType, MavVtolState, ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, AUTOPILOT_VERSION_DATA,
-    BATTERY_STATUS_DATA, DEBUG_VECT_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA,
-    GPS_RAW_INT_DATA, HEARTBEAT_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA,
-    MESSAGE_INTERVAL_DATA, MISSION_ITEM_REACHED_DATA, NAMED_VALUE_FLOAT_DATA, PARAM_VALUE_DATA,
-    SERVO_OUTPUT_RAW_DATA, STATUSTEXT_DATA, SYSTEM_TIME_DATA, SYS_STATUS_DATA, TIMESYNC_DATA,
-    VFR_HUD_DATA,
+    AttitudeTargetTypemask, GpsFixType, MavAutopilot, MavBatteryFunction, MavBatteryType, MavFrame,
+    MavLandedState, MavMessage, MavModeFlag, MavParamType, MavProtocolCapability, MavSeverity,
+    MavState, MavSysStatusSensor, MavType, MavVtolState, PositionTargetTypemask, ATTITUDE_DATA,
+    ATTITUDE_QUATERNION_DATA, ATTITUDE_TARGET_DATA, AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA,
+    DEBUG_VECT_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA, GPS_RAW_INT_DATA,
+    HEARTBEAT_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, MESSAGE_INTERVAL_DATA,
+    MISSION_ITEM_REACHED_DATA, NAMED_VALUE_FLOAT_DATA, PARAM_VALUE_DATA,
+    POSITION_TARGET_LOCAL_NED_DATA, SERVO_OUTPUT_RAW_DATA, STATUSTEXT_DATA, SYSTEM_TIME_DATA,
+    SYS_STATUS_DATA, TIMESYNC_DATA, VFR_HUD_DATA,
 };
 use mavlink::types::CharArray;
 use mavlink::{MavHeader, MavlinkVersion, Message};
@@ -867,6 +868,33 @@ impl GcsCodec {
                     ..Default::default()
                 })
             }
+            GcsOutbound::PositionTargetLocalNed(p) => {
+                MavMessage::POSITION_TARGET_LOCAL_NED(POSITION_TARGET_LOCAL_NED_DATA {
+                    time_boot_ms: p.time_boot_ms,
+                    x: p.position_m[0],
+                    y: p.position_m[1],
+                    z: p.position_m[2],
+                    vx: p.velocity_m_s[0],
+                    vy: p.velocity_m_s[1],
+                    vz: p.velocity_m_s[2],
+                    afx: p.acceleration_m_s2[0],
+                    afy: p.acceleration_m_s2[1],
+                    afz: p.acceleration_m_s2[2],
+                    yaw: p.yaw_rad,
+                    yaw_rate: 0.0,
+                    type_mask: PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE,
+                    coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+                })
+            }
+            GcsOutbound::AttitudeTarget(a) => MavMessage::ATTITUDE_TARGET(ATTITUDE_TARGET_DATA {
+                time_boot_ms: a.time_boot_ms,
+                q: a.q,
+                body_roll_rate: a.body_rates_rad_s[0],
+                body_pitch_rate: a.body_rates_rad_s[1],
+                body_yaw_rate: a.body_rates_rad_s[2],
+                thrust: a.thrust,
+                type_mask: AttitudeTargetTypemask::empty(),
+            }),
             GcsOutbound::GlobalPositionInt(g) => {
                 MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
                     time_boot_ms: g.time_boot_ms,

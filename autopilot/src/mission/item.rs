@@ -5,12 +5,22 @@
 //! Output: a [`MissionItem`] and, from [`MissionItem::validate`], the `MAV_MISSION_RESULT`
 //! that a MISSION_ACK must carry when the item cannot be flown.
 //!
-//! Supported commands: NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TIME, NAV_LAND,
-//! NAV_TAKEOFF (positions in GLOBAL / GLOBAL_RELATIVE_ALT and their _INT twins: QGC sends
-//! frame 3 inside MISSION_ITEM_INT, MAVSDK frame 6; the int/float distinction is the
-//! message's, not the frame's), NAV_RETURN_TO_LAUNCH and DO_CHANGE_SPEED (any frame: they
-//! carry no position). x/y are latitude/longitude × 1e7; z is altitude in m (AMSL or
-//! relative to home, per frame). Mission item 0 is an ordinary item (PX4 style).
+//! Supported commands, per `MAV_MISSION_TYPE` (an item of one type is refused in another):
+//! - MISSION: NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TIME, NAV_LAND, NAV_TAKEOFF
+//!   (positions in GLOBAL / GLOBAL_RELATIVE_ALT and their _INT twins: QGC sends frame 3
+//!   inside MISSION_ITEM_INT, MAVSDK frame 6; the int/float distinction is the message's,
+//!   not the frame's), NAV_RETURN_TO_LAUNCH, DO_CHANGE_SPEED and DO_JUMP (param1 target
+//!   item, param2 repeat count ≥ 0, both integers; any frame: they carry no position);
+//! - FENCE: NAV_FENCE_POLYGON_VERTEX_INCLUSION / _EXCLUSION (param1 vertex count ≥ 3,
+//!   param2 inclusion group ≥ 0 for inclusion), NAV_FENCE_CIRCLE_INCLUSION / _EXCLUSION
+//!   (param1 radius > 0 m, param2 inclusion group); the altitude is not used (PX4: the
+//!   vertical limit is `GF_MAX_VER_DIST`). NAV_FENCE_RETURN_POINT is refused (only ArduPlane
+//!   flies it). How the vertices of one polygon hang together is checked over the whole
+//!   plan ([`crate::mission::fence::validate_plan`]);
+//! - RALLY: NAV_RALLY_POINT (a position; z its altitude).
+//!
+//! x/y are latitude/longitude × 1e7; z is altitude in m (AMSL or relative to home, per
+//! frame). Mission item 0 is an ordinary item (PX4 style).
 
 use crate::commander::command::{mav_cmd, mav_frame, INT_COORD_UNUSED};
 use serde::{Deserialize, Serialize};
@@ -55,9 +65,9 @@ pub mod mav_mission_result {
 pub mod mav_mission_type {
     /// Flight plan.
     pub const MISSION: u8 = 0;
-    /// Geofence (not supported).
+    /// Geofence (inclusion / exclusion polygons and circles).
     pub const FENCE: u8 = 1;
-    /// Rally points (not supported).
+    /// Rally (safe return) points.
     pub const RALLY: u8 = 2;
     /// All types (MISSION_CLEAR_ALL only).
     pub const ALL: u8 = 255;
@@ -105,7 +115,46 @@ pub fn is_supported_command(command: u16) -> bool {
             | mav_cmd::NAV_LAND
             | mav_cmd::NAV_TAKEOFF
             | mav_cmd::DO_CHANGE_SPEED
+            | mav_cmd::DO_JUMP
     )
+}
+
+/// True for the fence commands the geofence enforces.
+pub fn is_fence_command(command: u16) -> bool {
+    matches!(
+        command,
+        mav_cmd::NAV_FENCE_POLYGON_VERTEX_INCLUSION
+            | mav_cmd::NAV_FENCE_POLYGON_VERTEX_EXCLUSION
+            | mav_cmd::NAV_FENCE_CIRCLE_INCLUSION
+            | mav_cmd::NAV_FENCE_CIRCLE_EXCLUSION
+    )
+}
+
+/// A non-negative integer parameter (jump target, repeat count, vertex count, group).
+fn whole(v: f32) -> Option<u16> {
+    (v.is_finite() && v >= 0.0 && v <= f32::from(u16::MAX) && v.fract() == 0.0).then_some(v as u16)
+}
+
+fn global_frame(frame: u8) -> bool {
+    matches!(
+        frame,
+        mav_frame::GLOBAL
+            | mav_frame::GLOBAL_INT
+            | mav_frame::GLOBAL_RELATIVE_ALT
+            | mav_frame::GLOBAL_RELATIVE_ALT_INT
+    )
+}
+
+/// A required latitude/longitude: given and within ±90° / ±180°.
+fn check_lat_lon(x: i32, y: i32) -> Result<(), u8> {
+    use mav_mission_result as r;
+    if x == INT_COORD_UNUSED || x.unsigned_abs() > 900_000_000 {
+        return Err(r::INVALID_PARAM5_X);
+    }
+    if y == INT_COORD_UNUSED || y.unsigned_abs() > 1_800_000_000 {
+        return Err(r::INVALID_PARAM6_Y);
+    }
+    Ok(())
 }
 
 /// True for commands whose x/y/z are a position.
@@ -134,12 +183,80 @@ impl MissionItem {
         Some((self.x, self.y))
     }
 
-    /// Check the item can be flown; `Err(MAV_MISSION_RESULT)` otherwise.
+    /// Check the item can be used as an item of its `mission_type`; `Err(MAV_MISSION_RESULT)`
+    /// otherwise.
     pub fn validate(&self) -> Result<(), u8> {
+        match self.mission_type {
+            mav_mission_type::MISSION => self.validate_mission(),
+            mav_mission_type::FENCE => self.validate_fence(),
+            mav_mission_type::RALLY => self.validate_rally(),
+            _ => Err(mav_mission_result::UNSUPPORTED),
+        }
+    }
+
+    fn validate_fence(&self) -> Result<(), u8> {
         use mav_mission_result as r;
-        if self.mission_type != mav_mission_type::MISSION {
+        if !is_fence_command(self.command) {
             return Err(r::UNSUPPORTED);
         }
+        if !global_frame(self.frame) {
+            return Err(r::UNSUPPORTED_FRAME);
+        }
+        check_lat_lon(self.x, self.y)?;
+        let inclusion = matches!(
+            self.command,
+            mav_cmd::NAV_FENCE_POLYGON_VERTEX_INCLUSION | mav_cmd::NAV_FENCE_CIRCLE_INCLUSION
+        );
+        match self.command {
+            mav_cmd::NAV_FENCE_POLYGON_VERTEX_INCLUSION
+            | mav_cmd::NAV_FENCE_POLYGON_VERTEX_EXCLUSION => {
+                if !whole(self.param1).is_some_and(|n| n >= 3) {
+                    return Err(r::INVALID_PARAM1);
+                }
+            }
+            _ => {
+                if !(self.param1.is_finite() && self.param1 > 0.0) {
+                    return Err(r::INVALID_PARAM1);
+                }
+            }
+        }
+        // The inclusion group: an integer ≥ 0 (NaN: group 0); exclusions have none.
+        if inclusion && !self.param2.is_nan() && whole(self.param2).is_none() {
+            return Err(r::INVALID_PARAM2);
+        }
+        Ok(())
+    }
+
+    fn validate_rally(&self) -> Result<(), u8> {
+        use mav_mission_result as r;
+        if self.command != mav_cmd::NAV_RALLY_POINT {
+            return Err(r::UNSUPPORTED);
+        }
+        if !global_frame(self.frame) {
+            return Err(r::UNSUPPORTED_FRAME);
+        }
+        check_lat_lon(self.x, self.y)?;
+        if !self.z.is_finite() {
+            return Err(r::INVALID_PARAM7);
+        }
+        Ok(())
+    }
+
+    /// The inclusion group of a fence inclusion item (param2; NaN = 0).
+    pub fn inclusion_group(&self) -> u16 {
+        whole(self.param2).unwrap_or(0)
+    }
+
+    /// DO_JUMP's (target item, repeat count), if this is a valid DO_JUMP.
+    pub fn jump(&self) -> Option<(u16, u16)> {
+        if self.command != mav_cmd::DO_JUMP {
+            return None;
+        }
+        Some((whole(self.param1)?, whole(self.param2)?))
+    }
+
+    fn validate_mission(&self) -> Result<(), u8> {
+        use mav_mission_result as r;
         if !is_supported_command(self.command) {
             return Err(r::UNSUPPORTED);
         }
@@ -188,6 +305,14 @@ impl MissionItem {
             mav_cmd::NAV_LOITER_TIME if !(self.param1.is_finite() && self.param1 >= 0.0) => {
                 return Err(r::INVALID_PARAM1);
             }
+            mav_cmd::DO_JUMP => {
+                if whole(self.param1).is_none() {
+                    return Err(r::INVALID_PARAM1);
+                }
+                if whole(self.param2).is_none() {
+                    return Err(r::INVALID_PARAM2);
+                }
+            }
             mav_cmd::DO_CHANGE_SPEED => {
                 let t = self.param1;
                 if !(t.is_nan() || t == 0.0 || t == 1.0 || t == 2.0 || t == 3.0) {
@@ -201,5 +326,26 @@ impl MissionItem {
             _ => {}
         }
         Ok(())
+    }
+}
+
+/// Check a whole plan of `mission_type` whose items each validated: DO_JUMP targets exist
+/// and are not the jump itself (MISSION); the vertices of each polygon come together, as
+/// many as they announce, and the polygon is simple (FENCE). `Err((seq, MAV_MISSION_RESULT))`
+/// names the first offending item.
+pub fn validate_plan(items: &[MissionItem], mission_type: u8) -> Result<(), (u16, u8)> {
+    match mission_type {
+        mav_mission_type::MISSION => {
+            for (i, it) in items.iter().enumerate() {
+                if let Some((target, _)) = it.jump() {
+                    if usize::from(target) >= items.len() || usize::from(target) == i {
+                        return Err((i as u16, mav_mission_result::INVALID_PARAM1));
+                    }
+                }
+            }
+            Ok(())
+        }
+        mav_mission_type::FENCE => super::fence::validate_plan(items),
+        _ => Ok(()),
     }
 }

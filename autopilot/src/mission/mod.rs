@@ -6,13 +6,17 @@
 //! altitude m); the navigator converts them to the local paper frame.
 //!
 //! Files: [`item`] (MISSION_ITEM_INT as a struct, validation → `MAV_MISSION_RESULT`),
-//! [`store`] (the stored mission), [`protocol`] (upload/download state machine).
+//! [`store`] (a stored plan: one each for the mission, the fence and the rally points),
+//! [`protocol`] (upload/download state machine), [`fence`] (the FENCE plan as local
+//! geometry and the breach test).
 
+pub mod fence;
 pub mod item;
 pub mod protocol;
 pub mod store;
 
-pub use item::{mav_mission_result, mav_mission_type, MissionItem};
+pub use fence::{FenceLimits, FenceViolation, Geofence};
+pub use item::{mav_mission_result, mav_mission_type, validate_plan, MissionItem};
 pub use protocol::{
     MissionMsg, MissionProtocol, MissionProtocolParams, MissionReplies, MissionReply, PeerId,
 };

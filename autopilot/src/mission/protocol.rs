@@ -26,17 +26,31 @@
 //! - Download: MISSION_REQUEST_LIST → MISSION_COUNT; each MISSION_REQUEST_INT (or the
 //!   deprecated MISSION_REQUEST: still answered, with MISSION_ITEM_INT) → that item;
 //!   a request beyond the count → INVALID_SEQUENCE; the client's MISSION_ACK ends it.
-//! - MISSION_CLEAR_ALL (MISSION or ALL) → cleared, ACCEPTED. MISSION_SET_CURRENT → current
-//!   item set, MISSION_CURRENT (out of range → STATUSTEXT and the unchanged current).
-//! - Fence and rally types: every operation → MAV_MISSION_UNSUPPORTED.
+//! - MISSION_CLEAR_ALL (MISSION, FENCE, RALLY, or ALL for the three) → cleared, ACCEPTED.
+//!   MISSION_SET_CURRENT → current item set, MISSION_CURRENT (out of range → STATUSTEXT and
+//!   the unchanged current). MAV_CMD_DO_SET_MISSION_CURRENT goes through
+//!   [`MissionProtocol::set_current_command`] (param1 seq or −1, param2 1 = reset the jump
+//!   counters; out of range → MAV_RESULT_FAILED, as the command's definition says), its
+//!   MISSION_CURRENT sent with the next [`MissionProtocol::poll`].
+//! - Mission types (PX4 `mavlink_mission.cpp`, ArduPilot `MissionItemProtocol_*`): MISSION,
+//!   FENCE and RALLY each have their own store and the same upload/download/clear
+//!   exchange; every message carries its type and is answered in it. One transfer runs at a
+//!   time, whatever its type (PX4 does the same). An item whose type is not the type of
+//!   its sender's upload is dropped (the request is re-sent by the retry). An upload is
+//!   checked item by item ([`MissionItem::validate`]) and, once complete, as a whole
+//!   ([`super::item::validate_plan`]: DO_JUMP targets; each fence polygon's vertices
+//!   together, as many as announced, and the polygon simple): a refusal ends the upload with
+//!   its MAV_MISSION_RESULT and a STATUSTEXT, and the stored plan of that type is unchanged.
+//!   Any other type → MAV_MISSION_UNSUPPORTED.
 //! - Plan ids: [`MissionStore::opaque_id`] is what MISSION_ACK (accepted upload) and
 //!   MISSION_COUNT carry as `opaque_id` and MISSION_CURRENT as `mission_id` (0 = empty);
 //!   the shell fills those fields from it.
 //!
 //! Item 0 is an ordinary item (PX4 style). Mission items use lat/lon int 1e7 deg.
 
-use super::item::{mav_mission_result as res, mav_mission_type, MissionItem};
+use super::item::{mav_mission_result as res, mav_mission_type, validate_plan, MissionItem};
 use super::store::MissionStore;
+use crate::commander::command::mav_result;
 use crate::commander::status::{severity, Outbox, StatusText};
 use serde::{Deserialize, Serialize};
 
@@ -186,6 +200,7 @@ impl Default for MissionProtocolParams {
 #[derive(Debug, Clone, Copy)]
 struct Upload {
     peer: PeerId,
+    mission_type: u8,
     count: u16,
     expected: u16,
     last_request_s: f64,
@@ -196,25 +211,48 @@ struct Upload {
 #[derive(Debug, Clone, Copy)]
 struct Download {
     peer: PeerId,
+    mission_type: u8,
     last_activity_s: f64,
 }
 
 #[derive(Debug, Clone, Copy)]
 struct Completed {
     peer: PeerId,
+    mission_type: u8,
     last_seq: u16,
     at_s: f64,
 }
 
-/// The vehicle side of the mission protocol; owns the [`MissionStore`].
+/// The vehicle side of the mission protocol; owns the [`MissionStore`]s (mission, fence,
+/// rally).
 #[derive(Debug, Clone)]
 pub struct MissionProtocol {
     params: MissionProtocolParams,
     store: MissionStore,
+    fence: MissionStore,
+    rally: MissionStore,
     staging: Vec<MissionItem>,
     upload: Option<Upload>,
     download: Option<Download>,
     completed: Option<Completed>,
+    pending: MissionReplies,
+}
+
+/// The name of a mission type in status texts.
+fn type_name(mission_type: u8) -> &'static str {
+    match mission_type {
+        mav_mission_type::FENCE => "Fence",
+        mav_mission_type::RALLY => "Rally",
+        _ => "Mission",
+    }
+}
+
+/// True for the types with a store.
+fn known_type(mission_type: u8) -> bool {
+    matches!(
+        mission_type,
+        mav_mission_type::MISSION | mav_mission_type::FENCE | mav_mission_type::RALLY
+    )
 }
 
 fn ack(peer: PeerId, result: u8, mission_type: u8) -> MissionReply {
@@ -231,11 +269,75 @@ impl MissionProtocol {
         Self {
             params,
             store: MissionStore::new(params.capacity),
+            fence: MissionStore::new(params.capacity),
+            rally: MissionStore::new(params.capacity),
             staging: Vec::with_capacity(usize::from(params.capacity)),
             upload: None,
             download: None,
             completed: None,
+            pending: MissionReplies::new(),
         }
+    }
+
+    /// The stored geofence plan (FENCE items).
+    pub fn fence_store(&self) -> &MissionStore {
+        &self.fence
+    }
+
+    /// The stored rally points (RALLY items).
+    pub fn rally_store(&self) -> &MissionStore {
+        &self.rally
+    }
+
+    /// The store of `mission_type` (`None` for types without one).
+    pub fn store_of(&self, mission_type: u8) -> Option<&MissionStore> {
+        match mission_type {
+            mav_mission_type::MISSION => Some(&self.store),
+            mav_mission_type::FENCE => Some(&self.fence),
+            mav_mission_type::RALLY => Some(&self.rally),
+            _ => None,
+        }
+    }
+
+    fn store_of_mut(&mut self, mission_type: u8) -> Option<&mut MissionStore> {
+        match mission_type {
+            mav_mission_type::MISSION => Some(&mut self.store),
+            mav_mission_type::FENCE => Some(&mut self.fence),
+            mav_mission_type::RALLY => Some(&mut self.rally),
+            _ => None,
+        }
+    }
+
+    /// MAV_CMD_DO_SET_MISSION_CURRENT: `param1` the new current item (−1: keep it), `param2`
+    /// 1 to reset the DO_JUMP counters (0 or NaN: keep them). Returns the COMMAND_ACK
+    /// `MAV_RESULT`: FAILED for an item out of range (also with no mission), DENIED for a
+    /// malformed param; the MISSION_CURRENT goes out with the next [`Self::poll`].
+    pub fn set_current_command(&mut self, param1: f32, param2: f32) -> u8 {
+        let reset = if param2.is_nan() || param2 == 0.0 {
+            false
+        } else if param2 == 1.0 {
+            true
+        } else {
+            return mav_result::DENIED;
+        };
+        if param1 != -1.0 {
+            let in_range = param1.is_finite()
+                && param1 >= 0.0
+                && param1.fract() == 0.0
+                && param1 < f32::from(self.store.count());
+            if !in_range {
+                return mav_result::FAILED;
+            }
+        }
+        if reset {
+            self.store.reset_jumps();
+        }
+        if param1 != -1.0 {
+            self.store.set_current(param1 as u16);
+        }
+        let current = self.current_reply();
+        self.pending.push(current);
+        mav_result::ACCEPTED
     }
 
     /// The stored mission.
@@ -273,17 +375,13 @@ impl MissionProtocol {
         }
     }
 
-    fn accepted_upload_ack(&self, peer: PeerId) -> MissionReply {
-        ack(peer, res::ACCEPTED, mav_mission_type::MISSION)
-    }
-
     fn request(&mut self, now_s: f64, out: &mut MissionReplies) {
         if let Some(u) = self.upload.as_mut() {
             u.last_request_s = now_s;
             out.push(MissionReply::RequestInt {
                 peer: u.peer,
                 seq: u.expected,
-                mission_type: mav_mission_type::MISSION,
+                mission_type: u.mission_type,
             });
         }
     }
@@ -291,10 +389,10 @@ impl MissionProtocol {
     fn abort_upload(&mut self, result: u8, why: &str, out: &mut MissionReplies) {
         if let Some(u) = self.upload.take() {
             self.staging.clear();
-            out.push(ack(u.peer, result, mav_mission_type::MISSION));
-            out.push(MissionReply::Status(StatusText::new(
+            out.push(ack(u.peer, result, u.mission_type));
+            out.push(MissionReply::Status(StatusText::fmt(
                 severity::WARNING,
-                why,
+                format_args!("{} {why}", type_name(u.mission_type)),
             )));
         }
     }
@@ -313,51 +411,70 @@ impl MissionProtocol {
             | MissionMsg::Request { seq, mission_type } => {
                 self.on_request(now_s, peer, seq, mission_type, &mut out)
             }
-            MissionMsg::RequestList { mission_type } => {
-                if mission_type != mav_mission_type::MISSION {
-                    out.push(ack(peer, res::UNSUPPORTED, mission_type));
-                } else {
+            MissionMsg::RequestList { mission_type } => match self.store_of(mission_type) {
+                None => out.push(ack(peer, res::UNSUPPORTED, mission_type)),
+                Some(store) => {
+                    let count = store.count();
                     if self.upload.is_some_and(|u| u.peer == peer) {
                         self.upload = None;
                         self.staging.clear();
                     }
                     self.download = Some(Download {
                         peer,
+                        mission_type,
                         last_activity_s: now_s,
                     });
                     out.push(MissionReply::Count {
                         peer,
-                        count: self.store.count(),
+                        count,
                         mission_type,
                     });
                 }
-            }
+            },
             MissionMsg::Ack { mission_type, .. } => {
-                if mission_type == mav_mission_type::MISSION {
-                    if self.download.is_some_and(|d| d.peer == peer) {
-                        self.download = None;
-                    }
-                    if self.upload.is_some_and(|u| u.peer == peer) {
-                        self.upload = None;
-                        self.staging.clear();
-                        out.push(MissionReply::Status(StatusText::new(
-                            severity::WARNING,
-                            "Mission upload cancelled by GCS",
-                        )));
-                    }
+                if self
+                    .download
+                    .is_some_and(|d| d.peer == peer && d.mission_type == mission_type)
+                {
+                    self.download = None;
+                }
+                if self
+                    .upload
+                    .is_some_and(|u| u.peer == peer && u.mission_type == mission_type)
+                {
+                    self.upload = None;
+                    self.staging.clear();
+                    out.push(MissionReply::Status(StatusText::fmt(
+                        severity::WARNING,
+                        format_args!("{} upload cancelled by GCS", type_name(mission_type)),
+                    )));
                 }
             }
             MissionMsg::ClearAll { mission_type } => {
-                if mission_type == mav_mission_type::MISSION
-                    || mission_type == mav_mission_type::ALL
-                {
-                    if self.upload.is_some_and(|u| u.peer == peer) {
+                let all = mission_type == mav_mission_type::ALL;
+                if all || known_type(mission_type) {
+                    if self
+                        .upload
+                        .is_some_and(|u| u.peer == peer && (all || u.mission_type == mission_type))
+                    {
                         self.upload = None;
                         self.staging.clear();
                     }
-                    self.store.clear();
+                    for t in [
+                        mav_mission_type::MISSION,
+                        mav_mission_type::FENCE,
+                        mav_mission_type::RALLY,
+                    ] {
+                        if all || t == mission_type {
+                            if let Some(store) = self.store_of_mut(t) {
+                                store.clear();
+                            }
+                        }
+                    }
                     out.push(ack(peer, res::ACCEPTED, mission_type));
-                    out.push(self.current_reply());
+                    if all || mission_type == mav_mission_type::MISSION {
+                        out.push(self.current_reply());
+                    }
                 } else {
                     out.push(ack(peer, res::UNSUPPORTED, mission_type));
                 }
@@ -383,16 +500,16 @@ impl MissionProtocol {
         mission_type: u8,
         out: &mut MissionReplies,
     ) {
-        if mission_type != mav_mission_type::MISSION {
+        if !known_type(mission_type) {
             out.push(ack(peer, res::UNSUPPORTED, mission_type));
             return;
         }
         if let Some(u) = self.upload {
             if u.peer != peer {
                 out.push(ack(peer, res::DENIED, mission_type));
-                out.push(MissionReply::Status(StatusText::new(
+                out.push(MissionReply::Status(StatusText::fmt(
                     severity::WARNING,
-                    "Mission upload refused: busy",
+                    format_args!("{} upload refused: busy", type_name(mission_type)),
                 )));
                 return;
             }
@@ -406,18 +523,27 @@ impl MissionProtocol {
             out.push(ack(peer, res::NO_SPACE, mission_type));
             out.push(MissionReply::Status(StatusText::fmt(
                 severity::WARNING,
-                format_args!("Mission refused: {count} > {} items", self.params.capacity),
+                format_args!(
+                    "{} refused: {count} > {} items",
+                    type_name(mission_type),
+                    self.params.capacity
+                ),
             )));
             return;
         }
         if count == 0 {
-            self.store.clear();
+            if let Some(store) = self.store_of_mut(mission_type) {
+                store.clear();
+            }
             out.push(ack(peer, res::ACCEPTED, mission_type));
-            out.push(self.current_reply());
+            if mission_type == mav_mission_type::MISSION {
+                out.push(self.current_reply());
+            }
             return;
         }
         self.upload = Some(Upload {
             peer,
+            mission_type,
             count,
             expected: 0,
             last_request_s: now_s,
@@ -428,18 +554,23 @@ impl MissionProtocol {
     }
 
     fn on_item(&mut self, now_s: f64, peer: PeerId, item: &MissionItem, out: &mut MissionReplies) {
-        if item.mission_type != mav_mission_type::MISSION {
+        if !known_type(item.mission_type) {
             out.push(ack(peer, res::UNSUPPORTED, item.mission_type));
             return;
         }
-        let Some(u) = self.upload.filter(|u| u.peer == peer) else {
+        let Some(u) = self
+            .upload
+            .filter(|u| u.peer == peer && u.mission_type == item.mission_type)
+        else {
             // Our final ACK may have been lost: the client re-sends the last item.
             if let Some(c) = self.completed {
                 if c.peer == peer
+                    && c.mission_type == item.mission_type
+                    && self.upload.is_none_or(|u| u.peer != peer)
                     && item.seq == c.last_seq
                     && now_s - c.at_s <= self.params.transfer_timeout_s
                 {
-                    out.push(self.accepted_upload_ack(peer));
+                    out.push(ack(peer, res::ACCEPTED, c.mission_type));
                 }
             }
             return;
@@ -455,7 +586,7 @@ impl MissionProtocol {
             if u.retries >= self.params.max_retries {
                 self.abort_upload(
                     res::INVALID_SEQUENCE,
-                    "Mission upload failed: items out of sequence",
+                    "upload failed: items out of sequence",
                     out,
                 );
             } else {
@@ -466,14 +597,15 @@ impl MissionProtocol {
             }
             return;
         }
+        let kind = type_name(u.mission_type);
         if let Err(result) = item.validate() {
             let seq = item.seq;
             if let Some(u) = self.upload.take() {
                 self.staging.clear();
-                out.push(ack(u.peer, result, mav_mission_type::MISSION));
+                out.push(ack(u.peer, result, u.mission_type));
                 out.push(MissionReply::Status(StatusText::fmt(
                     severity::WARNING,
-                    format_args!("Mission item {seq} rejected (result {result})"),
+                    format_args!("{kind} item {seq} rejected (result {result})"),
                 )));
             }
             return;
@@ -481,14 +613,33 @@ impl MissionProtocol {
         self.staging.push(*item);
         if u.expected + 1 >= u.count {
             self.upload = None;
-            self.store.replace(&mut self.staging);
+            if let Err((seq, result)) = validate_plan(&self.staging, u.mission_type) {
+                self.staging.clear();
+                out.push(ack(peer, result, u.mission_type));
+                out.push(MissionReply::Status(StatusText::fmt(
+                    severity::WARNING,
+                    format_args!("{kind} refused: item {seq} (result {result})"),
+                )));
+                return;
+            }
+            if let Some(store) = match u.mission_type {
+                mav_mission_type::MISSION => Some(&mut self.store),
+                mav_mission_type::FENCE => Some(&mut self.fence),
+                mav_mission_type::RALLY => Some(&mut self.rally),
+                _ => None,
+            } {
+                store.replace(&mut self.staging);
+            }
             self.completed = Some(Completed {
                 peer,
+                mission_type: u.mission_type,
                 last_seq: item.seq,
                 at_s: now_s,
             });
-            out.push(self.accepted_upload_ack(peer));
-            out.push(self.current_reply());
+            out.push(ack(peer, res::ACCEPTED, u.mission_type));
+            if u.mission_type == mav_mission_type::MISSION {
+                out.push(self.current_reply());
+            }
         } else if let Some(up) = self.upload.as_mut() {
             up.expected += 1;
             up.retries = 0;
@@ -505,21 +656,24 @@ impl MissionProtocol {
         mission_type: u8,
         out: &mut MissionReplies,
     ) {
-        if mission_type != mav_mission_type::MISSION {
+        let Some(store) = self.store_of(mission_type) else {
             out.push(ack(peer, res::UNSUPPORTED, mission_type));
             return;
-        }
+        };
+        let found = store.item(seq).copied().map(|mut item| {
+            item.seq = seq;
+            item.mission_type = mission_type;
+            item.current =
+                u8::from(mission_type == mav_mission_type::MISSION && seq == self.store.current());
+            item
+        });
         if let Some(d) = self.download.as_mut() {
             if d.peer == peer {
                 d.last_activity_s = now_s;
             }
         }
-        match self.store.item(seq) {
-            Some(it) => {
-                let mut item = *it;
-                item.seq = seq;
-                item.mission_type = mav_mission_type::MISSION;
-                item.current = u8::from(seq == self.store.current());
+        match found {
+            Some(item) => {
                 out.push(MissionReply::Item { peer, item });
             }
             None => {
@@ -534,24 +688,16 @@ impl MissionProtocol {
     /// Timeouts at link-clock time `now_s`: re-send requests, cancel stalled transfers.
     /// Call every tick.
     pub fn poll(&mut self, now_s: f64) -> MissionReplies {
-        let mut out = MissionReplies::new();
+        let mut out = core::mem::take(&mut self.pending);
         if !now_s.is_finite() {
             return out;
         }
         if let Some(u) = self.upload {
             if now_s - u.last_progress_s > self.params.transfer_timeout_s {
-                self.abort_upload(
-                    res::OPERATION_CANCELLED,
-                    "Mission upload timed out",
-                    &mut out,
-                );
+                self.abort_upload(res::OPERATION_CANCELLED, "upload timed out", &mut out);
             } else if now_s - u.last_request_s >= self.params.retry_timeout_s {
                 if u.retries >= self.params.max_retries {
-                    self.abort_upload(
-                        res::OPERATION_CANCELLED,
-                        "Mission upload timed out",
-                        &mut out,
-                    );
+                    self.abort_upload(res::OPERATION_CANCELLED, "upload timed out", &mut out);
                 } else {
                     if let Some(up) = self.upload.as_mut() {
                         up.retries += 1;

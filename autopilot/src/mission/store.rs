@@ -5,6 +5,12 @@
 //! mission is replaced or cleared) and `current_revision` (bumped when a ground station
 //! sets the current item). The navigator advances the current item itself with
 //! [`MissionStore::advance_to`], which does not bump the revision.
+//! DO_JUMP repeat counters live beside the items (as PX4 keeps them in its stored items):
+//! [`MissionStore::jumps_done`] per item, zeroed when the mission is replaced or cleared
+//! and by [`MissionStore::reset_jumps`] (MAV_CMD_DO_SET_MISSION_CURRENT param2 = 1, or a
+//! mission started again from its beginning), which bumps `reset_revision`.
+//! The same store holds the FENCE and RALLY plans (one store per `MAV_MISSION_TYPE`; the
+//! current item and the jump counters then go unused).
 //! Capacity is fixed at construction (`MIS_CAPACITY`), so uploads never reallocate.
 
 use super::item::MissionItem;
@@ -38,7 +44,9 @@ pub struct MissionStore {
     current: u16,
     generation: u32,
     current_revision: u32,
+    reset_revision: u32,
     opaque_id: u32,
+    jumps_done: Vec<u16>,
 }
 
 /// FNV-1a over the items' fields: the plan id MISSION_ACK / MISSION_COUNT / MISSION_CURRENT
@@ -78,7 +86,9 @@ impl MissionStore {
             current: 0,
             generation: 0,
             current_revision: 0,
+            reset_revision: 0,
             opaque_id: 0,
+            jumps_done: Vec::with_capacity(usize::from(capacity)),
         }
     }
 
@@ -122,8 +132,31 @@ impl MissionStore {
         self.current_revision
     }
 
-    /// Replace the mission by `items` after validating every one (for in-process runs and
-    /// plan files). On error the store is unchanged.
+    /// Bumped by [`Self::reset_jumps`].
+    pub fn reset_revision(&self) -> u32 {
+        self.reset_revision
+    }
+
+    /// How many times the DO_JUMP at `seq` has jumped since the last reset.
+    pub fn jumps_done(&self, seq: u16) -> u16 {
+        self.jumps_done.get(usize::from(seq)).copied().unwrap_or(0)
+    }
+
+    /// The DO_JUMP at `seq` jumped once more.
+    pub fn note_jump(&mut self, seq: u16) {
+        if let Some(n) = self.jumps_done.get_mut(usize::from(seq)) {
+            *n = n.saturating_add(1);
+        }
+    }
+
+    /// Every DO_JUMP counter back to zero.
+    pub fn reset_jumps(&mut self) {
+        self.jumps_done.iter_mut().for_each(|n| *n = 0);
+        self.reset_revision = self.reset_revision.wrapping_add(1);
+    }
+
+    /// Replace the mission by `items` after validating every one, and the whole plan (for
+    /// in-process runs and plan files). On error the store is unchanged.
     pub fn load(&mut self, items: &[MissionItem]) -> Result<(), MissionLoadError> {
         if items.len() > usize::from(self.capacity) {
             return Err(MissionLoadError::NoSpace {
@@ -134,6 +167,23 @@ impl MissionStore {
         for (seq, it) in items.iter().enumerate() {
             it.validate()
                 .map_err(|result| MissionLoadError::Item { seq, result })?;
+        }
+        if let Some(first) = items.first() {
+            super::item::validate_plan(items, first.mission_type).map_err(|(seq, result)| {
+                MissionLoadError::Item {
+                    seq: usize::from(seq),
+                    result,
+                }
+            })?;
+            if items.iter().any(|it| it.mission_type != first.mission_type) {
+                return Err(MissionLoadError::Item {
+                    seq: items
+                        .iter()
+                        .position(|it| it.mission_type != first.mission_type)
+                        .unwrap_or(0),
+                    result: super::item::mav_mission_result::UNSUPPORTED,
+                });
+            }
         }
         let mut staged = Vec::with_capacity(usize::from(self.capacity));
         staged.extend_from_slice(items);
@@ -158,11 +208,14 @@ impl MissionStore {
         self.current = current;
         self.opaque_id = plan_id(&self.items);
         self.generation = self.generation.wrapping_add(1);
+        self.jumps_done.clear();
+        self.jumps_done.resize(self.items.len(), 0);
     }
 
     /// Remove every item.
     pub fn clear(&mut self) {
         self.items.clear();
+        self.jumps_done.clear();
         self.current = 0;
         self.opaque_id = 0;
         self.generation = self.generation.wrapping_add(1);

@@ -22,12 +22,25 @@
 //! - NAV_LOITER_TIME: the same with param1 as loiter time; NAV_LOITER_UNLIM: hold forever;
 //! - NAV_LAND: fly over the point (if given) at the current height, descend at
 //!   `NAV_LAND_SPD` until landed; the mission ends there;
-//! - NAV_RETURN_TO_LAUNCH: climb to `NAV_RTL_ALT`, fly home, land; the mission ends there;
-//! - DO_CHANGE_SPEED: new speed from the next leg on.
+//! - NAV_RETURN_TO_LAUNCH: climb to `NAV_RTL_ALT`, fly to the closest safe point, land;
+//!   the mission ends there;
+//! - DO_CHANGE_SPEED: new speed from the next leg on;
+//! - DO_JUMP (param1 target, param2 repeat count): while the item has jumped fewer times
+//!   than its repeat count, go on at the target (the counter is the store's, see
+//!   [`MissionStore::jumps_done`]); then go on with the next item. A repeat count of N thus
+//!   flies the leg it closes N + 1 times (PX4, ArduPilot). The counters restart when a
+//!   mission is started from its beginning (MISSION_START, or mission mode after it
+//!   completed) and on DO_SET_MISSION_CURRENT's reset.
 //!
-//! MISSION_ITEM_REACHED is emitted once per item, in order, when its position is reached
-//! (before any hold), for DO items when applied, for landing items on touchdown. An item
-//! with autocontinue = 0 pauses the mission after it.
+//! Return (the Return task and NAV_RETURN_TO_LAUNCH) flies to the closest safe point:
+//! home or the nearest rally point ([`Navigator::set_rally_points`]), horizontally from
+//! where the return starts, as PX4's default `RTL_TYPE` 0 does; the ground there is taken at
+//! home's height (flat world).
+//!
+//! MISSION_ITEM_REACHED is emitted for every item each time it is done, in order: when its
+//! position is reached (before any hold), for DO items when applied (a DO_JUMP each time it
+//! is passed), for landing items (the final NAV_LAND included) on touchdown. An item with
+//! autocontinue = 0 pauses the mission after it.
 
 use super::params::NavigatorParams;
 use super::request::{mission_state, HoldTarget, NavRequest, NavStatus, SpeedRequest};
@@ -122,6 +135,7 @@ struct MissionExec {
     seq: u16,
     generation: u32,
     revision: u32,
+    reset_revision: u32,
     phase: Phase,
     finished: bool,
 }
@@ -154,6 +168,8 @@ pub struct Navigator {
     speed_down: Option<f64>,
     mission_done_gen: Option<u32>,
     mission_started_gen: Option<u32>,
+    /// Rally points, local frame, m (closest safe point for Return).
+    rally_m: Vec<[f64; 3]>,
 }
 
 fn wrap_pi(a: f64) -> f64 {
@@ -186,7 +202,30 @@ impl Navigator {
             speed_down: None,
             mission_done_gen: None,
             mission_started_gen: None,
+            rally_m: Vec::new(),
         }
+    }
+
+    /// The rally points (local frame, m) a return may fly to instead of home: the closest
+    /// of home and these is chosen when the return starts. Non-finite points are ignored.
+    pub fn set_rally_points(&mut self, points: &[[f64; 3]]) {
+        self.rally_m.clear();
+        self.rally_m
+            .extend(points.iter().filter(|p| finite3(**p)).copied());
+    }
+
+    /// The point a return flies to from the last reference: home or the closest rally
+    /// point (horizontal distance), at home's height.
+    pub fn return_destination(&self, home: [f64; 3]) -> [f64; 3] {
+        let r = self.last_ref.p;
+        let d = |p: &[f64; 3]| (p[0] - r[0]).hypot(p[1] - r[1]);
+        let mut best = home;
+        for p in &self.rally_m {
+            if d(p) < d(&best) {
+                best = [p[0], p[1], home[2]];
+            }
+        }
+        best
     }
 
     /// Replace the parameters (live tuning; applies from the next planned segment).
@@ -299,6 +338,11 @@ impl Navigator {
                     None if self.mission_done_gen == Some(gen) => 0,
                     None => store.current(),
                 };
+                if start_seq.is_some() || self.mission_done_gen == Some(gen) {
+                    // Started from the beginning (or again after completing): fresh
+                    // DO_JUMP counters.
+                    store.reset_jumps();
+                }
                 store.advance_to(seq);
                 let seq = store.current();
                 out.current_changed = Some(seq);
@@ -308,6 +352,7 @@ impl Navigator {
                     seq,
                     generation: gen,
                     revision: store.current_revision(),
+                    reset_revision: store.reset_revision(),
                     phase: Phase::Start,
                     finished: false,
                 })
@@ -318,11 +363,12 @@ impl Navigator {
     fn return_route(&self, home: [f64; 3]) -> Route {
         let r = self.last_ref.p;
         let radius = self.params.accept_radius_m;
-        let far = (r[0] - home[0]).hypot(r[1] - home[1]) > radius;
+        let dest = self.return_destination(home);
+        let far = (r[0] - dest[0]).hypot(r[1] - dest[1]) > radius;
         if far {
             let z = r[2].max(home[2] + self.params.rtl_alt_m);
             Route::new(
-                &[[r[0], r[1], z], [home[0], home[1], z]],
+                &[[r[0], r[1], z], [dest[0], dest[1], z]],
                 true,
                 radius,
                 None,
@@ -524,7 +570,15 @@ impl Navigator {
         store: &mut MissionStore,
         out: &mut NavOutputs,
     ) {
-        if store.generation() != ex.generation || store.current_revision() != ex.revision {
+        // DO_SET_MISSION_CURRENT with reset: a completed mission becomes active again (at
+        // the store's current item) while in mission mode.
+        let reset = store.reset_revision() != ex.reset_revision;
+        ex.reset_revision = store.reset_revision();
+        let resume_completed = reset && ex.finished;
+        if resume_completed
+            || store.generation() != ex.generation
+            || store.current_revision() != ex.revision
+        {
             // New mission or a ground station set the current item: restart there.
             ex.generation = store.generation();
             ex.revision = store.current_revision();
@@ -549,6 +603,21 @@ impl Navigator {
         }
         match ex.phase {
             Phase::Start => match store.item(ex.seq).copied() {
+                Some(item) if item.command == mav_cmd::DO_JUMP => {
+                    out.item_reached = Some(ex.seq);
+                    match item.jump() {
+                        Some((target, repeat))
+                            if store.jumps_done(ex.seq) < repeat && target < store.count() =>
+                        {
+                            store.note_jump(ex.seq);
+                            ex.seq = target;
+                            store.advance_to(target);
+                            out.current_changed = Some(target);
+                            ex.phase = Phase::Start;
+                        }
+                        _ => self.advance_item(ex, store, out),
+                    }
+                }
                 Some(item) => {
                     self.start_item(ex, &item, now, inp, out);
                     if let Phase::Route { mut route, hold_s } = ex.phase {

@@ -10,7 +10,7 @@
 use super::{ParamId as P, ParamRegistry};
 use crate::commander::battery_failsafe::{BatteryFailsafeParams, LowBatteryAction};
 use crate::commander::hil_loss::HilLossParams;
-use crate::commander::{CommanderParams, GcsLossAction};
+use crate::commander::{CommanderParams, GcsLossAction, GeofenceAction, GeofenceParams};
 use crate::navigator::NavigatorParams;
 
 impl ParamRegistry {
@@ -44,6 +44,13 @@ impl ParamRegistry {
                 // The row's range is 0..=3 and integral, so the cast is exact.
                 action: LowBatteryAction::from_index(g(P::ComLowBatAct).clamp(0.0, 3.0) as u8)
                     .unwrap_or_default(),
+            },
+            geofence: GeofenceParams {
+                // The row's range is 0..=5 and integral, so the cast is exact.
+                action: GeofenceAction::from_index(g(P::GfAction).clamp(0.0, 5.0) as u8)
+                    .unwrap_or_default(),
+                max_horizontal_m: g(P::GfMaxHorDist),
+                max_vertical_m: g(P::GfMaxVerDist),
             },
         }
     }

@@ -8,7 +8,7 @@
 //! choices (ESO_METHOD current, ADRC_X_INPUT measured pitch, ATT_FF kinematic) and the rotor
 //! constants shared with the plant (arm 0.225 m, f_max 10 N, k_Q 0.016 m). The lateral (y)
 //! gains default to the x-axis gains (the paper designs only x–z; y is the same construction).
-//! The commander (`COM_`, `FS_`, `LND_`, `MIS_`) and navigator (`NAV_`) rows mirror the
+//! The commander (`COM_`, `FS_`, `LND_`, `MIS_`, `GF_`) and navigator (`NAV_`) rows mirror the
 //! defaults and ranges documented in `commander/params.rs` and `navigator/params.rs`; their
 //! typed views are [`super::flight`].
 
@@ -224,4 +224,11 @@ param_table! {
         "Swing estimator: process-noise density on the cable acceleration";
     SweTMin => "SWE_T_MIN", Float, 0.5, 0.0, 1000.0, "N",
         "Swing estimator: least cable tension for the accelerometer direction";
+    // --- geofence (commander/geofence.rs; PX4's names, numbering and defaults) ---
+    GfAction => "GF_ACTION", Int, 2.0, 0.0, 5.0, "",
+        "Geofence breach action: 0 none, 1 warning, 2 hold, 3 return, 4 terminate (motors off), 5 land";
+    GfMaxHorDist => "GF_MAX_HOR_DIST", Float, 0.0, 0.0, 10000.0, "m",
+        "Geofence: largest horizontal distance from home (0 disables)";
+    GfMaxVerDist => "GF_MAX_VER_DIST", Float, 0.0, 0.0, 10000.0, "m",
+        "Geofence: largest height above home (0 disables)";
 }
