@@ -178,12 +178,10 @@ fn autopilot_version_capabilities() {
             | capability::COMMAND_INT
             | capability::PARAM_ENCODE_BYTEWISE
             | capability::SET_POSITION_TARGET_LOCAL_NED
+            | capability::MISSION_FENCE
+            | capability::MISSION_RALLY
     );
-    assert_eq!(
-        CAPABILITIES & (capability::MISSION_FENCE | capability::MISSION_RALLY),
-        0
-    );
-    assert_eq!(CAPABILITIES, 8192 + 4 + 8 + 16 + 128);
+    assert_eq!(CAPABILITIES, 8192 + 4 + 8 + 16 + 128 + 16384 + 32768);
 }
 
 fn heartbeat_on_wire(v: &mut Vehicle, now: f64) -> mavlink::dialects::common::HEARTBEAT_DATA {
@@ -383,7 +381,8 @@ fn mission_messages_reach_the_protocol_and_replies_are_addressed() {
     assert!(
         matches!(out[..], [(Destination::Peer(p), GcsOutbound::MissionRequestInt { seq: 0, mission_type: 0, target: (255, 190) })] if p == peer(3))
     );
-    // Fence plans are refused with UNSUPPORTED for that type.
+    // A fence download is answered in its type (an empty fence: count 0); an unknown
+    // type is refused with UNSUPPORTED for that type.
     let out = v.handle(
         0.1,
         &frame(
@@ -393,9 +392,24 @@ fn mission_messages_reach_the_protocol_and_replies_are_addressed() {
     );
     assert!(out.iter().any(|(_, m)| matches!(
         m,
+        GcsOutbound::MissionCount {
+            count: 0,
+            mission_type: 1,
+            ..
+        }
+    )));
+    let out = v.handle(
+        0.1,
+        &frame(
+            3,
+            GcsInbound::Mission(MissionMsg::RequestList { mission_type: 9 }),
+        ),
+    );
+    assert!(out.iter().any(|(_, m)| matches!(
+        m,
         GcsOutbound::MissionAck {
             result: 3,
-            mission_type: 1,
+            mission_type: 9,
             ..
         }
     )));

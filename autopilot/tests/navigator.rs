@@ -511,3 +511,109 @@ fn garbage_inputs_never_produce_non_finite_setpoints() {
         }
     }
 }
+
+fn do_jump(seq: u16, target: u16, repeat: u16) -> MissionItem {
+    let mut j = item(seq, mav_cmd::DO_JUMP, 0.0, 0.0, 0.0);
+    j.frame = mav_frame::MISSION;
+    j.param1 = f32::from(target);
+    j.param2 = f32::from(repeat);
+    j
+}
+
+#[test]
+fn do_jump_repeats_its_leg_the_stated_times_then_lands() {
+    // Given: take off, a two-waypoint leg (items 1, 2), DO_JUMP back to 1 with repeat
+    // count 2, then land.
+    let items = [
+        item(0, mav_cmd::NAV_TAKEOFF, 0.0, 0.0, 4.0),
+        item(1, mav_cmd::NAV_WAYPOINT, 8.0, 0.0, 4.0),
+        item(2, mav_cmd::NAV_WAYPOINT, 8.0, 6.0, 4.0),
+        do_jump(3, 1, 2),
+        item(4, mav_cmd::NAV_LAND, 0.0, 0.0, 0.0),
+    ];
+    let mut sim = Sim::new(&items);
+    // When the mission is flown from the start.
+    sim.step(Some(NavRequest::Mission { start_seq: Some(0) }));
+    assert!(sim.run_until(400.0, |o| o.status.mission_complete));
+    // Then the leg is flown 1 + 2 = 3 times (PX4/ArduPilot: the jump is taken `repeat`
+    // times), every pass reported, the final NAV_LAND reached on touchdown.
+    let seqs: Vec<u16> = sim.reached.iter().map(|r| r.0).collect();
+    assert_eq!(seqs, vec![0, 1, 2, 3, 1, 2, 3, 1, 2, 3, 4]);
+    let cur: Vec<u16> = sim.current.iter().map(|c| c.0).collect();
+    assert_eq!(cur, vec![0, 1, 2, 3, 1, 2, 3, 1, 2, 3, 4]);
+    assert_eq!(sim.store.jumps_done(3), 2);
+    assert!(sim.inp.landed);
+    sim.assert_smooth(3.0);
+
+    // When it is started again from the beginning: Then the counters start afresh (the
+    // leg is flown three times again).
+    sim.reached.clear();
+    sim.inp.landed = true;
+    sim.step(Some(NavRequest::Mission { start_seq: Some(0) }));
+    assert_eq!(sim.store.jumps_done(3), 0);
+    assert!(sim.run_until(400.0, |o| o.status.mission_complete));
+    let passes = sim.reached.iter().filter(|r| r.0 == 2).count();
+    assert_eq!(passes, 3);
+}
+
+#[test]
+fn zero_repeat_jump_is_passed_and_reset_resumes_a_completed_mission() {
+    // Given a jump with repeat count 0: it is reported and passed, never taken.
+    let items = [
+        item(0, mav_cmd::NAV_TAKEOFF, 0.0, 0.0, 3.0),
+        do_jump(1, 0, 0),
+        item(2, mav_cmd::NAV_WAYPOINT, 5.0, 0.0, 3.0),
+    ];
+    let mut sim = Sim::new(&items);
+    sim.step(Some(NavRequest::Mission { start_seq: Some(0) }));
+    assert!(sim.run_until(120.0, |o| o.status.mission_complete));
+    let seqs: Vec<u16> = sim.reached.iter().map(|r| r.0).collect();
+    assert_eq!(seqs, vec![0, 1, 2]);
+    assert_eq!(
+        sim.prev.unwrap().status.mission_state,
+        mission_state::COMPLETE
+    );
+    // When a ground station resets the mission without moving the current item
+    // (DO_SET_MISSION_CURRENT −1, reset 1) while in mission mode: Then the completed
+    // mission is active again at its current item.
+    sim.reached.clear();
+    sim.store.reset_jumps();
+    let out = sim.step(None);
+    assert_eq!(out.status.mission_state, mission_state::ACTIVE);
+    assert!(sim.run_until(120.0, |o| o.status.mission_complete));
+    let seqs: Vec<u16> = sim.reached.iter().map(|r| r.0).collect();
+    assert_eq!(seqs, vec![2]);
+    // When it sets item 0 current: Then it flies from item 0 again.
+    sim.reached.clear();
+    assert!(sim.store.set_current(0));
+    assert!(sim.run_until(120.0, |o| o.status.mission_complete));
+    let seqs: Vec<u16> = sim.reached.iter().map(|r| r.0).collect();
+    assert_eq!(seqs, vec![0, 1, 2]);
+}
+
+#[test]
+fn return_flies_to_the_closest_of_home_and_the_rally_points() {
+    // Given a vehicle hovering 40 m north at 5 m, home at the origin, rally points 30 m
+    // north and 100 m south.
+    let items = [item(0, mav_cmd::NAV_WAYPOINT, 40.0, 0.0, 5.0)];
+    let mut sim = Sim::new(&items);
+    sim.nav
+        .set_rally_points(&[[30.0, 0.0, 8.0], [-100.0, 0.0, 8.0], [f64::NAN, 0.0, 0.0]]);
+    sim.step(Some(NavRequest::Mission { start_seq: Some(0) }));
+    assert!(sim.run_until(80.0, |o| o.item_reached == Some(0)));
+    assert_eq!(sim.nav.return_destination([0.0; 3]), [30.0, 0.0, 0.0]);
+    // When it returns: Then it lands at the 30 m rally point, not at home.
+    sim.step(Some(NavRequest::Return));
+    let mut min_x = f64::INFINITY;
+    let landed = sim.run_until(120.0, |o| {
+        min_x = min_x.min(o.setpoint.position_m[0]);
+        o.status.landing && o.setpoint.position_m[2] < 0.05
+    });
+    assert!(landed);
+    let p = sim.inp.state.position_m;
+    assert!((p[0] - 30.0).abs() < 1.0 && p[1].abs() < 1.0, "{p:?}");
+    assert!(min_x > 29.0, "{min_x}");
+    // And with no rally points it goes home.
+    sim.nav.set_rally_points(&[]);
+    assert_eq!(sim.nav.return_destination([0.0; 3]), [0.0; 3]);
+}

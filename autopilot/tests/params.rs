@@ -10,7 +10,7 @@ use std::collections::HashSet;
 
 const PREFIXES: &[&str] = &[
     "ADRC_", "PBC_", "ESO_", "CDKF_", "ATT_", "RATE_", "MIX_", "SCHED_", "VEH_", "PAY_", "CTRL_",
-    "COM_", "FS_", "LND_", "MIS_", "NAV_", "HIL_", "BAT_", "SWING_", "SWE_",
+    "COM_", "FS_", "LND_", "MIS_", "NAV_", "HIL_", "BAT_", "SWING_", "SWE_", "GF_",
 ];
 
 #[test]
