@@ -520,10 +520,16 @@ impl Vehicle {
                 .collect();
             self.navigator.set_rally_points(&points);
         }
+        let gf = self.commander.params().geofence;
         let violation = match home {
             Some(h) if state_valid => {
-                let limits = self.commander.params().geofence.limits();
-                self.geofence.check(st.position_m, h, &limits)
+                let limits = gf.limits();
+                self.geofence.check(st.position_m, h, &limits).or_else(|| {
+                    // GF_PREDICT: where the navigator's reference would stop (airborne
+                    // tasks only; None while idle).
+                    let stop = self.navigator.stopping_point().filter(|_| gf.predict)?;
+                    self.geofence.check(stop, h, &limits)
+                })
             }
             _ => None,
         };

@@ -506,7 +506,7 @@ pub fn command_id() -> impl Strategy<Value = u16> {
         .prop_map(|(k, i, any)| if k < 8 { COMMANDS[i] } else { any })
 }
 
-const ITEM_COMMANDS: [u16; 7] = [16, 17, 19, 20, 21, 22, 178];
+const ITEM_COMMANDS: [u16; 8] = [16, 17, 19, 20, 21, 22, 178, 177];
 
 /// A mission item that usually validates (waypoints near the SITL home).
 pub fn mission_item() -> impl Strategy<Value = autopilot::mission::MissionItem> {
@@ -559,12 +559,37 @@ pub fn mission_item() -> impl Strategy<Value = autopilot::mission::MissionItem> 
 
 /// `MAV_MISSION_TYPE`: mostly MISSION, sometimes FENCE, ALL or anything.
 pub fn mission_type() -> impl Strategy<Value = u8> {
-    (0u32..11, any::<u8>()).prop_map(|(k, t)| match k {
-        0..=7 => 0,
-        8 => 1,
-        9 => 255,
+    (0u32..13, any::<u8>()).prop_map(|(k, t)| match k {
+        0..=6 => 0,
+        7 | 8 => 1,
+        9 => 2,
+        10 => 255,
         _ => t,
     })
+}
+
+/// Turn `item` into a FENCE (`mission_type` 1) or RALLY (2) item that usually validates:
+/// fence vertices and circles (commands 5001–5004, or the refused 5000, or any), small
+/// vertex counts (3, 4) or radii, rally points (5100); `k` picks the shape.
+pub fn shape_plan_item(item: &mut autopilot::mission::MissionItem, mission_type: u8, k: u8) {
+    match mission_type {
+        1 => {
+            item.command =
+                [5001, 5002, 5003, 5004, 5001, 5002, 5000, item.command][usize::from(k % 8)];
+            if matches!(item.command, 5001 | 5002) {
+                item.param1 = if k & 0x10 == 0 { 3.0 } else { 4.0 };
+                item.param2 = 0.0;
+            } else if k & 0x20 == 0 {
+                item.param1 = 1.0 + f32::from(k % 16) * 5.0;
+            }
+        }
+        2 => {
+            if k % 8 != 7 {
+                item.command = 5100;
+            }
+        }
+        _ => {}
+    }
 }
 
 /// Any structure-aware request: a bag of field values, shaped by the kind drawn.

@@ -717,9 +717,10 @@ fn run_flight(
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    // Telemetry rates: TD and swing estimates every control tick, the named set at 25 Hz.
+    // Telemetry rates: TD and swing estimates and the attitude setpoint (ATTITUDE_TARGET,
+    // 83) every control tick, the named set at 25 Hz.
     let tick_us = 1e6 / 250.0;
-    for (id, us) in [(250u32, tick_us), (251, 40_000.0)] {
+    for (id, us) in [(250u32, tick_us), (83, tick_us), (251, 40_000.0)] {
         if let Err(e) = client.set_message_interval(id, us as f32, T_CMD) {
             notes.push(format!("telemetry rate of message {id} not changed: {e}"));
         }
@@ -762,6 +763,12 @@ fn run_flight(
             // `--speed 0` leaves a loaded client a millisecond or two per answer; before the
             // first frame the vehicle's clock follows the wall clock.
             client.upload_mission(&plan.items, Duration::from_secs(20))?;
+            // The plan's geofence and rally points, when it has them (QGC `.plan`).
+            for (mission_type, items) in [(1u8, plan.fence_items()), (2, plan.rally_items())] {
+                if !items.is_empty() {
+                    client.upload_plan(&items, mission_type, Duration::from_secs(20))?;
+                }
+            }
             let pre = client.view();
             stack.start_more(sim_spec, SIM_BIN)?;
             // Simulator link up: telemetry on the simulation clock (a clock reset after

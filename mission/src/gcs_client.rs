@@ -253,6 +253,8 @@ pub struct Telemetry {
     pub vects: BTreeMap<String, Vec<(f64, [f32; 3])>>,
     /// MISSION_CURRENT seq at the newest simulated time seen when it arrived.
     pub mission_seq: Vec<(f64, u16)>,
+    /// ATTITUDE_TARGET: (time_boot_ms as s, FRD→NED quaternion [w, x, y, z]).
+    pub attitude_target: Vec<(f64, [f32; 4])>,
 }
 
 /// Counters of the link.
@@ -491,6 +493,11 @@ fn on_message(
                 .push((t, n.value));
             None
         }
+        MavMessage::ATTITUDE_TARGET(a) => {
+            let t = sim_ms(st, a.time_boot_ms);
+            st.telemetry.attitude_target.push((t, a.q));
+            None
+        }
         MavMessage::DEBUG_VECT(d) => {
             let t = stamp(st, d.time_usec as f64 * 1e-6);
             st.telemetry
@@ -665,7 +672,7 @@ pub fn decode_param(wire: f32, ptype: u8) -> f64 {
 
 /// MISSION_ITEM_INT payload (common.xml order: param1..4, x, y, z, seq, command,
 /// target_system, target_component, frame, current, autocontinue, mission_type).
-fn mission_item_payload(seq: u16, it: &PlanItem, target: (u8, u8)) -> [u8; 38] {
+fn mission_item_payload(seq: u16, it: &PlanItem, target: (u8, u8), mission_type: u8) -> [u8; 38] {
     let mut p = [0u8; 38];
     for (i, v) in [it.param1, it.param2, it.param3, it.param4]
         .iter()
@@ -692,7 +699,7 @@ fn mission_item_payload(seq: u16, it: &PlanItem, target: (u8, u8)) -> [u8; 38] {
     p[34] = it.frame;
     p[35] = u8::from(it.current);
     p[36] = u8::from(it.autocontinue);
-    p[37] = 0; // MAV_MISSION_TYPE_MISSION
+    p[37] = mission_type;
     p
 }
 
@@ -996,6 +1003,16 @@ impl GcsClient {
 
     /// Uploads `items` (MISSION_COUNT → MISSION_ITEM_INT per request → MISSION_ACK).
     pub fn upload_mission(&self, items: &[PlanItem], timeout: Duration) -> Result<(), GcsError> {
+        self.upload_plan(items, 0, timeout)
+    }
+
+    /// Uploads `items` as a plan of `mission_type` (0 mission, 1 fence, 2 rally).
+    pub fn upload_plan(
+        &self,
+        items: &[PlanItem],
+        mission_type: u8,
+        timeout: Duration,
+    ) -> Result<(), GcsError> {
         let count =
             u16::try_from(items.len()).map_err(|_| GcsError::MissionTooLong(items.len()))?;
         let target = self.target;
@@ -1003,6 +1020,7 @@ impl GcsClient {
         count_p[0..2].copy_from_slice(&count.to_le_bytes());
         count_p[2] = target.0;
         count_p[3] = target.1;
+        count_p[4] = mission_type;
         self.drain();
         let end = Instant::now() + timeout;
         let shared = self.shared.clone();
@@ -1022,11 +1040,11 @@ impl GcsClient {
                 },
                 |r| match r {
                     Reply::MissionRequest {
-                        mission_type: 0, ..
+                        mission_type: t, ..
                     }
                     | Reply::MissionAck {
-                        mission_type: 0, ..
-                    } => Some(r.clone()),
+                        mission_type: t, ..
+                    } if *t == mission_type => Some(r.clone()),
                     _ => None,
                 },
             )?;
@@ -1034,7 +1052,10 @@ impl GcsClient {
                 Reply::MissionRequest { seq, .. } => {
                     started = true;
                     if let Some(it) = items.get(usize::from(seq)) {
-                        shared.send(id::MISSION_ITEM_INT, &mission_item_payload(seq, it, target));
+                        shared.send(
+                            id::MISSION_ITEM_INT,
+                            &mission_item_payload(seq, it, target, mission_type),
+                        );
                     }
                 }
                 Reply::MissionAck { result: 0, .. } => return Ok(()),
@@ -1126,7 +1147,7 @@ mod tests {
         let item = PlanItem::global_rel(16, 47.3979219, 8.5458597, 15.0);
         let frame = enc.frame(
             id::MISSION_ITEM_INT,
-            &mission_item_payload(3, &item, (1, 1)),
+            &mission_item_payload(3, &item, (1, 1), 0),
         );
         let mut got = Vec::new();
         let mut garbage = 0;
@@ -1224,7 +1245,7 @@ mod tests {
         let d = decode(
             enc.frame(
                 id::MISSION_ITEM_INT,
-                &mission_item_payload(0, &item, (1, 1)),
+                &mission_item_payload(0, &item, (1, 1), 0),
             )
             .to_vec(),
         );

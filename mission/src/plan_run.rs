@@ -11,7 +11,9 @@
 //! instead of MAVLink frames, in the order `mission fly` uses over the wire:
 //! 1. before simulated time starts (vehicle clock 0): a GCS HEARTBEAT and the plan uploaded
 //!    through the mission protocol (MISSION_COUNT → MISSION_ITEM_INT per request →
-//!    MISSION_ACK), as `mission fly` uploads before starting the simulator;
+//!    MISSION_ACK), as `mission fly` uploads before starting the simulator; then the plan's
+//!    geofence and rally points, if it has any (mission types FENCE and RALLY,
+//!    [`crate::plan::Plan::fence_items`] / [`crate::plan::Plan::rally_items`]);
 //! 2. every control tick t_k = k / rate: sensors sampled from the plant's truth →
 //!    [`Vehicle::on_sensor_frame`] → rotor commands held over `substeps` physics steps
 //!    (zero-order hold), [`Vehicle::poll_gcs`] drained (mission-item-reached noted), a GCS
@@ -76,8 +78,14 @@ pub struct PlanRun {
     pub texts: Vec<(u8, String)>,
 }
 
-/// A plan item as the mission protocol carries it (MISSION_ITEM_INT fields).
+/// A plan item as the mission protocol carries it (MISSION_ITEM_INT fields, mission type
+/// MISSION; see [`typed_item`] for the others).
 pub fn mission_item(seq: u16, it: &PlanItem) -> MissionItem {
+    typed_item(seq, it, mav_mission_type::MISSION)
+}
+
+/// A plan item of `mission_type` as MISSION_ITEM_INT carries it.
+pub fn typed_item(seq: u16, it: &PlanItem, mission_type: u8) -> MissionItem {
     let (x, y) = if plan::is_global_frame(it.frame) {
         (it.x_e7(), it.y_e7())
     } else {
@@ -91,7 +99,7 @@ pub fn mission_item(seq: u16, it: &PlanItem) -> MissionItem {
         seq,
         frame: it.frame,
         command: it.command,
-        current: u8::from(seq == 0),
+        current: u8::from(seq == 0 && mission_type == mav_mission_type::MISSION),
         autocontinue: u8::from(it.autocontinue),
         param1: it.param1,
         param2: it.param2,
@@ -100,7 +108,7 @@ pub fn mission_item(seq: u16, it: &PlanItem) -> MissionItem {
         x,
         y,
         z: it.z_m,
-        mission_type: mav_mission_type::MISSION,
+        mission_type,
     }
 }
 
@@ -156,8 +164,11 @@ impl Shell {
         }
     }
 
-    /// MISSION_COUNT, then each requested item, until MISSION_ACK.
+    /// MISSION_COUNT, then each requested item, until MISSION_ACK (the items' type).
     fn upload(&mut self, items: &[MissionItem], origin: &str) -> Result<(), RunError> {
+        let mission_type = items
+            .first()
+            .map_or(mav_mission_type::MISSION, |i| i.mission_type);
         let refused = |reason: String| RunError::Plan {
             origin: origin.to_string(),
             reason,
@@ -166,7 +177,7 @@ impl Shell {
             .map_err(|_| refused(format!("{} items is too many", items.len())))?;
         let mut replies = self.send(GcsInbound::Mission(MissionMsg::Count {
             count,
-            mission_type: mav_mission_type::MISSION,
+            mission_type,
         }));
         // Each reply asks for one item or ends the upload: at most count + 1 rounds.
         for _ in 0..=items.len() {
@@ -177,7 +188,8 @@ impl Shell {
                     GcsOutbound::MissionAck { result, .. } if *result == 0 => return Ok(()),
                     GcsOutbound::MissionAck { result, .. } => {
                         return Err(refused(format!(
-                            "the vehicle refused the upload (MAV_MISSION_RESULT {result})"
+                            "the vehicle refused the upload of mission type {mission_type} \
+                             (MAV_MISSION_RESULT {result})"
                         )))
                     }
                     _ => {}
@@ -259,6 +271,20 @@ pub fn run_plan(scn: &Scenario, opt: &RunOptions) -> Result<PlanRun, RunError> {
         .map(|(i, it)| mission_item(u16::try_from(i).unwrap_or(u16::MAX), it))
         .collect();
     shell.upload(&items, &origin)?;
+    for (kind, plan_items) in [
+        (mav_mission_type::FENCE, sp.plan.fence_items()),
+        (mav_mission_type::RALLY, sp.plan.rally_items()),
+    ] {
+        if plan_items.is_empty() {
+            continue;
+        }
+        let typed: Vec<MissionItem> = plan_items
+            .iter()
+            .enumerate()
+            .map(|(i, it)| typed_item(u16::try_from(i).unwrap_or(u16::MAX), it, kind))
+            .collect();
+        shell.upload(&typed, &origin)?;
+    }
 
     let targets = crate::fly::mission_targets(&sp.plan, &GeoOrigin::default());
     let last_item = u16::try_from(items.len().saturating_sub(1)).unwrap_or(u16::MAX);

@@ -27,7 +27,9 @@
 //!   (x = N, y = −E, z = −D); NaN before the first sample.
 //! - rotor thrusts f_i = command_i · f_max (the autopilot's mixer `MIX_` parameters), u1 and
 //!   τ from them by eqs. 16–19 (τx = L(f4 − f2), τy = L(f3 − f1), τz = k_Q(−f1 + f2 − f3 + f4)).
-//! - attitude setpoint: not on the wire → NaN. `saturated`: a command at 0 or 1 while armed.
+//! - attitude setpoint: the newest ATTITUDE_TARGET quaternion (NED) at or before the row's
+//!   time, as paper Euler angles (`hil_wire::frames`); NaN before the first (the autopilot
+//!   streams it only while the motors run). `saturated`: a command at 0 or 1 while armed.
 
 use std::path::Path;
 
@@ -258,6 +260,8 @@ pub fn build_trace(
     let thd_e = sorted(tel.named.get("SW_THD_E"));
     let phd_e = sorted(tel.named.get("SW_PHD_E"));
     let td = sorted(tel.vects.get("TD_NED"));
+    let att_sp = sorted(Some(&tel.attitude_target));
+    let mut h_att = Hold::new(&att_sp);
     let mut seq = tel.mission_seq.clone();
     seq.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (mut h_th, mut h_ph, mut h_thd, mut h_phd, mut h_td, mut h_seq) = (
@@ -336,7 +340,10 @@ pub fn build_trace(
             swing_rate_est_rad_s: [f(h_thd.at(t)), f(h_phd.at(t))],
             euler_rad: r.euler_rad,
             body_rate_rad_s: r.body_rate_rad_s,
-            attitude_sp_rad: [f64::NAN; 3],
+            attitude_sp_rad: h_att
+                .at(t)
+                .and_then(|q| hil_wire::frames::paper_euler_from_ned_quaternion(q.map(f64::from)))
+                .unwrap_or([f64::NAN; 3]),
             total_disturbance_m_s2: td_paper,
             thrust_n: thrust.iter().sum(),
             // eqs. 17–19 (rotor 1 front, 2 right, 3 back, 4 left).
@@ -448,5 +455,29 @@ mod tests {
         assert_eq!(tr[0].setpoint_m, [0.0, 0.0, 0.0]);
         assert_eq!(tr[1].setpoint_m, [0.0, 0.0, 15.0]);
         assert_eq!(tr[2].setpoint_m, [20.0, 0.0, 15.0]);
+    }
+
+    #[test]
+    fn attitude_setpoint_from_attitude_target() {
+        // Given ATTITUDE_TARGET (NED quaternion of paper Euler (0.1, −0.2, 0.3)) at 4 ms.
+        let rows = parse_sim_trace(&text(4), "t.csv").unwrap();
+        let euler = [0.1, -0.2, 0.3];
+        let q = hil_wire::frames::ned_quaternion_from_paper_euler(euler).map(|c| c as f32);
+        let tel = Telemetry {
+            attitude_target: vec![(0.004, q)],
+            ..Telemetry::default()
+        };
+        let sp = SetpointSource::Mission {
+            targets: vec![],
+            start_m: [0.0; 3],
+        };
+        let tr = build_trace(&rows, &tel, &sp, &MixerConfig::default());
+        // Then NaN before it, the paper Euler angles (f32 on the wire) from then on.
+        assert!(tr[0].attitude_sp_rad.iter().all(|v| v.is_nan()));
+        for r in &tr[1..] {
+            for (a, b) in r.attitude_sp_rad.iter().zip(euler) {
+                assert!((a - b).abs() < 1e-6, "{:?}", r.attitude_sp_rad);
+            }
+        }
     }
 }

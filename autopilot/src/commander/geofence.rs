@@ -12,7 +12,10 @@
 //! Actions ([`GeofenceAction`]) are numbered as PX4's `GF_ACTION`: 0 none, 1 warning
 //! (CRITICAL STATUSTEXT only), 2 hold, 3 return, 4 flight termination (motors off), 5 land.
 //! The distance limits `GF_MAX_HOR_DIST` / `GF_MAX_VER_DIST` (m from / above home, 0 = off)
-//! are PX4's too; the zones come from the FENCE plan. The commander also refuses to arm
+//! are PX4's too; the zones come from the FENCE plan. With `GF_PREDICT` (PX4's name) the
+//! vehicle also judges where a stop begun now would end: at 3 m/s the slung-load brake
+//! (≤ 1 m/s², ≥ 2.8 s ramps) runs on for about 8 m, so acting only on the position would
+//! stop the vehicle well inside an exclusion zone. The commander also refuses to arm
 //! while the vehicle stands outside the fence (unless `GF_ACTION` is 0), as PX4 does.
 
 use crate::mission::{FenceLimits, FenceViolation};
@@ -67,6 +70,11 @@ pub struct GeofenceParams {
     /// `GF_MAX_VER_DIST`: largest height above home, m; 0 disables. Default 0 (PX4),
     /// range 0..10000.
     pub max_vertical_m: f64,
+    /// `GF_PREDICT`: also judge the point where a stop begun now would end (the
+    /// navigator's brake, [`crate::navigator::Navigator::stopping_point`]), so the action
+    /// starts while the slung load can still stop outside the zone. Default true (PX4's
+    /// default 1).
+    pub predict: bool,
 }
 
 impl Default for GeofenceParams {
@@ -75,6 +83,7 @@ impl Default for GeofenceParams {
             action: GeofenceAction::Hold,
             max_horizontal_m: 0.0,
             max_vertical_m: 0.0,
+            predict: true,
         }
     }
 }

@@ -552,14 +552,24 @@ impl Commander {
         let event = self
             .geofence
             .update(now, self.fence_violation, flying, &params);
+        let landing = self.mode == FlightMode::Land;
+        let returning = self.mode == FlightMode::Return;
+        // A return or landing the fence started stays the fence's failsafe until it ends
+        // (or the pilot changes mode): leaving and re-touching the zone on the way is not
+        // a new breach.
+        let acting = self.failsafe == Some(Failsafe::Geofence) && (landing || returning);
         let Some(GeofenceEvent::Breached { violation, action }) = event else {
-            if event == Some(GeofenceEvent::Cleared) && self.failsafe == Some(Failsafe::Geofence) {
+            if event == Some(GeofenceEvent::Cleared)
+                && self.failsafe == Some(Failsafe::Geofence)
+                && !acting
+            {
                 self.failsafe = None;
             }
             return;
         };
-        let landing = self.mode == FlightMode::Land;
-        let returning = self.mode == FlightMode::Return;
+        if acting {
+            return;
+        }
         let (what, mode) = match action {
             GeofenceAction::None => return,
             GeofenceAction::Warn => ("", None),

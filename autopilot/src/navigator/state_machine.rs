@@ -243,6 +243,19 @@ impl Navigator {
         &self.origin
     }
 
+    /// Where the reference would come to rest if a stop were planned now (None while
+    /// idle), local frame, m: the geofence checks it too (`GF_PREDICT`), so a breach is
+    /// acted on while the slung load can still be stopped outside the zone.
+    pub fn stopping_point(&self) -> Option<[f64; 3]> {
+        if self.task == Task::Idle {
+            return None;
+        }
+        Some(super::trajectory::stopping_point(
+            &self.last_ref,
+            &self.limits(None),
+        ))
+    }
+
     /// The current horizontal cruise speed, m/s.
     pub fn cruise_speed_m_s(&self) -> f64 {
         self.limits(None).speed_h_m_s

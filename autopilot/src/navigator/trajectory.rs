@@ -245,6 +245,19 @@ impl Quintic {
     }
 }
 
+/// Where a stop planned now from `from` comes to rest (the brake [`Trajectory::stop`]
+/// would fly), m: the geofence's prediction (PX4 `GF_PREDICT`).
+pub fn stopping_point(from: &RefState, lim: &Limits) -> [f64; 3] {
+    if !(finite3(from.p) && finite3(from.v) && finite3(from.a)) {
+        return from.p;
+    }
+    if norm(from.v) <= 1e-4 && norm(from.a) <= 1e-4 {
+        return from.p;
+    }
+    let q = Quintic::brake(from, &lim.sane());
+    q.eval(q.dur).p
+}
+
 fn norm(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }

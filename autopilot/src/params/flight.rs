@@ -51,6 +51,7 @@ impl ParamRegistry {
                     .unwrap_or_default(),
                 max_horizontal_m: g(P::GfMaxHorDist),
                 max_vertical_m: g(P::GfMaxVerDist),
+                predict: g(P::GfPredict) != 0.0,
             },
         }
     }

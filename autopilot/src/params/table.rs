@@ -231,4 +231,6 @@ param_table! {
         "Geofence: largest horizontal distance from home (0 disables)";
     GfMaxVerDist => "GF_MAX_VER_DIST", Float, 0.0, 0.0, 10000.0, "m",
         "Geofence: largest height above home (0 disables)";
+    GfPredict => "GF_PREDICT", Int, 1.0, 0.0, 1.0, "",
+        "Geofence: 1 also checks where a stop begun now would end (acts before the breach), 0 only the position";
 }

@@ -1,20 +1,26 @@
 //! # Target: the mission protocol state machine (vehicle side)
 //!
 //! Input: messages from three peers (uploads with duplicated, skipped and reordered items,
-//! downloads, acks, clears, set-current, foreign mission types) interleaved with polls as
-//! the clock advances (retries, timeouts). Invariants against a model:
-//! - the stored items change only with a MISSION_ACK(ACCEPTED) to the sender of this
-//!   message; an upload stores exactly the announced count, each item one the sender sent
-//!   with that seq since its MISSION_COUNT; a poll never changes the items;
+//! downloads, acks, clears, set-current, DO_SET_MISSION_CURRENT, mission, fence and rally
+//! types and foreign ones; fence and rally items shaped so that they often validate)
+//! interleaved with polls as the clock advances (retries, timeouts). Invariants against a
+//! model, for each of the three stores (mission, fence, rally):
+//! - the stored items change only with a MISSION_ACK(ACCEPTED) of that type to the sender
+//!   of this message (a clear of ALL: of type ALL); an upload stores exactly the count
+//!   announced for that type, each item one the sender sent with that seq and type since
+//!   its MISSION_COUNT; a poll or a command never changes the items;
+//! - every stored item validates and every stored plan passes the whole-plan check
+//!   (DO_JUMP targets, fence polygons);
 //! - replies to a message go to its sender (MISSION_CURRENT and STATUSTEXT to all); a
 //!   poll's requests go to the peer uploading; requested seqs are below the count being
-//!   uploaded; items sent are in the store;
+//!   uploaded, in the upload's type; items sent are in the store of their type;
 //! - the current item is within the mission (or 0 when empty).
 
 use crate::frames;
 use crate::{run, Budget, Progress, Report};
 use autopilot::mission::{
-    MissionItem, MissionMsg, MissionProtocol, MissionProtocolParams, MissionReply, PeerId,
+    validate_plan, MissionItem, MissionMsg, MissionProtocol, MissionProtocolParams, MissionReply,
+    PeerId,
 };
 use proptest::collection::vec;
 use proptest::prelude::*;
@@ -27,6 +33,8 @@ pub enum Step {
     Msg { peer: u8, msg: MissionMsg },
     /// Advance the clock by `dt_ms` and poll.
     Poll { dt_ms: u16 },
+    /// MAV_CMD_DO_SET_MISSION_CURRENT(param1, param2).
+    SetCurrentCommand { param1: f32, param2: f32 },
 }
 
 fn msg() -> impl Strategy<Value = MissionMsg> {
@@ -51,6 +59,7 @@ fn msg() -> impl Strategy<Value = MissionMsg> {
                 3..=10 => {
                     item.seq = seq;
                     item.mission_type = mission_type;
+                    frames::shape_plan_item(&mut item, mission_type, result);
                     MissionMsg::Item(item)
                 }
                 11 | 12 => MissionMsg::RequestInt { seq, mission_type },
@@ -71,7 +80,7 @@ fn steps() -> impl Strategy<Value = (u16, Vec<Step>)> {
         (0u32..4, 1u16..10).prop_map(|(k, c)| if k == 0 { c } else { 500 }),
         vec(
             (
-                0u32..10,
+                0u32..11,
                 0u8..3,
                 msg(),
                 (any::<bool>(), 0u16..300, 0u16..7000),
@@ -79,6 +88,11 @@ fn steps() -> impl Strategy<Value = (u16, Vec<Step>)> {
                 .prop_map(|(k, peer, msg, (long, a, b))| {
                     if k < 8 {
                         Step::Msg { peer, msg }
+                    } else if k == 10 {
+                        Step::SetCurrentCommand {
+                            param1: f32::from(a % 12) - 1.0,
+                            param2: f32::from(b % 3),
+                        }
                     } else {
                         Step::Poll {
                             dt_ms: if long { b } else { a },
@@ -118,6 +132,9 @@ struct Upload {
     sent: HashMap<u16, Vec<MissionItem>>,
 }
 
+/// The three plan types with a store.
+const TYPES: [u8; 3] = [0, 1, 2];
+
 fn reply_peer(r: &MissionReply) -> Option<PeerId> {
     match *r {
         MissionReply::RequestInt { peer, .. }
@@ -126,6 +143,12 @@ fn reply_peer(r: &MissionReply) -> Option<PeerId> {
         | MissionReply::Ack { peer, .. } => Some(peer),
         MissionReply::Current { .. } | MissionReply::Status(_) => None,
     }
+}
+
+fn items_of(p: &MissionProtocol, ty: u8) -> Vec<MissionItem> {
+    p.store_of(ty)
+        .map(|s| s.items().to_vec())
+        .unwrap_or_default()
 }
 
 /// The target.
@@ -141,29 +164,31 @@ pub fn protocol(budget: &Budget, progress: &Progress) -> Report {
                 ..Default::default()
             });
             let mut now = 0.0f64;
-            let mut uploads: HashMap<PeerId, Upload> = HashMap::new();
+            // Per (peer, type): the announced count and what was sent since.
+            let mut uploads: HashMap<(PeerId, u8), Upload> = HashMap::new();
             let mut uploading: Option<PeerId> = None;
             for step in steps {
-                let before: Vec<MissionItem> = p.store().items().to_vec();
+                let before: Vec<Vec<MissionItem>> =
+                    TYPES.iter().map(|&t| items_of(&p, t)).collect();
                 let (from, replies) = match step {
                     Step::Msg { peer: i, msg } => {
                         let from = peer(*i);
                         match msg {
                             MissionMsg::Count {
                                 count,
-                                mission_type: 0,
+                                mission_type,
                             } => {
                                 uploads.insert(
-                                    from,
+                                    (from, *mission_type),
                                     Upload {
                                         count: *count,
                                         sent: HashMap::new(),
                                     },
                                 );
                             }
-                            MissionMsg::Item(it) if it.mission_type == 0 => {
+                            MissionMsg::Item(it) => {
                                 uploads
-                                    .entry(from)
+                                    .entry((from, it.mission_type))
                                     .or_default()
                                     .sent
                                     .entry(it.seq)
@@ -178,12 +203,17 @@ pub fn protocol(budget: &Budget, progress: &Progress) -> Report {
                         now += f64::from(*dt_ms) * 1e-3;
                         (None, p.poll(now))
                     }
+                    Step::SetCurrentCommand { param1, param2 } => {
+                        let _ = p.set_current_command(*param1, *param2);
+                        let store = p.store();
+                        if store.count() > 0 && store.current() >= store.count() {
+                            return Err("DO_SET_MISSION_CURRENT set an item out of range".into());
+                        }
+                        (None, p.poll(now))
+                    }
                 };
-                let after = p.store().items();
                 let store = p.store();
-                if store.count() as usize != after.len()
-                    || (store.current() != 0 && store.current() >= store.count())
-                {
+                if store.current() != 0 && store.current() >= store.count() {
                     return Err(format!(
                         "current {} outside the {} items",
                         store.current(),
@@ -196,9 +226,17 @@ pub fn protocol(budget: &Budget, progress: &Progress) -> Report {
                             return Err(format!("reply {r:?} to a message from {f:?}"));
                         }
                     }
-                    if let MissionReply::RequestInt { peer, seq, .. } = r {
-                        let Some(u) = uploads.get(peer) else {
-                            return Err(format!("request to {peer:?} which never sent a count"));
+                    if let MissionReply::RequestInt {
+                        peer,
+                        seq,
+                        mission_type,
+                    } = r
+                    {
+                        let Some(u) = uploads.get(&(*peer, *mission_type)) else {
+                            return Err(format!(
+                                "request to {peer:?} which never sent a count of type \
+                                 {mission_type}"
+                            ));
                         };
                         if *seq >= u.count {
                             return Err(format!(
@@ -212,34 +250,48 @@ pub fn protocol(budget: &Budget, progress: &Progress) -> Report {
                         uploading = Some(*peer);
                     }
                     if let MissionReply::Item { item, .. } = r {
-                        match store.item(item.seq) {
+                        match p.store_of(item.mission_type).and_then(|s| s.item(item.seq)) {
                             Some(s) if same(s, item) => {}
-                            _ => return Err(format!("sent item {} not in the store", item.seq)),
+                            _ => {
+                                return Err(format!(
+                                    "sent item {} of type {} not in its store",
+                                    item.seq, item.mission_type
+                                ))
+                            }
                         }
                     }
                 }
                 if !p.upload_in_progress() {
                     uploading = None;
                 }
-                let changed = after.len() != before.len()
-                    || after.iter().zip(&before).any(|(a, b)| !same(a, b));
-                if !changed {
-                    continue;
-                }
-                let Some(f) = from else {
-                    return Err("a poll changed the mission".into());
-                };
-                let acked = replies
-                    .iter()
-                    .any(|r| matches!(r, MissionReply::Ack { peer, result: 0, .. } if *peer == f));
-                if !acked {
-                    return Err(format!("{step:?} changed the mission without ACCEPTED"));
-                }
-                if !after.is_empty() {
-                    let u = uploads.get(&f).ok_or("stored without a count")?;
+                for (k, &ty) in TYPES.iter().enumerate() {
+                    let after = items_of(&p, ty);
+                    let changed = after.len() != before[k].len()
+                        || after.iter().zip(&before[k]).any(|(a, b)| !same(a, b));
+                    if !changed {
+                        continue;
+                    }
+                    let Some(f) = from else {
+                        return Err(format!("a poll or command changed the type-{ty} plan"));
+                    };
+                    let acked = replies.iter().any(|r| {
+                        matches!(r, MissionReply::Ack { peer, result: 0, mission_type }
+                            if *peer == f && (*mission_type == ty || *mission_type == 255))
+                    });
+                    if !acked {
+                        return Err(format!(
+                            "{step:?} changed the type-{ty} plan without ACCEPTED"
+                        ));
+                    }
+                    if after.is_empty() {
+                        continue;
+                    }
+                    let u = uploads
+                        .get(&(f, ty))
+                        .ok_or("stored without a count of that type")?;
                     if after.len() != usize::from(u.count) {
                         return Err(format!(
-                            "stored {} items, count was {}",
+                            "stored {} items of type {ty}, count was {}",
                             after.len(),
                             u.count
                         ));
@@ -249,9 +301,18 @@ pub fn protocol(budget: &Budget, progress: &Progress) -> Report {
                         if !sent.iter().any(|x| same(x, it)) {
                             return Err(format!("stored item {s} never sent with that seq"));
                         }
+                        if it.mission_type != ty {
+                            return Err(format!(
+                                "a type-{} item in the type-{ty} store",
+                                it.mission_type
+                            ));
+                        }
                         it.validate()
                             .map_err(|r| format!("stored item {s} does not validate ({r})"))?;
                     }
+                    validate_plan(&after, ty).map_err(|(seq, r)| {
+                        format!("stored type-{ty} plan fails its check at {seq} ({r})")
+                    })?;
                 }
             }
             Ok(())

@@ -353,6 +353,43 @@ pub enum PlanError {
 }
 
 impl Plan {
+    /// The geofence as MAV_MISSION_TYPE_FENCE items (what QGroundControl uploads): each
+    /// polygon as its vertices (NAV_FENCE_POLYGON_VERTEX_INCLUSION / _EXCLUSION, param1 the
+    /// vertex count, inclusion group 0), each circle as one NAV_FENCE_CIRCLE_INCLUSION /
+    /// _EXCLUSION item (param1 the radius), frame GLOBAL. The breach return point is not
+    /// included: only ArduPlane flies one (the vehicle refuses it).
+    pub fn fence_items(&self) -> Vec<PlanItem> {
+        let item = |command: u16, lat: f64, lon: f64, p1: f32| PlanItem {
+            frame: 0,
+            command,
+            param1: p1,
+            x_lat_deg: lat,
+            y_lon_deg: lon,
+            ..PlanItem::default()
+        };
+        let mut out = Vec::new();
+        for p in &self.geofence.polygons {
+            let cmd = if p.inclusion { 5001 } else { 5002 };
+            for &(lat, lon) in &p.vertices {
+                out.push(item(cmd, lat, lon, p.vertices.len() as f32));
+            }
+        }
+        for c in &self.geofence.circles {
+            let cmd = if c.inclusion { 5003 } else { 5004 };
+            out.push(item(cmd, c.lat_deg, c.lon_deg, c.radius_m as f32));
+        }
+        out
+    }
+
+    /// The rally points as MAV_MISSION_TYPE_RALLY items (NAV_RALLY_POINT, frame
+    /// GLOBAL_RELATIVE_ALT: QGroundControl's rally altitudes are relative to home).
+    pub fn rally_items(&self) -> Vec<PlanItem> {
+        self.rally_points
+            .iter()
+            .map(|p| PlanItem::global_rel(5100, p.lat_deg, p.lon_deg, p.alt_m as f32))
+            .collect()
+    }
+
     /// Check every item, home, the geofence and rally points; the error names the part.
     pub fn validate(&self) -> Result<(), PlanError> {
         let invalid = |what: String, message: String| PlanError::Invalid { what, message };
