@@ -339,6 +339,35 @@ fn every_outbound_message_parses_in_the_crate() {
             Box::new(|m| matches!(m, MavMessage::MISSION_ITEM_REACHED(r) if r.seq == 4)),
         ),
         (
+            GcsOutbound::PositionTargetLocalNed(autopilot::gcs::messages::PositionTargetLocalNed {
+                time_boot_ms: 1234,
+                position_m: [1.0, -2.0, -3.0],
+                velocity_m_s: [0.5, 0.25, -0.125],
+                acceleration_m_s2: [0.1, 0.2, 0.3],
+                yaw_rad: 0.75,
+            }),
+            Box::new(|m| {
+                matches!(m, MavMessage::POSITION_TARGET_LOCAL_NED(p)
+                if p.time_boot_ms == 1234 && p.x == 1.0 && p.y == -2.0 && p.z == -3.0
+                    && p.vx == 0.5 && p.vz == -0.125 && p.afz == 0.3 && p.yaw == 0.75
+                    && p.coordinate_frame == mavlink::dialects::common::MavFrame::MAV_FRAME_LOCAL_NED
+                    && p.type_mask.bits() == 2048)
+            }),
+        ),
+        (
+            GcsOutbound::AttitudeTarget(autopilot::gcs::messages::AttitudeTarget {
+                time_boot_ms: 99,
+                q: [0.5, 0.5, -0.5, 0.5],
+                body_rates_rad_s: [0.1, -0.2, 0.3],
+                thrust: 0.42,
+            }),
+            Box::new(|m| {
+                matches!(m, MavMessage::ATTITUDE_TARGET(a)
+                if a.time_boot_ms == 99 && a.q == [0.5, 0.5, -0.5, 0.5]
+                    && a.body_pitch_rate == -0.2 && a.thrust == 0.42 && a.type_mask.bits() == 0)
+            }),
+        ),
+        (
             GcsOutbound::CommandAck {
                 command: 400,
                 result: 0,

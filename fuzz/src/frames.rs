@@ -583,11 +583,7 @@ pub fn shape_plan_item(item: &mut autopilot::mission::MissionItem, mission_type:
                 item.param1 = 1.0 + f32::from(k % 16) * 5.0;
             }
         }
-        2 => {
-            if k % 8 != 7 {
-                item.command = 5100;
-            }
-        }
+        2 if k % 8 != 7 => item.command = 5100,
         _ => {}
     }
 }

@@ -144,13 +144,14 @@ def test_abandoned_upload_times_out_unchanged(vehicle, stored):
     assert_same_mission(vehicle.mission_download(), stored)
 
 
-@pytest.mark.parametrize("mission_type", [mavlink.MAV_MISSION_TYPE_FENCE,
-                                          mavlink.MAV_MISSION_TYPE_RALLY])
-def test_fence_and_rally_unsupported(vehicle, mission_type):
+@pytest.mark.parametrize("mission_type", [3, 7])
+def test_unknown_mission_type_unsupported(vehicle, stored, mission_type):
+    # Fence (1) and rally (2) plans are stored (test_fence_rally_jump.py); other types are
+    # refused in their own type, the mission kept.
     vehicle.conn.mav.mission_count_send(1, 1, 1, mission_type)
-    ack = vehicle.wait("MISSION_ACK", 3.0)
+    ack = vehicle.wait("MISSION_ACK", 3.0, cond=lambda m: m.mission_type == mission_type)
     assert ack.type == mavlink.MAV_MISSION_UNSUPPORTED
-    assert ack.mission_type == mission_type
+    assert_same_mission(vehicle.mission_download(), stored)
 
 
 def test_set_current(vehicle, stored):

@@ -76,12 +76,9 @@ def test_autopilot_version_capabilities(vehicle):
     # Then it advertises what MAVSDK/QGC need.
     caps = vehicle.fetch_capabilities(5.0)
     for bit in ("MAVLINK2", "MISSION_INT", "COMMAND_INT", "PARAM_ENCODE_BYTEWISE",
-                "SET_POSITION_TARGET_LOCAL_NED"):
+                "SET_POSITION_TARGET_LOCAL_NED", "MISSION_FENCE", "MISSION_RALLY"):
         value = getattr(mavlink, f"MAV_PROTOCOL_CAPABILITY_{bit}")
         assert caps & value, f"AUTOPILOT_VERSION.capabilities {caps:#x} lacks {bit}"
-    for bit in ("MISSION_FENCE", "MISSION_RALLY"):
-        value = getattr(mavlink, f"MAV_PROTOCOL_CAPABILITY_{bit}")
-        assert not caps & value, f"{bit} advertised but fence/rally plans are refused"
 
 
 def test_health_and_home(vehicle):

@@ -210,7 +210,7 @@ impl MissionItem {
         match self.command {
             mav_cmd::NAV_FENCE_POLYGON_VERTEX_INCLUSION
             | mav_cmd::NAV_FENCE_POLYGON_VERTEX_EXCLUSION => {
-                if !whole(self.param1).is_some_and(|n| n >= 3) {
+                if whole(self.param1).is_none_or(|n| n < 3) {
                     return Err(r::INVALID_PARAM1);
                 }
             }
