@@ -208,9 +208,23 @@ pub fn window_metrics(rows: &[TraceRow], w: &Window, opt: &MetricOptions) -> Win
 
     let (td_z_final, td_z_settle_1pct_s) = if opt.include_td {
         let g = opt.gravity_m_s2;
+        // Over MAVLink the first ticks can precede the first TD sample (the stream's rate
+        // is raised while the run starts): an unknown disturbance before the first sample
+        // counts as not settled (out of band), a NaN later still makes the figure null.
+        let first_known = sel
+            .iter()
+            .position(|r| !r.total_disturbance_m_s2[2].is_nan())
+            .unwrap_or(sel.len());
         let td_err: Vec<f64> = sel
             .iter()
-            .map(|r| r.total_disturbance_m_s2[2] + g)
+            .enumerate()
+            .map(|(i, r)| {
+                if i < first_known {
+                    f64::INFINITY
+                } else {
+                    r.total_disturbance_m_s2[2] + g
+                }
+            })
             .collect();
         let settle = settle_time(&t, &td_err, 0.01 * g, w.start_s);
         // The last TD_FINAL_SPAN_S of the window (or all of it when shorter).
