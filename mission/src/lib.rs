@@ -6,9 +6,11 @@
 //! - [`metrics`]: settling times, peaks, IAE, RMS (`metrics.json`).
 //! - [`sitl`]: starts and stops the `sim_bridge` + `autopilot` stack; [`gcs_client`]: a
 //!   MAVLink ground station over UDP; [`sitl_trace`]: the SITL trace (sim truth + telemetry);
-//!   [`fly`]: `mission fly` (a scenario or plan flown over MAVLink).
+//!   [`fly`]: `mission fly` (a scenario or plan flown over MAVLink); [`binaries`]: finds or
+//!   builds `sim_bridge` and `autopilot` for them.
 //! - [`sweep`]: `mission sweep` (parameter sweeps and Monte Carlo campaigns).
 
+pub mod binaries;
 pub mod fly;
 pub mod gcs_client;
 pub mod inprocess;

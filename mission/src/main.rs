@@ -14,7 +14,7 @@
 //!
 //! `mission sitl [--speed N] [--controller adrc|pbc|swing] [--scenario NAME|FILE] [--model M]
 //! [--sensing P] [--sim-port P] [--log-dir DIR] [-- AUTOPILOT_ARGS...]` starts `sim_bridge` and
-//! `autopilot` (from `$SLUNG_BIN_DIR`, else next to this executable) and keeps them running
+//! `autopilot` (`$SLUNG_BIN_DIR`, else built or found: `mission::binaries`) and keeps them running
 //! until Ctrl-C, printing where ground stations connect (default scenario `ground`: disarmed
 //! on the ground at home, payload on the ground; default speed 1 = real time). If either
 //! process dies, the other is stopped and the exit code is 1 (nothing restarts silently).
@@ -441,6 +441,13 @@ fn fly_cmd(a: FlyArgs) -> ExitCode {
     } else {
         None
     };
+    let bin_dir = match mission::binaries::find_or_build() {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
     let mut run_dirs = Vec::new();
     for ctrl in controllers {
         let out = match (&a.out, comparing) {
@@ -468,6 +475,7 @@ fn fly_cmd(a: FlyArgs) -> ExitCode {
             progress: !a.no_progress,
             stop: stop.clone(),
             view: view.clone(),
+            bin_dir: bin_dir.clone(),
             ..Default::default()
         };
         println!(
@@ -747,7 +755,15 @@ fn sitl(a: SitlArgs) -> ExitCode {
         Some(tap) => format!("{},{tap}", a.gcs_udp),
         None => a.gcs_udp.clone(),
     };
+    let bin_dir = match mission::binaries::find_or_build() {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
     let spec = StackSpec {
+        bin_dir,
         speed: a.speed,
         sim_addr: std::net::SocketAddr::from(([127, 0, 0, 1], a.sim_port)),
         sim_truth_udp: view.as_ref().map(|v| v.truth_addr()),

@@ -5,9 +5,8 @@
 //! [`Exited`] report when one of them ends, and a clean stop (SIGINT first — both binaries
 //! log their counters and flush their files on Ctrl-C — then SIGKILL after a grace period).
 //!
-//! The binaries are found in `$SLUNG_BIN_DIR` when it is set, else next to the running
-//! executable (`target/release/mission` sits beside `target/release/sim_bridge`), and for
-//! tests and benches (`target/<profile>/deps/…`) one directory up.
+//! Where the binaries are (or how they get built) is [`crate::binaries`]' job; the spec
+//! carries the directory.
 //!
 //! Nothing is restarted silently: a child that exits is reported to the caller, who stops
 //! the other one and says so. SIGINT is sent with the system's `kill -INT` (the workspace
@@ -48,7 +47,7 @@ pub const AUTOPILOT_BIN: &str = "autopilot";
 #[derive(Debug, thiserror::Error)]
 pub enum SitlError {
     /// A binary is missing.
-    #[error("{name} not found in {} (build with `cargo build --release --bins`, or set SLUNG_BIN_DIR to the directory holding sim_bridge and autopilot)", .dir.display())]
+    #[error("{name} not found in {} (build with `{}`, or set SLUNG_BIN_DIR to the directory holding sim_bridge and autopilot)", .dir.display(), crate::binaries::build_command_hint())]
     BinaryMissing {
         /// Binary name.
         name: &'static str,
@@ -75,21 +74,11 @@ pub enum SitlError {
     },
 }
 
-/// The directory holding `sim_bridge` and `autopilot`: `$SLUNG_BIN_DIR`, else the running
-/// executable's directory (or its parent for `deps/` test executables).
+/// The directory holding `sim_bridge` and `autopilot`, found without building
+/// ([`crate::binaries::search_dir`]; `mission sitl`/`fly` use
+/// [`crate::binaries::find_or_build`]).
 pub fn bin_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("SLUNG_BIN_DIR") {
-        return PathBuf::from(d);
-    }
-    let exe = std::env::current_exe().unwrap_or_default();
-    let dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
-    if dir.join(SIM_BIN).is_file() {
-        return dir;
-    }
-    match dir.parent() {
-        Some(up) if dir.file_name().is_some_and(|n| n == "deps") => up.to_path_buf(),
-        _ => dir,
-    }
+    crate::binaries::search_dir()
 }
 
 /// The passphrase file `mission sitl --sign` keeps in the autopilot's data directory.

@@ -2,9 +2,10 @@
 //! lockstep at `--speed 0`) against `mission run` (in-process): the same numbers both ways,
 //! and a shipped plan flown end to end with its tlog, metrics and report checked.
 //!
-//! The binaries come from `$SLUNG_BIN_DIR` (`tools/test.sh` sets it to `target/release`
-//! after `cargo build --release --bins`); without it these tests print why and skip, so a
-//! plain `cargo test` works. The `mission` CLI under test is this crate's own binary.
+//! The binaries come from `$SLUNG_BIN_DIR` (`tools/test.sh` sets it to `target/ci` after
+//! building them); without it they are built in the test's own profile
+//! (`mission::binaries`), and a failure to build fails the tests. The `mission` CLI under
+//! test is this crate's own binary.
 //!
 //! Tolerances, and why: the simulator integrates in f64 and writes its truth exactly, but
 //! the state the autopilot receives and the rotor commands it sends are float32 on the wire
@@ -29,28 +30,11 @@ use mission::inprocess::{self, RunOptions};
 use mission::scenario::{Controller, Scenario};
 use mission::tlog;
 
-/// `$SLUNG_BIN_DIR`, or None with a printed reason.
-fn bin_dir(test: &str) -> Option<PathBuf> {
-    match std::env::var_os("SLUNG_BIN_DIR") {
-        Some(d) => {
-            let d = PathBuf::from(d);
-            for b in ["sim_bridge", "autopilot"] {
-                assert!(
-                    d.join(b).is_file(),
-                    "SLUNG_BIN_DIR={} has no {b}: build with `cargo build --release --bins`",
-                    d.display()
-                );
-            }
-            Some(d)
-        }
-        None => {
-            eprintln!(
-                "SKIPPED {test}: SLUNG_BIN_DIR is not set (run tools/test.sh, or set it to the \
-                 directory holding the release sim_bridge and autopilot)"
-            );
-            None
-        }
-    }
+/// The directory of `sim_bridge` and `autopilot`: `$SLUNG_BIN_DIR`, else built in this
+/// test's profile (`mission::binaries`). Panics with the command to run when neither works:
+/// these tests never pass without flying.
+fn bin_dir() -> PathBuf {
+    mission::binaries::find_or_build().unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -216,9 +200,7 @@ fn case1_over_mavlink_gives_the_in_process_numbers() {
     // Given case 1 (hover at 10 m, payload released from φ_l = 30°) flown over MAVLink in
     // lockstep, When its metrics are compared with the in-process run's, Then every value
     // agrees within the float32 tolerances above.
-    let Some(bins) = bin_dir("case1_over_mavlink_gives_the_in_process_numbers") else {
-        return;
-    };
+    let bins = bin_dir();
     let out = scratch("case1-adrc");
     let m = fly(
         &bins,
@@ -231,9 +213,7 @@ fn case1_over_mavlink_gives_the_in_process_numbers() {
 
 #[test]
 fn case2_over_mavlink_gives_the_in_process_numbers() {
-    let Some(bins) = bin_dir("case2_over_mavlink_gives_the_in_process_numbers") else {
-        return;
-    };
+    let bins = bin_dir();
     let out = scratch("case2-pbc");
     let m = fly(
         &bins,
@@ -250,9 +230,7 @@ fn a_shipped_plan_flies_with_a_readable_tlog_bounded_metrics_and_a_full_report()
     // When flown from the ground through `mission fly`, Then the tlog parses frame by frame
     // with valid CRCs and holds the vehicle's mission progress, the metrics are within
     // physical bounds, and the report has every plot.
-    let Some(bins) = bin_dir("a_shipped_plan_flies") else {
-        return;
-    };
+    let bins = bin_dir();
     let out = scratch("square");
     let plan = workspace().join("mission/plans/square_survey.plan");
     let m = fly(&bins, &[plan.to_str().unwrap(), "--speed", "0"], &out);

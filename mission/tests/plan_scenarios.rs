@@ -6,7 +6,7 @@
 //! vehicle core) with both controllers completes deterministically with bounded metrics and
 //! a visible kick, and `mission run delivery --controller both` writes both runs and a
 //! comparison; and `survey` flown through `mission fly --controller both` (against the real
-//! binaries from `$SLUNG_BIN_DIR`, skipped with a message when unset) lands, disarms, gives
+//! binaries from `$SLUNG_BIN_DIR`, else built by `mission::binaries`) lands, disarms, gives
 //! bounded metrics for both controllers and a comparison report.
 
 use std::path::{Path, PathBuf};
@@ -336,13 +336,8 @@ fn survey_flies_with_both_controllers_over_mavlink() {
     // through `mission fly --controller both` in lockstep, Then each controller's flight
     // reaches every item, lands and disarms (the CLI succeeds only then), its metrics are
     // finite and physically bounded, and DIR/report.html compares the two.
-    let Some(bins) = std::env::var_os("SLUNG_BIN_DIR").map(PathBuf::from) else {
-        eprintln!(
-            "SKIPPED survey_flies_with_both_controllers_over_mavlink: SLUNG_BIN_DIR is not set \
-             (set it to the directory holding the release sim_bridge and autopilot)"
-        );
-        return;
-    };
+    // `$SLUNG_BIN_DIR`, else built in this test's profile; never skipped.
+    let bins = mission::binaries::find_or_build().unwrap_or_else(|e| panic!("{e}"));
     let out = std::env::temp_dir().join(format!("mission-fly-survey-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let o = Command::new(env!("CARGO_BIN_EXE_mission"))

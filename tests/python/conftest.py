@@ -1,7 +1,8 @@
 """pytest fixtures for the end-to-end client tests: start the SITL stack, connect to it.
 
-The stack comes from ``$SLUNG_BIN_DIR`` (``tools/test.sh`` sets it to ``target/release``;
-default ``<repo>/target/release``). It is started as ``mission sitl --speed 1`` when the
+The stack comes from ``$SLUNG_BIN_DIR`` (``tools/test.sh`` sets it to ``target/ci``;
+default the first of ``<repo>/target/{ci,release,debug}`` holding the binaries; missing
+binaries fail the tests with the command that builds them). It is started as ``mission sitl --speed 1`` when the
 ``mission`` binary has that subcommand, else as ``sim_bridge --speed 1 --on-ground`` plus
 ``autopilot`` (``SLUNG_STACK=mission|direct`` forces one; ``SLUNG_SITL_SPEED`` changes the
 speed, ``SLUNG_SITL_ARGS`` adds `mission sitl` options). Real time by default: the clients
@@ -52,8 +53,33 @@ STARTUP_TIMEOUT_S = 45.0
 SPEED = os.environ.get("SLUNG_SITL_SPEED", "1")
 
 
+#: The binaries the tests start, and the command that builds them.
+BINARIES = ("mission", "sim_bridge", "autopilot")
+BUILD_COMMAND = ("cargo build --release -p sim_bridge -p autopilot -p mission --bins "
+                 "(or bash tools/test.sh, which builds them and sets SLUNG_BIN_DIR)")
+
+
 def bin_dir() -> Path:
-    return Path(os.environ.get("SLUNG_BIN_DIR", REPO / "target" / "release"))
+    """``$SLUNG_BIN_DIR``, else the first of ``target/{ci,release,debug}`` holding all the
+    binaries (else ``target/release``, so that errors name it)."""
+    env = os.environ.get("SLUNG_BIN_DIR")
+    if env:
+        return Path(env)
+    for profile in ("ci", "release", "debug"):
+        d = REPO / "target" / profile
+        if all((d / b).is_file() for b in BINARIES):
+            return d
+    return REPO / "target" / "release"
+
+
+def require_bin(name: str) -> Path:
+    """The binary ``name`` of :func:`bin_dir`; a missing one fails the test with the command
+    that builds it (a test that needs the binaries never passes by skipping)."""
+    exe = bin_dir() / name
+    if not exe.is_file():
+        pytest.fail(f"{exe} not found: build it with `{BUILD_COMMAND}`, or set SLUNG_BIN_DIR",
+                    pytrace=False)
+    return exe
 
 
 def _port_free(port: int, kind: int) -> bool:
@@ -105,7 +131,7 @@ class Stack:
             raise RuntimeError(f"{mission} has no working `sitl` subcommand")
         for exe in (sim, ap):
             if not exe.exists():
-                raise RuntimeError(f"{exe} not found: build with `cargo build --release --bins` "
+                raise RuntimeError(f"{exe} not found: build with `{BUILD_COMMAND}`, "
                                    "or set SLUNG_BIN_DIR")
         sim_cmd = [str(sim), "--speed", SPEED, "--bind", f"127.0.0.1:{SIM_PORT}"]
         if "--on-ground" in _help(sim):

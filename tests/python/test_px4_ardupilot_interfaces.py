@@ -22,7 +22,7 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink2
 
-from conftest import bin_dir
+from conftest import require_bin
 
 HUNG_S = 60.0
 
@@ -41,9 +41,7 @@ def sim_bridge():
     procs = []
 
     def start(*args: str) -> subprocess.Popen:
-        exe = bin_dir() / "sim_bridge"
-        if not exe.is_file():
-            pytest.skip(f"{exe} not built")
+        exe = require_bin("sim_bridge")
         p = subprocess.Popen([str(exe), *args, "--cpu", "none"], stdout=subprocess.DEVNULL,
                              stderr=subprocess.PIPE, text=True)
         procs.append(p)

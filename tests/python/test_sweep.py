@@ -12,7 +12,7 @@ import subprocess
 import pandas as pd
 import pyarrow.parquet as pq
 
-from conftest import bin_dir
+from conftest import require_bin
 
 CAMPAIGN = """
 [campaign]
@@ -44,7 +44,7 @@ def sweep(tmp_path, campaign_text, *args):
     campaign.write_text(campaign_text)
     out = tmp_path / "out"
     r = subprocess.run(
-        [str(bin_dir() / "mission"), "sweep", str(campaign), "--out", str(out), "--no-progress", *args],
+        [str(require_bin("mission")), "sweep", str(campaign), "--out", str(out), "--no-progress", *args],
         capture_output=True,
         text=True,
         timeout=600,

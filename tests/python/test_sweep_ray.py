@@ -28,7 +28,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, bin_dir
+from conftest import REPO, require_bin
 
 try:
     import pyslung
@@ -165,7 +165,7 @@ def campaign(tmp_path):
 
 
 def mission(*args, env=None, timeout=900):
-    r = subprocess.run([str(bin_dir() / "mission"), "sweep", *map(str, args), "--no-progress"],
+    r = subprocess.run([str(require_bin("mission")), "sweep", *map(str, args), "--no-progress"],
                        capture_output=True, text=True, timeout=timeout, env=env)
     assert r.returncode == 0, r.stdout + r.stderr
     return r

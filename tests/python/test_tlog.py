@@ -25,23 +25,21 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
+from conftest import bin_dir, require_bin
+
 REPO = Path(__file__).resolve().parents[2]
 PLAN = REPO / "mission" / "plans" / "square_survey.plan"
 
 
-def _bin_dir() -> Path:
-    return Path(os.environ.get("SLUNG_BIN_DIR", REPO / "target" / "release"))
 
 
 @pytest.fixture(scope="module")
 def flown(tmp_path_factory) -> Path:
-    mission = _bin_dir() / "mission"
-    for exe in (mission, _bin_dir() / "sim_bridge", _bin_dir() / "autopilot"):
-        if not exe.exists():
-            pytest.fail(f"{exe} not found: build with `cargo build --release --bins` or set "
-                        "SLUNG_BIN_DIR")
+    mission = require_bin("mission")
+    for exe in ("sim_bridge", "autopilot"):
+        require_bin(exe)
     out = tmp_path_factory.mktemp("fly-square")
-    env = dict(os.environ, SLUNG_BIN_DIR=str(_bin_dir()), HOME=str(out))
+    env = dict(os.environ, SLUNG_BIN_DIR=str(bin_dir()), HOME=str(out))
     p = subprocess.run([str(mission), "fly", str(PLAN), "--speed", "0", "--no-progress",
                         "--out", str(out)], capture_output=True, text=True, timeout=300,
                        env=env, cwd=out)

@@ -2,11 +2,10 @@
 //! `autopilot` binaries, stop them (SIGINT, so they log their counters), parse their
 //! counters and the simulator's `--trace` CSV.
 //!
-//! The binaries are taken from `$SLUNG_BIN_DIR` when it is set (`tools/test.sh` builds the
-//! release binaries and sets it); otherwise they are built once per test process with
-//! `cargo build -p sim_bridge -p autopilot --bins` (the dev profile;
-//! `env!("CARGO_BIN_EXE_…")` only works inside the binaries' own crates) and taken from the
-//! workspace target directory.
+//! The binaries are taken from `$SLUNG_BIN_DIR` when it is set (`tools/test.sh` builds them
+//! and sets it); otherwise they are built once per test process in the test's own profile
+//! (`mission::binaries`: `env!("CARGO_BIN_EXE_…")` only works inside the binaries' own
+//! crates).
 
 #![allow(dead_code)]
 
@@ -25,41 +24,14 @@ pub fn workspace_root() -> PathBuf {
         .to_path_buf()
 }
 
-fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .map(|p| {
-            if p.is_absolute() {
-                p
-            } else {
-                workspace_root().join(p)
-            }
-        })
-        .unwrap_or_else(|| workspace_root().join("target"))
-}
-
-/// Paths of the two binaries, built on first use.
+/// Paths of the two binaries: `$SLUNG_BIN_DIR`, else built (`cargo build` of this test's
+/// own profile, once per test process) by `mission::binaries::find_or_build`. A failure
+/// panics with the command to run: a test that needs the binaries never passes without them.
 pub fn binaries() -> &'static (PathBuf, PathBuf) {
     static BINS: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
-    BINS.get_or_init(|| {
-        if let Some(dir) = std::env::var_os("SLUNG_BIN_DIR").map(PathBuf::from) {
-            let bins = (dir.join("sim_bridge"), dir.join("autopilot"));
-            assert!(
-                bins.0.is_file() && bins.1.is_file(),
-                "SLUNG_BIN_DIR={} does not hold sim_bridge and autopilot",
-                dir.display()
-            );
-            return bins;
-        }
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let status = Command::new(cargo)
-            .current_dir(workspace_root())
-            .args(["build", "-p", "sim_bridge", "-p", "autopilot", "--bins"])
-            .status()
-            .expect("run cargo build");
-        assert!(status.success(), "cargo build of the binaries failed");
-        let dir = target_dir().join("debug");
-        (dir.join("sim_bridge"), dir.join("autopilot"))
+    BINS.get_or_init(|| match mission::binaries::find_or_build() {
+        Ok(dir) => (dir.join("sim_bridge"), dir.join("autopilot")),
+        Err(e) => panic!("{e}"),
     })
 }
 
