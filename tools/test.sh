@@ -30,11 +30,16 @@ fi
 export SLUNG_CHROMIUM="${SLUNG_CHROMIUM:-$(command -v chromium)}"
 "$SLUNG_CHROMIUM" --version
 
+echo "== rust-version covers every dependency's (tools/check_msrv.py)"
+python3 tools/check_msrv.py
+
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
 
+# Profile ci, as the builds below: clippy's build scripts and proc macros (host code,
+# compiled for real, not only checked) are then the very ones the ci build reuses.
 echo "== cargo clippy -D warnings"
-cargo clippy --workspace --all-targets -- -D warnings
+cargo clippy --workspace --all-targets --profile ci -- -D warnings
 
 # Everything below builds with the `ci` profile (release optimisation, no LTO: see Cargo.toml).
 echo "== binaries for the end-to-end tests (profile ci)"
