@@ -1,6 +1,6 @@
 //! Parameter protocol: list count/index and pacing, reads, sets and refusals.
 
-mod gcs_common;
+use crate::gcs_common;
 
 use autopilot::commander::status::{severity, StatusText};
 use autopilot::gcs::messages::{param_type, Destination, GcsInbound, GcsOutbound, ParamName};

@@ -1,6 +1,6 @@
 //! Streams on the sim clock, identity content, command routing.
 
-mod gcs_common;
+use crate::gcs_common;
 
 use autopilot::commander::command::{mav_cmd, mav_result, Command};
 use autopilot::commander::modes::{base_mode, FlightMode};

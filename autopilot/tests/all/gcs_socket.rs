@@ -1,6 +1,6 @@
 //! Socket tests on 127.0.0.1 with ephemeral ports: UDP peers, TCP framing.
 
-mod gcs_common;
+use crate::gcs_common;
 
 use std::net::{SocketAddr, UdpSocket as StdUdp};
 use std::time::Duration;
