@@ -2,7 +2,7 @@
 //! value handling (clamping, non-finite), senders, forwarded commands and acks, and malformed
 //! input, which must give typed errors, never panics.
 
-mod common;
+use crate::common;
 
 use common::*;
 use hil_wire::{

@@ -3,7 +3,7 @@
 //! frame must decode to the typed values behind it. The frames and the typed values are in
 //! `common/mod.rs` (from `tools/golden/make_golden_frames.py`).
 
-mod common;
+use crate::common;
 
 use common::*;
 use hil_wire::frames::ned_from_paper;

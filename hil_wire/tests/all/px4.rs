@@ -4,7 +4,7 @@
 //! SET_MESSAGE_INTERVAL decoded from any sender, the TCP stream reassembly (split reads,
 //! garbage, false start bytes, bad CRCs), and the telemetry encoder.
 
-mod common;
+use crate::common;
 
 use common::*;
 use hil_wire::constants::MAV_CMD_SET_MESSAGE_INTERVAL;

@@ -3,7 +3,7 @@
 //! `decode(encode(f)) == f.quantised()`, the rounding stays within the wire's resolution, and
 //! a frame the decoder rejects is an error from `quantised` too.
 
-mod common;
+use crate::common;
 
 use common::SplitMix;
 use hil_wire::constants::MAX_MEASUREMENT_AGE_US;

@@ -2,7 +2,7 @@
 //! a HIL_SENSOR carries, unknown quantities, and malformed input, which must give typed
 //! errors, never panics.
 
-mod common;
+use crate::common;
 
 use common::*;
 use hil_wire::constants::{
