@@ -17,7 +17,7 @@ use sim_bridge::protocol::ardupilot_servo::{
 use sim_bridge::protocol::ardupilot_session::{physics_rate_for, ArduPilotSession, PacketOutcome};
 use sim_bridge::truth::Truth;
 
-mod protocol_common;
+use crate::protocol_common;
 use protocol_common::ardupilot_parser::{parse_sensors, recv_fdm};
 
 fn line_of(s: &JsonState) -> String {

@@ -10,7 +10,7 @@
 //! ArduCopter's quad X motor order on the plant, malformed datagrams dropped and counted,
 //! a restarted ArduPilot (new port, count back to 1) restarting the plant, 32 channels.
 
-mod protocol_common;
+use crate::protocol_common;
 
 use std::net::UdpSocket;
 use std::time::Duration;

@@ -10,7 +10,7 @@
 //! plant, zero thrust while disarmed, malformed bytes skipped and counted, and a new
 //! session (frame 0 again, a new trace file) when PX4 reconnects.
 
-mod protocol_common;
+use crate::protocol_common;
 
 use std::io::Write;
 use std::net::TcpStream;
