@@ -14,8 +14,8 @@
 //!
 //! Every wait is on simulated progress (trace rows, frames answered) or generous.
 
-mod common;
-mod faults;
+use crate::common;
+use crate::faults;
 
 use common::*;
 use faults::relay::{Faults, Relay};

@@ -4,8 +4,8 @@
 //! autopilot crate's own state machine (checked against pymavlink's bytes in
 //! `autopilot/tests/gcs_signing.rs`); `tests/python/test_signing.py` does it with pymavlink.
 
-mod common;
-mod gcs_wire;
+use crate::common;
+use crate::gcs_wire;
 
 use autopilot::link::signing::{
     ticks_from_unix_us, KeyRecord, SecretKey, SetupSigning, SigningState, SETUP_SIGNING_ID,

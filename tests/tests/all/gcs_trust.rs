@@ -10,8 +10,8 @@
 //!   PARAM_SET was echoed before the value was durable;
 //! - acknowledged values were lost when the autopilot was killed right after the echo.
 
-mod common;
-mod gcs_wire;
+use crate::common;
+use crate::gcs_wire;
 
 use common::*;
 use gcs_wire::{frames, heartbeat, id, param_request_read, param_set, Gcs};

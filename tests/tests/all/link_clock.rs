@@ -11,8 +11,8 @@
 //!
 //! Both reproduce the sim-clock timeouts of the code before the fix.
 
-mod common;
-mod gcs_wire;
+use crate::common;
+use crate::gcs_wire;
 
 use common::*;
 use gcs_wire::{command_long, heartbeat, mission_count, mission_waypoint, Gcs};

@@ -8,7 +8,7 @@
 //! by the kicked amounts at one exchange, after the send and with no jump that size
 //! anywhere else; a kick of 11 rad/s is refused with MAV_RESULT_FAILED.
 
-mod common;
+use crate::common;
 
 use common::*;
 use mavlink::dialects::common::{MavCmd, MavMessage, COMMAND_ACK_DATA, COMMAND_LONG_DATA};

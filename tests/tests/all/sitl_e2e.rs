@@ -10,7 +10,7 @@
 //! - Killing and restarting `sim_bridge` mid-run: the autopilot reports it, resets on the
 //!   new run's time and flies it; killing and restarting the autopilot: the simulator waits.
 
-mod common;
+use crate::common;
 
 use common::*;
 use std::net::{SocketAddr, UdpSocket};

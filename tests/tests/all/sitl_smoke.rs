@@ -2,7 +2,7 @@
 //! Case-1-like hover over UDP in lockstep (`--speed 0`) for 8 simulated seconds, and the
 //! vehicle stays up.
 
-mod common;
+use crate::common;
 
 use common::*;
 use std::time::Duration;
