@@ -391,6 +391,10 @@ impl Vehicle {
             .and_then(VehicleState::from_odometry);
         let swing = frame.swing.map(SwingMeasurement::from);
         self.imu = frame.imu.map(ImuSample::from);
+        if let Some(b) = &frame.battery {
+            // The plant's battery (BATTERY_STATUS): SYS_STATUS, BATTERY_STATUS and BAT_*.
+            self.gcs.battery_mut().set_measured(b);
+        }
         let t = if time_s.is_finite() {
             time_s
         } else {
@@ -427,7 +431,7 @@ impl Vehicle {
             link_now_s: self.link_clock_s,
             mission_count: self.mission.store().count(),
             nav: self.nav_status,
-            battery_remaining: Some(self.gcs.battery().remaining_pct() / 100.0),
+            battery_remaining: self.gcs.battery().remaining(),
         };
         let co = self.commander.step(now, &inputs);
         for s in co.status.iter() {
@@ -543,7 +547,7 @@ impl Vehicle {
             link_now_s: self.link_clock_s,
             mission_count: self.mission.store().count(),
             nav: self.nav_status,
-            battery_remaining: Some(self.gcs.battery().remaining_pct() / 100.0),
+            battery_remaining: self.gcs.battery().remaining(),
         };
         let co = self.commander.step(now, &inputs);
         for s in co.status.iter() {

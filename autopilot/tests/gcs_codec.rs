@@ -666,3 +666,63 @@ fn malformed_input_is_counted_never_panics() {
         let _ = decode(&bad[..cut]);
     }
 }
+
+// ---- signed frames cut before their signature ----
+
+/// `frame` (unsigned MAVLink 2) with the signed flag set and a 13-byte trailer
+/// (`with_signature`) or none (cut before it). The CRC does not cover the flags' effect on
+/// the trailer, so flipping the flag needs a new CRC: recomputed here.
+fn flagged_signed(msg: &MavMessage, with_signature: bool) -> Vec<u8> {
+    let mut b = from_gcs(msg, false);
+    b[2] |= 0x01;
+    let crc_at = b.len() - 2;
+    let crc = mavlink::calculate_crc(&b[1..crc_at], MavMessage::extra_crc(msg.message_id()));
+    b[crc_at..].copy_from_slice(&crc.to_le_bytes());
+    if with_signature {
+        b.extend_from_slice(&[1, 2, 3, 4, 5, 6, 7, 0xAA, 0xBB, 0xCC, 0xDD, 0xEE, 0xFF]);
+    }
+    b
+}
+
+#[test]
+fn a_signed_frame_cut_before_its_signature_does_not_eat_the_next_frame() {
+    use autopilot::link::gcs_codec::FrameStream;
+    let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
+    let read = MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+        param_index: -1,
+        target_system: 1,
+        target_component: 1,
+        param_id: "MPC_XY_VEL_MAX".into(),
+        ..Default::default()
+    });
+    let is_read = |f: &DecodedFrame| matches!(f.msg, GcsInbound::ParamRequestRead { .. });
+    // Given a signed HEARTBEAT cut before its signature, then a whole PARAM_REQUEST_READ
+    let mut bytes = flagged_signed(&hb, false);
+    bytes.extend(from_gcs(&read, false));
+    // Then, in one datagram, the request is decoded (before the fix its first 13 bytes
+    // were taken as the heartbeat's signature)
+    let got: Vec<DecodedFrame> = decode(&bytes).into_iter().filter_map(Result::ok).collect();
+    assert_eq!(got.len(), 1, "{got:?}");
+    assert!(is_read(&got[0]), "{got:?}");
+    // And likewise from a stream, whatever the TCP reads' boundaries
+    for cut in 0..bytes.len() {
+        let mut s = FrameStream::new();
+        let mut got = Vec::new();
+        for part in [&bytes[..cut], &bytes[cut..]] {
+            s.push(part);
+            while let Some(r) = s.next_frame() {
+                got.extend(r.ok());
+            }
+        }
+        assert!(got.iter().any(is_read), "cut at {cut}: {got:?}");
+    }
+    // A complete signed frame followed by the request: both come out (the trailer skipped)
+    let mut bytes = flagged_signed(&hb, true);
+    bytes.extend(from_gcs(&read, false));
+    let got: Vec<DecodedFrame> = decode(&bytes).into_iter().filter_map(Result::ok).collect();
+    assert_eq!(got.len(), 2, "{got:?}");
+    assert!(
+        matches!(got[0].msg, GcsInbound::Heartbeat { .. }) && is_read(&got[1]),
+        "{got:?}"
+    );
+}

@@ -30,6 +30,8 @@ pub const HIL_ACTUATOR_CONTROLS_ID: u32 = 93;
 pub const HIL_SENSOR_ID: u32 = 107;
 /// MAVLink message id of HIL_GPS.
 pub const HIL_GPS_ID: u32 = 113;
+/// MAVLink message id of BATTERY_STATUS.
+pub const BATTERY_STATUS_ID: u32 = 147;
 /// MAVLink message id of HIL_STATE_QUATERNION (ground truth for PX4).
 pub const HIL_STATE_QUATERNION_ID: u32 = 115;
 /// MAVLink message id of NAMED_VALUE_FLOAT (payload telemetry).

@@ -93,7 +93,16 @@
 //!    by default): the measured cable swing angles in the paper's eq. 2 convention (not
 //!    frame-converted): `x = θ_l` rad (lateral), `y = φ_l` rad (longitudinal), `z = 0`
 //!    (reserved), `time_usec` = the frame's.
-//! 4. **`HIL_SENSOR` (#107)**, always, last: it closes the frame; `time_usec` = the frame's.
+//! 4. **`BATTERY_STATUS` (#147)** — [`Battery`], when a battery reading is due (10 Hz by
+//!    default): the plant's battery model (`sim_bridge::battery`). `voltages[0]` = pack
+//!    voltage mV (cells not measured separately: common.xml's rule; above 65 534 mV the rest
+//!    in `voltages[1]`), the other cells UINT16_MAX; `current_battery` cA,
+//!    `current_consumed` mAh, `energy_consumed` hJ, `battery_remaining` % (−1 = unknown
+//!    each); `id` 0, `battery_function` ALL, `type` LIPO, `temperature` INT16_MAX
+//!    (unknown); no extensions. The decoder sums the valid cells (as PX4's receiver does:
+//!    it takes BATTERY_STATUS from another component of its own system as an external
+//!    battery) and attaches the reading to the next HIL_SENSOR.
+//! 5. **`HIL_SENSOR` (#107)**, always, last: it closes the frame; `time_usec` = the frame's.
 //!    Groups, each filled and flagged in `fields_updated` only when present, all float32:
 //!    - [`Imu`]: `xacc, yacc, zacc` specific force FRD m/s² (−9.81 on z at rest), `xgyro,
 //!      ygyro, zgyro` FRD rad/s; bits 0b111 (accel) | 0b111000 (gyro);
@@ -205,6 +214,6 @@ pub use ground_truth::{decode_ground_truth, GroundTruth};
 pub use px4::{decode_px4_frame, Px4Actuators, Px4Message, Px4StreamDecoder};
 pub use sensor_codec::{SensorDecoder, SensorEncoder};
 pub use sensor_frame::{
-    Baro, Gps, Imu, Mag, Odometry, OdometrySource, PoseCovariance, SensorFrame, Swing,
+    Baro, Battery, Gps, Imu, Mag, Odometry, OdometrySource, PoseCovariance, SensorFrame, Swing,
 };
 pub use telemetry::{TelemetryEncoder, TelemetryNameError};

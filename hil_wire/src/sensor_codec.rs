@@ -1,12 +1,13 @@
 //! # Simulator → autopilot codec: [`SensorFrame`] ↔ one datagram (pure: bytes in, bytes out)
 //!
 //! [`SensorEncoder`] (simulator side) writes one exchange's datagram — ODOMETRY?, HIL_GPS?,
-//! DEBUG_VECT "SWING"?, HIL_SENSOR — and the simulator's COMMAND_ACKs, into a buffer it owns
+//! DEBUG_VECT "SWING"?, BATTERY_STATUS?, HIL_SENSOR — and the simulator's COMMAND_ACKs, into a buffer it owns
 //! and reuses, with its own MAVLink sequence counter (system 1 / component 51).
 //! [`SensorDecoder`] (autopilot side) assembles frames: parts received since the last
 //! HIL_SENSOR are kept (one of each kind); HIL_SENSOR closes the frame and picks them up by
 //! time (SWING with the same `time_usec`, ODOMETRY and HIL_GPS measured in
-//! [frame − [`MAX_MEASUREMENT_AGE_US`], frame]); COMMAND_ACKs from 1/51 are kept until
+//! [frame − [`MAX_MEASUREMENT_AGE_US`], frame]; BATTERY_STATUS, which has no time, only
+//! from the same datagram); COMMAND_ACKs from 1/51 are kept until
 //! taken. Units and rounding: [`crate::sensor_messages`]. Nothing here panics on any input.
 //!
 //! [`MAX_MEASUREMENT_AGE_US`]: crate::constants::MAX_MEASUREMENT_AGE_US
@@ -16,14 +17,15 @@ use crate::constants::{COMMAND_ACK_ID, PENDING_ACKS, SIM_COMPONENT_ID, SIM_SYSTE
 use crate::error::HilDecodeError;
 use crate::ground_truth::{ground_truth_to_wire, GroundTruth};
 use crate::raw::{split_frame, write_message, write_raw_v2, Sender};
-use crate::sensor_frame::{Gps, Odometry, SensorFrame, Swing};
+use crate::sensor_frame::{Battery, Gps, Odometry, SensorFrame, Swing};
 use crate::sensor_messages::{
-    gps_from_wire, gps_to_wire, hil_sensor_from_wire, hil_sensor_to_wire, measurement_attaches,
-    odometry_from_wire, odometry_to_wire, swing_from_wire, swing_to_wire, HIL_GPS_EXT,
-    HIL_SENSOR_EXT, ODOMETRY_EXT,
+    battery_from_wire, battery_to_wire, gps_from_wire, gps_to_wire, hil_sensor_from_wire,
+    hil_sensor_to_wire, measurement_attaches, odometry_from_wire, odometry_to_wire,
+    swing_from_wire, swing_to_wire, BATTERY_STATUS_EXT, HIL_GPS_EXT, HIL_SENSOR_EXT, ODOMETRY_EXT,
 };
 use mavlink::dialects::common::{
-    COMMAND_ACK_DATA, DEBUG_VECT_DATA, HIL_GPS_DATA, HIL_SENSOR_DATA, ODOMETRY_DATA,
+    BATTERY_STATUS_DATA, COMMAND_ACK_DATA, DEBUG_VECT_DATA, HIL_GPS_DATA, HIL_SENSOR_DATA,
+    ODOMETRY_DATA,
 };
 use mavlink::MessageData;
 
@@ -54,7 +56,8 @@ impl SensorEncoder {
         }
     }
 
-    /// Encode one exchange's datagram (ODOMETRY?, HIL_GPS?, DEBUG_VECT?, HIL_SENSOR) and
+    /// Encode one exchange's datagram (ODOMETRY?, HIL_GPS?, DEBUG_VECT?, BATTERY_STATUS?,
+    /// HIL_SENSOR) and
     /// return it. Non-finite float values are sent as they are (the autopilot rejects the
     /// datagram; the sensors never produce them); a GPS fix that integers cannot carry
     /// (non-finite, latitude beyond ±90°) is left out. [`SensorFrame::quantised`] is what the
@@ -70,6 +73,9 @@ impl SensorEncoder {
         }
         if let Some(s) = &frame.swing {
             let data = swing_to_wire(frame.time_usec, s);
+            write_message(&mut self.buf, self.sender.next(), &data, &[]);
+        }
+        if let Some(data) = frame.battery.as_ref().and_then(battery_to_wire) {
             write_message(&mut self.buf, self.sender.next(), &data, &[]);
         }
         let data = hil_sensor_to_wire(frame);
@@ -145,6 +151,8 @@ impl SensorDecoder {
             return Err(HilDecodeError::Empty);
         }
         let mut rest = datagram;
+        // BATTERY_STATUS carries no time: it attaches only to a HIL_SENSOR of its datagram.
+        let mut battery: Option<Battery> = None;
         while !rest.is_empty() {
             let (frame, tail) = split_frame(rest)?;
             rest = tail;
@@ -160,6 +168,10 @@ impl SensorDecoder {
                 DEBUG_VECT_DATA::ID => {
                     let (m, _) = frame.parse::<DEBUG_VECT_DATA, 0>()?;
                     self.pending_swing = Some(swing_from_wire(&m)?);
+                }
+                BATTERY_STATUS_DATA::ID => {
+                    let (m, _) = frame.parse::<BATTERY_STATUS_DATA, BATTERY_STATUS_EXT>()?;
+                    battery = Some(battery_from_wire(&m)?);
                 }
                 COMMAND_ACK_ID => {
                     let ack = command_ack_from_wire(&frame)?;
@@ -191,6 +203,7 @@ impl SensorDecoder {
                         gps,
                         odometry,
                         swing,
+                        battery,
                     }));
                 }
                 id => return Err(HilDecodeError::UnexpectedMessage(id)),

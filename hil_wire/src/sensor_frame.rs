@@ -168,6 +168,22 @@ pub struct Swing {
     pub phi_l_rad: f64,
 }
 
+/// One battery reading (BATTERY_STATUS, the pack the plant's battery model simulates).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Battery {
+    /// Pack voltage under load, V (mV on the wire, in cell 0; above 65.534 V the rest in
+    /// cell 1, as common.xml asks).
+    pub voltage_v: f64,
+    /// Current drawn, A (cA on the wire); `None` = unknown (−1).
+    pub current_a: Option<f64>,
+    /// Charge drawn since full, mAh (whole mAh on the wire); `None` = unknown (−1).
+    pub consumed_mah: Option<f64>,
+    /// Energy drawn since full, J (hJ on the wire); `None` = unknown (−1).
+    pub energy_j: Option<f64>,
+    /// Remaining charge, fraction 0..1 (whole % on the wire); `None` = unknown (−1).
+    pub remaining: Option<f64>,
+}
+
 /// Everything the simulator sends in one exchange.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SensorFrame {
@@ -188,4 +204,6 @@ pub struct SensorFrame {
     pub odometry: Option<Odometry>,
     /// Swing angles, if due this exchange.
     pub swing: Option<Swing>,
+    /// Battery reading, if due this exchange.
+    pub battery: Option<Battery>,
 }

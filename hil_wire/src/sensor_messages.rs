@@ -8,9 +8,9 @@
 //! docs ("Simulator → autopilot").
 
 use crate::constants::{
-    BARO_FIELDS, DEBUG_VECT_ID, HIL_GPS_ID, HIL_SENSOR_ID, IMU_FIELDS, MAG_FIELDS,
-    MAV_ESTIMATOR_TYPE_MOCAP, MAV_ESTIMATOR_TYPE_UNKNOWN, MAX_MEASUREMENT_AGE_US, ODOMETRY_ID,
-    RESET_FIELD, SWING_DEBUG_NAME,
+    BARO_FIELDS, BATTERY_STATUS_ID, DEBUG_VECT_ID, HIL_GPS_ID, HIL_SENSOR_ID, IMU_FIELDS,
+    MAG_FIELDS, MAV_ESTIMATOR_TYPE_MOCAP, MAV_ESTIMATOR_TYPE_UNKNOWN, MAX_MEASUREMENT_AGE_US,
+    ODOMETRY_ID, RESET_FIELD, SWING_DEBUG_NAME,
 };
 use crate::error::HilDecodeError;
 use crate::frames::{
@@ -20,16 +20,20 @@ use crate::frames::{
 };
 use crate::geo::{deg_to_e7, e7_to_deg};
 use crate::sensor_frame::{
-    Baro, Gps, Imu, Mag, Odometry, OdometrySource, PoseCovariance, SensorFrame, Swing,
+    Baro, Battery, Gps, Imu, Mag, Odometry, OdometrySource, PoseCovariance, SensorFrame, Swing,
 };
 use mavlink::dialects::common::{
-    HilSensorUpdatedFlags, MavFrame, DEBUG_VECT_DATA, HIL_GPS_DATA, HIL_SENSOR_DATA, ODOMETRY_DATA,
+    HilSensorUpdatedFlags, MavBatteryFunction, MavBatteryType, MavFrame, BATTERY_STATUS_DATA,
+    DEBUG_VECT_DATA, HIL_GPS_DATA, HIL_SENSOR_DATA, ODOMETRY_DATA,
 };
 
 /// Bytes of ODOMETRY's extension fields (reset_counter, estimator_type, quality).
 pub(crate) const ODOMETRY_EXT: usize = 3;
 /// Bytes of HIL_GPS's extension fields (id, yaw u16).
 pub(crate) const HIL_GPS_EXT: usize = 3;
+/// Bytes of BATTERY_STATUS's extension fields (time_remaining i32, charge_state u8,
+/// voltages_ext u16[4], mode u8, fault_bitmask u32): accepted from other senders, ignored.
+pub(crate) const BATTERY_STATUS_EXT: usize = 18;
 /// Bytes of HIL_SENSOR's extension field (id).
 pub(crate) const HIL_SENSOR_EXT: usize = 1;
 
@@ -447,6 +451,90 @@ pub(crate) fn swing_from_wire(m: &DEBUG_VECT_DATA) -> Result<(u64, Swing), HilDe
     ))
 }
 
+// ---- BATTERY_STATUS ----
+
+/// A cell voltage slot that holds nothing (common.xml: UINT16_MAX).
+const CELL_UNUSED: u16 = u16::MAX;
+/// The highest voltage one slot holds, mV (UINT16_MAX − 1).
+const CELL_MAX_MV: u16 = u16::MAX - 1;
+
+/// An optional quantity as the wire's integer (−1 = unknown), rounded and clamped to
+/// [0, `max`] (a negative reading would read as "unknown" or worse).
+fn known_or_minus_one(v: Option<f64>, scale: f64, max: f64) -> f64 {
+    match v {
+        Some(x) if x.is_finite() => (x * scale).round().clamp(0.0, max),
+        _ => -1.0,
+    }
+}
+
+/// BATTERY_STATUS of `b`: pack voltage in cell 0 (overflow in cell 1), the rest unused;
+/// `None` when the voltage is not a finite number ≥ 0 (the message is then not sent).
+pub(crate) fn battery_to_wire(b: &Battery) -> Option<BATTERY_STATUS_DATA> {
+    if !(b.voltage_v.is_finite() && b.voltage_v >= 0.0) {
+        return None;
+    }
+    let mv = (b.voltage_v * 1e3)
+        .round()
+        .min(2.0 * f64::from(CELL_MAX_MV)) as u32;
+    let mut voltages = [CELL_UNUSED; 10];
+    voltages[0] = mv.min(u32::from(CELL_MAX_MV)) as u16;
+    if mv > u32::from(CELL_MAX_MV) {
+        voltages[1] = (mv - u32::from(CELL_MAX_MV)) as u16;
+    }
+    // Current: cA; a charging (negative) current is allowed, −1 cA means unknown.
+    let current_battery = match b.current_a {
+        Some(a) if a.is_finite() => (a * 100.0).round().clamp(-32768.0, 32767.0) as i16,
+        _ => -1,
+    };
+    Some(BATTERY_STATUS_DATA {
+        current_consumed: known_or_minus_one(b.consumed_mah, 1.0, f64::from(i32::MAX)) as i32,
+        energy_consumed: known_or_minus_one(b.energy_j, 0.01, f64::from(i32::MAX)) as i32,
+        temperature: i16::MAX,
+        voltages,
+        current_battery,
+        id: 0,
+        battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
+        mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
+        battery_remaining: known_or_minus_one(b.remaining, 100.0, 100.0) as i8,
+    })
+}
+
+/// BATTERY_STATUS → [`Battery`]: the valid cells summed (up to the first unused slot), −1
+/// fields unknown. Errors: no voltage at all, battery `id` ≠ 0, a remaining charge outside
+/// −1..=100 %, a consumed charge or energy below −1.
+pub(crate) fn battery_from_wire(m: &BATTERY_STATUS_DATA) -> Result<Battery, HilDecodeError> {
+    let id = BATTERY_STATUS_ID;
+    if m.id != 0 {
+        return Err(out_of_range(id, "id"));
+    }
+    let mv: u32 = m
+        .voltages
+        .iter()
+        .take_while(|&&c| c != CELL_UNUSED)
+        .map(|&c| u32::from(c))
+        .sum();
+    if m.voltages[0] == CELL_UNUSED {
+        return Err(out_of_range(id, "voltages"));
+    }
+    let unknown_or = |v: i32, scale: f64, field| match v {
+        -1 => Ok(None),
+        v if v >= 0 => Ok(Some(f64::from(v) * scale)),
+        _ => Err(out_of_range(id, field)),
+    };
+    let remaining = match m.battery_remaining {
+        -1 => None,
+        r @ 0..=100 => Some(f64::from(r) / 100.0),
+        _ => return Err(out_of_range(id, "battery_remaining")),
+    };
+    Ok(Battery {
+        voltage_v: f64::from(mv) * 1e-3,
+        current_a: (m.current_battery != -1).then(|| f64::from(m.current_battery) * 0.01),
+        consumed_mah: unknown_or(m.current_consumed, 1.0, "current_consumed")?,
+        energy_j: unknown_or(m.energy_consumed, 100.0, "energy_consumed")?,
+        remaining,
+    })
+}
+
 impl SensorFrame {
     /// This frame with exactly the rounding and checks of the wire applied: what an
     /// autopilot's [`crate::SensorDecoder`] returns for the datagram
@@ -476,6 +564,10 @@ impl SensorFrame {
             Some(s) => Some(swing_from_wire(&swing_to_wire(self.time_usec, s))?.1),
             None => None,
         };
+        let battery = match self.battery.as_ref().and_then(battery_to_wire) {
+            Some(data) => Some(battery_from_wire(&data)?),
+            None => None,
+        };
         let sensor = hil_sensor_from_wire(&hil_sensor_to_wire(self), [0])?;
         Ok(SensorFrame {
             time_usec: sensor.time_usec,
@@ -486,6 +578,7 @@ impl SensorFrame {
             gps,
             odometry,
             swing,
+            battery,
         })
     }
 }

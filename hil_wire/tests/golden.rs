@@ -329,3 +329,148 @@ fn golden_state_values_match_the_frames_module() {
     // The golden ODOMETRY position is the frames-module image of the paper position.
     assert_eq!(ned_from_paper([1.5, -2.25, 3.0]), [1.5, 2.25, -3.0]);
 }
+
+// ---- BATTERY_STATUS (the plant's battery) ----
+
+fn battery_4s() -> hil_wire::Battery {
+    hil_wire::Battery {
+        voltage_v: 15.832,
+        current_a: Some(14.25),
+        consumed_mah: Some(1234.0),
+        energy_j: Some(64_800.0),
+        remaining: Some(0.73),
+    }
+}
+
+#[test]
+fn a_battery_reading_goes_before_hil_sensor_as_pymavlinks_battery_status() {
+    // Given frame 0 (IMU only) with a battery reading, encoder at seq 255
+    let frame = SensorFrame {
+        time_usec: 0,
+        reset: true,
+        imu: Some(Imu {
+            specific_force_m_s2: [0.0, 0.0, 9.8125],
+            gyro_rad_s: [0.0; 3],
+        }),
+        battery: Some(battery_4s()),
+        ..Default::default()
+    };
+    let mut enc = SensorEncoder::new(255);
+    // Then the datagram is pymavlink's BATTERY_STATUS (seq 255) then its HIL_SENSOR (seq 0)
+    let mut want = hex(GOLDEN_BATTERY_STATUS_4S);
+    want.extend(hex(GOLDEN_HIL_SENSOR_FRAME0_RESET));
+    assert_eq!(enc.encode(&frame), want.as_slice());
+    // And decodes back to the frame, the battery in SI units
+    let mut dec = SensorDecoder::new();
+    let back = dec.decode(&want).expect("valid").expect("a frame");
+    assert_eq!(back.battery, Some(battery_4s()));
+    assert_eq!(back, frame.quantised().expect("finite"));
+}
+
+#[test]
+fn a_battery_over_65_v_spans_two_cells_and_minus_one_is_unknown() {
+    let b = hil_wire::Battery {
+        voltage_v: 70.0,
+        ..Default::default()
+    };
+    let frame = SensorFrame {
+        time_usec: 0,
+        reset: true,
+        imu: Some(Imu {
+            specific_force_m_s2: [0.0, 0.0, 9.8125],
+            gyro_rad_s: [0.0; 3],
+        }),
+        battery: Some(b),
+        ..Default::default()
+    };
+    let bytes = SensorEncoder::new(7).encode(&frame).to_vec();
+    assert_eq!(&bytes[..48], hex(GOLDEN_BATTERY_STATUS_70V).as_slice());
+    let back = SensorDecoder::new().decode(&bytes).unwrap().unwrap();
+    assert_eq!(back.battery, Some(b));
+}
+
+#[test]
+fn a_battery_status_attaches_only_to_the_hil_sensor_of_its_datagram() {
+    // A BATTERY_STATUS alone is no frame, and is not carried into the next datagram's frame
+    let mut dec = SensorDecoder::new();
+    assert_eq!(dec.decode(&hex(GOLDEN_BATTERY_STATUS_4S)), Ok(None));
+    let f = dec
+        .decode(&hex(GOLDEN_HIL_SENSOR_FRAME0_RESET))
+        .unwrap()
+        .unwrap();
+    assert_eq!(f.battery, None);
+}
+
+#[test]
+fn a_bad_battery_status_is_rejected_and_changes_nothing() {
+    use mavlink::dialects::common::{MavBatteryFunction, MavBatteryType, BATTERY_STATUS_DATA};
+    let good = BATTERY_STATUS_DATA {
+        current_consumed: 10,
+        energy_consumed: 10,
+        temperature: i16::MAX,
+        voltages: [
+            16000,
+            u16::MAX,
+            u16::MAX,
+            u16::MAX,
+            u16::MAX,
+            u16::MAX,
+            u16::MAX,
+            u16::MAX,
+            u16::MAX,
+            u16::MAX,
+        ],
+        current_battery: 100,
+        id: 0,
+        battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
+        mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
+        battery_remaining: 50,
+    };
+    let sim = MavHeader {
+        system_id: 1,
+        component_id: 51,
+        sequence: 0,
+    };
+    let bad = [
+        BATTERY_STATUS_DATA {
+            id: 1,
+            ..good.clone()
+        },
+        BATTERY_STATUS_DATA {
+            battery_remaining: 101,
+            ..good.clone()
+        },
+        BATTERY_STATUS_DATA {
+            battery_remaining: -2,
+            ..good.clone()
+        },
+        BATTERY_STATUS_DATA {
+            current_consumed: -5,
+            ..good.clone()
+        },
+        BATTERY_STATUS_DATA {
+            voltages: [u16::MAX; 10],
+            ..good.clone()
+        },
+    ];
+    for b in bad {
+        let mut bytes = encode_msg(sim, &MavMessage::BATTERY_STATUS(b.clone()));
+        bytes.extend(hex(GOLDEN_HIL_SENSOR_FRAME0_RESET));
+        let mut dec = SensorDecoder::new();
+        assert!(
+            matches!(
+                dec.decode(&bytes),
+                Err(hil_wire::HilDecodeError::OutOfRange { msg_id: 147, .. })
+            ),
+            "{b:?}"
+        );
+    }
+    let mut bytes = encode_msg(sim, &MavMessage::BATTERY_STATUS(good));
+    bytes.extend(hex(GOLDEN_HIL_SENSOR_FRAME0_RESET));
+    let f = SensorDecoder::new().decode(&bytes).unwrap().unwrap();
+    let b = f.battery.expect("battery");
+    assert_eq!(
+        (b.voltage_v, b.current_a, b.remaining),
+        (16.0, Some(1.0), Some(0.5))
+    );
+}

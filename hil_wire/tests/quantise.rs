@@ -63,9 +63,17 @@ fn random_frame(rng: &mut SplitMix, k: u64) -> SensorFrame {
             yaw_rad: maybe(rng, -3.2, 3.2),
         }
     });
+    let battery = rng.coin().then(|| hil_wire::Battery {
+        voltage_v: rng.uniform(0.0, 100.0),
+        current_a: maybe(rng, -5.0, 200.0),
+        consumed_mah: maybe(rng, 0.0, 30_000.0),
+        energy_j: maybe(rng, 0.0, 2e6),
+        remaining: maybe(rng, 0.0, 1.0),
+    });
     SensorFrame {
         time_usec: t,
         reset: k == 0,
+        battery,
         imu: rng.coin().then(|| Imu {
             specific_force_m_s2: rng.vec3(40.0),
             gyro_rad_s: rng.vec3(10.0),

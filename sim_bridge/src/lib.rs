@@ -11,6 +11,7 @@
 //! (west), z up; body x forward, y left, z up; R = Rz(ψ)·Ry(θ)·Rx(φ) body → inertial.
 //! Units SI.
 
+pub mod battery;
 pub mod command;
 pub mod disturbance;
 pub mod integrator;

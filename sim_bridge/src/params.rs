@@ -14,6 +14,7 @@
 //! [sensors]                  # + [sensors.home], .state, .imu, .mag, .baro, .gps, .mocap, .swing
 //! [disturbance]              # + [disturbance.wind], [[disturbance.swing_kicks]],
 //!                            #   [[disturbance.gps_dropouts]]
+//! [battery]                  # the flight battery (battery::BatteryParams)
 //! ```
 //!
 //! The `[sensors]` table starts from a sensing profile (`ideal` unless the caller picks one:
@@ -31,6 +32,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::battery::BatteryParams;
 use crate::disturbance::{DisturbanceParams, Disturbances};
 use crate::model::PhysicalParams;
 use crate::rotor::{RotorParams, RotorSet};
@@ -100,6 +102,8 @@ pub struct PlantConfig {
     pub sensors: SensorParams,
     /// Swing kicks and wind.
     pub disturbance: DisturbanceParams,
+    /// The flight battery (capacity, cells, sag, floor).
+    pub battery: BatteryParams,
 }
 
 impl Default for PlantConfig {
@@ -111,6 +115,7 @@ impl Default for PlantConfig {
             rotor: RotorParams::default(),
             sensors: SensorParams::default(),
             disturbance: DisturbanceParams::default(),
+            battery: BatteryParams::default(),
         }
     }
 }
@@ -269,6 +274,9 @@ impl PlantConfig {
         non_negative("rotor.motor_time_constant_s", r.motor_time_constant_s)?;
 
         check_sensors(&self.sensors, rate)?;
+        self.battery
+            .check()
+            .map_err(|(field, reason)| (format!("battery.{field}"), reason))?;
 
         let d = &self.disturbance;
         for (i, k) in d.swing_kicks.iter().enumerate() {
@@ -341,6 +349,11 @@ fn check_sensors(s: &SensorParams, physics_rate_hz: f64) -> Result<(), (String, 
 
     let st = &s.state;
     sensor_rate("sensors.state.rate_hz", st.rate_hz, physics_rate_hz)?;
+    sensor_rate(
+        "sensors.battery.rate_hz",
+        s.battery.rate_hz,
+        physics_rate_hz,
+    )?;
     non_negative("sensors.state.position_std_m", st.position_std_m)?;
     non_negative("sensors.state.velocity_std_m_s", st.velocity_std_m_s)?;
     non_negative("sensors.state.attitude_std_rad", st.attitude_std_rad)?;

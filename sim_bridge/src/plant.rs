@@ -30,6 +30,7 @@
 //! produces NaN: the physical state freezes, [`Truth::fault`] turns true, [`Plant::fault`]
 //! says why and when; time keeps advancing.
 
+use crate::battery::Battery;
 use serde::{Deserialize, Serialize};
 
 use crate::disturbance::Disturbances;
@@ -106,6 +107,7 @@ pub struct Plant {
     disturbances: Disturbances,
     truth: Truth,
     fault: Option<PlantError>,
+    battery: Battery,
 }
 
 fn check_finite(what: &str, v: &[f64]) -> Result<(), PlantError> {
@@ -238,6 +240,7 @@ impl Plant {
             disturbances,
             truth: Truth::default(),
             fault: None,
+            battery: Battery::new(&cfg.battery),
         };
         let thrusts = plant.rotors.thrusts();
         let u = plant.body_input(&thrusts, 0.0);
@@ -270,6 +273,7 @@ impl Plant {
         let cmd = rotor_command.map(|c| if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) });
         let t0 = self.time_s();
         let thrusts = self.rotors.step(&cmd, self.dt_s);
+        self.battery.step(self.dt_s, &thrusts);
         let u = self.body_input(&thrusts, t0);
         if self.fault.is_none() {
             if let Err(source) = self.model.step(&u, self.dt_s, t0) {
@@ -315,6 +319,7 @@ impl Plant {
         t.cable.last_snap_impulse_n_s = ev.last_snap_impulse_n_s;
         t.cable.slack_duration_s = ev.slack_duration_s;
         t.rotor_thrust_n = thrusts;
+        t.battery = self.battery.truth();
         t.fault = self.fault.is_some();
     }
 

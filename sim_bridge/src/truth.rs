@@ -70,6 +70,8 @@ pub struct Truth {
     pub cable: CableTruth,
     /// Actual rotor thrusts after limits and motor lag [f1, f2, f3, f4], N.
     pub rotor_thrust_n: [f64; 4],
+    /// The flight battery (`crate::battery`).
+    pub battery: crate::battery::BatteryTruth,
     /// True once the plant hit a state its equations cannot handle (pitch or lateral swing
     /// at ±90°): the physical state is frozen from then on (`Plant::fault` says why).
     pub fault: bool,

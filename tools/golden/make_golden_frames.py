@@ -251,9 +251,28 @@ def telemetry_frames():
     ]
 
 
+def battery_frames():
+    """BATTERY_STATUS from the simulator (1/51): seq 255, a 4S pack at 15.832 V (cell 0, the
+    rest UINT16_MAX), 14.25 A, 1234 mAh and 64 800 J (648 hJ) drawn, 73 % left, temperature
+    unknown, id 0, function ALL, type LIPO, no extensions (it goes before the frame-0
+    HIL_SENSOR, seq 0); seq 7, a 70 V pack (65 534 mV in cell 0 + 4 466 mV in cell 1) with
+    everything else unknown (-1)."""
+    def status(voltages, current, consumed, energy, remaining):
+        return mavlink2.MAVLink_battery_status_message(
+            id=0, battery_function=mavlink2.MAV_BATTERY_FUNCTION_ALL,
+            type=mavlink2.MAV_BATTERY_TYPE_LIPO, temperature=32767,
+            voltages=voltages + [65535] * (10 - len(voltages)), current_battery=current,
+            current_consumed=consumed, energy_consumed=energy, battery_remaining=remaining)
+    return [
+        ("BATTERY_STATUS_4S", frame(SIM_SYS, SIM_COMP, 255, status([15832], 1425, 1234, 648, 73))),
+        ("BATTERY_STATUS_70V", frame(SIM_SYS, SIM_COMP, 7, status([65534, 4466], -1, -1, -1, -1))),
+    ]
+
+
 def main():
     for name, data in (sim_frames() + sim_frame0() + sensing_frames() + autopilot_frames()
-                       + command_frames() + px4_frames() + telemetry_frames()):
+                       + command_frames() + px4_frames() + telemetry_frames()
+                       + battery_frames()):
         print(f"{name} ({len(data)} bytes):")
         print(data.hex())
 

@@ -1,4 +1,9 @@
-//! # A simulated battery (for SYS_STATUS and BATTERY_STATUS)
+//! # The battery the ground station sees (SYS_STATUS, BATTERY_STATUS) and the failsafe uses
+//!
+//! The simulator's plant has the battery (`sim_bridge::battery`) and reports it on the HIL
+//! link (BATTERY_STATUS, `hil_wire::Battery`): once a reading arrives
+//! ([`Battery::set_measured`]) the values are the plant's and the model below no longer
+//! runs. Until then (a simulator that sends no battery) the model below stands in.
 //!
 //! Inputs: the four rotor thrusts f_i (N) the mixer commands and the step dt (s, sim clock).
 //! Outputs: pack voltage (V), current (A), consumed charge (mAh), energy (J), remaining (%).
@@ -65,6 +70,9 @@ pub struct Battery {
     energy_j: f64,
     current_a: f64,
     voltage_v: f64,
+    /// The last reading's remaining fraction (`Some` once a reading came, inner `None` when
+    /// that reading did not know it).
+    measured_remaining: Option<Option<f64>>,
 }
 
 impl Battery {
@@ -76,6 +84,7 @@ impl Battery {
             energy_j: 0.0,
             current_a: 0.0,
             voltage_v: 0.0,
+            measured_remaining: None,
         };
         b.voltage_v = b.open_circuit_v();
         b
@@ -94,9 +103,41 @@ impl Battery {
         n * (self.p.cell_empty_v + self.soc() * (self.p.cell_full_v - self.p.cell_empty_v))
     }
 
-    /// Advance by `dt_s` with the rotor thrusts `thrust_n` (N).
+    /// A reading from the simulator's power module: the values reported from now on (the
+    /// model stops). Unknown or non-finite fields keep their last value.
+    pub fn set_measured(&mut self, b: &hil_wire::Battery) {
+        let finite = |v: Option<f64>| v.filter(|x| x.is_finite());
+        if b.voltage_v.is_finite() {
+            self.voltage_v = b.voltage_v.max(0.0);
+        }
+        if let Some(a) = finite(b.current_a) {
+            self.current_a = a;
+        }
+        if let Some(q) = finite(b.consumed_mah) {
+            self.consumed_mah = q.max(0.0);
+        }
+        if let Some(e) = finite(b.energy_j) {
+            self.energy_j = e.max(0.0);
+        }
+        self.measured_remaining = Some(finite(b.remaining).map(|r| r.clamp(0.0, 1.0)));
+    }
+
+    /// True once the simulator has reported the battery.
+    pub fn is_measured(&self) -> bool {
+        self.measured_remaining.is_some()
+    }
+
+    /// Remaining charge, fraction 0..1; `None` when a measured battery does not report it.
+    pub fn remaining(&self) -> Option<f64> {
+        match self.measured_remaining {
+            Some(m) => m,
+            None => Some(self.soc()),
+        }
+    }
+
+    /// Advance by `dt_s` with the rotor thrusts `thrust_n` (N) (the stand-in model only).
     pub fn step(&mut self, dt_s: f64, thrust_n: &[f64; 4]) {
-        if !(dt_s.is_finite() && dt_s > 0.0) {
+        if self.measured_remaining.is_some() || !(dt_s.is_finite() && dt_s > 0.0) {
             return;
         }
         let area = core::f64::consts::PI * self.p.rotor_radius_m.powi(2);
@@ -142,8 +183,8 @@ impl Battery {
         self.energy_j
     }
 
-    /// Remaining charge, % (0..100).
+    /// Remaining charge, % (0..100; 0 when a measured battery does not report it).
     pub fn remaining_pct(&self) -> f64 {
-        100.0 * self.soc()
+        100.0 * self.remaining().unwrap_or(0.0)
     }
 }

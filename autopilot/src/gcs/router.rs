@@ -203,6 +203,11 @@ impl GcsServices {
         &self.battery
     }
 
+    /// The battery, to take the simulator's readings.
+    pub fn battery_mut(&mut self) -> &mut Battery {
+        &mut self.battery
+    }
+
     /// The stream scheduler (intervals).
     pub fn streams(&self) -> &Streams {
         &self.streams

@@ -11,7 +11,8 @@
 //!   of a message outside the common dialect, or with unknown MAVLink 2 incompatibility
 //!   flags costs one byte and the scan resumes, so a false start byte in garbage never
 //!   hides a real frame behind it. Signed frames are framed here (the 13-byte trailer
-//!   skipped); their signatures are checked by [`super::signing`], which the `_raw`
+//!   skipped; a signed frame cut before its trailer, with the next frame where the trailer
+//!   should be, is dropped and the next frame kept); their signatures are checked by [`super::signing`], which the `_raw`
 //!   variants ([`GcsCodec::decode_datagram_raw`], [`FrameStream::next_frame_raw`]) feed
 //!   with each frame's bytes. Decoding
 //!   never panics: every malformed input becomes a counted [`DecodeError`] ([`CodecStats`]).
@@ -160,17 +161,94 @@ enum Scan {
     Skip(usize),
 }
 
-fn scan(buf: &[u8]) -> Scan {
+/// The next candidate frame at the start of `buf`. `stream`: more bytes may follow (a TCP
+/// connection), so a frame that may start inside a signed frame's trailer is waited for.
+fn scan(buf: &[u8], stream: bool) -> Scan {
     let Some(i) = buf.iter().position(|&b| b == STX_V1 || b == STX_V2) else {
         return Scan::Skip(buf.len());
     };
     if i > 0 {
         return Scan::Skip(i);
     }
+    let Some(total) = candidate_len(buf) else {
+        return Scan::Need;
+    };
+    if buf.len() < total {
+        return Scan::Need;
+    }
+    let signed = buf[0] == STX_V2 && buf[2] & INCOMPAT_SIGNED != 0;
+    // Only a frame that is one (valid CRC) can have been cut: a false start byte in
+    // garbage costs one byte as always, and never makes a stream wait.
+    if signed && decode_frame(&buf[..total]).is_ok() {
+        match frame_in_signature(buf, total) {
+            // A signed frame cut before its signature, the next frame right behind it: the
+            // cut frame is garbage (it cannot be verified), and the next frame is kept.
+            Hidden::Frame => return Scan::Skip(total - SIGNATURE_LEN),
+            Hidden::Maybe if stream => return Scan::Need,
+            Hidden::Maybe | Hidden::No => {}
+        }
+    }
+    Scan::Frame(total)
+}
+
+/// Whether a frame starts inside a signed frame's 13-byte trailer.
+enum Hidden {
+    /// A complete frame with a valid CRC.
+    Frame,
+    /// The start of a plausible MAVLink 2 frame (flags 0 or 1, a known message id, as far
+    /// as the bytes go) that is not complete yet.
+    Maybe,
+    /// Neither.
+    No,
+}
+
+/// Is there a frame inside the 13-byte "signature" of the signed frame of length `total`
+/// at the start of `buf`? Then that frame was cut before its signature (a sender that died
+/// mid-frame, a truncated write), and taking the next frame's first bytes as its signature
+/// would eat the next frame. A real signature holds a complete frame only by chance (a
+/// start byte, a plausible header and a matching 16-bit CRC with the message's CRC_EXTRA:
+/// ~10⁻⁸ per signed frame, costing that frame); it holds a MAVLink 2 start byte followed
+/// by plausible flags in ~1 of 2500 signed frames, which on a stream then waits for the
+/// next bytes before it is decoded.
+fn frame_in_signature(buf: &[u8], total: usize) -> Hidden {
+    let mut hidden = Hidden::No;
+    for p in total - SIGNATURE_LEN..total {
+        let rest = &buf[p..];
+        match rest[0] {
+            STX_V2 => {
+                if rest.len() < 3 || rest[2] & !INCOMPAT_SIGNED != 0 {
+                    continue;
+                }
+                if rest.len() >= V2_HEADER {
+                    let msg_id = u32::from_le_bytes([rest[7], rest[8], rest[9], 0]);
+                    if MavMessage::default_message_from_id(msg_id).is_none() {
+                        continue;
+                    }
+                }
+            }
+            STX_V1 => {}
+            _ => continue,
+        }
+        match candidate_len(rest) {
+            Some(m) if m <= rest.len() => {
+                if decode_frame(&rest[..m]).is_ok() {
+                    return Hidden::Frame;
+                }
+            }
+            _ if rest[0] == STX_V2 => hidden = Hidden::Maybe,
+            _ => {}
+        }
+    }
+    hidden
+}
+
+/// The length a frame starting at `buf[0]` (a start byte) announces, signature included;
+/// `None` when the header is not complete yet.
+fn candidate_len(buf: &[u8]) -> Option<usize> {
     let total = match buf[0] {
         STX_V1 => match buf.get(1) {
             Some(&len) => V1_HEADER + usize::from(len) + 2,
-            None => return Scan::Need,
+            None => return None,
         },
         _ => match (buf.get(1), buf.get(2)) {
             (Some(&len), Some(&flags)) => {
@@ -181,14 +259,10 @@ fn scan(buf: &[u8]) -> Scan {
                 };
                 V2_HEADER + usize::from(len) + 2 + sig
             }
-            _ => return Scan::Need,
+            _ => return None,
         },
     };
-    if buf.len() < total {
-        Scan::Need
-    } else {
-        Scan::Frame(total)
-    }
+    Some(total)
 }
 
 /// Little-endian field reads from a (possibly zero-truncated) payload.
@@ -512,7 +586,7 @@ impl FrameStream {
     ) -> Option<Result<DecodedFrame, DecodeError>> {
         raw.clear();
         loop {
-            match scan(&self.buf) {
+            match scan(&self.buf, true) {
                 Scan::Need => return None,
                 Scan::Skip(n) => {
                     self.stats.garbage_bytes += n as u64;
@@ -630,7 +704,7 @@ impl GcsCodec {
     ) {
         let mut at = 0;
         while at < bytes.len() {
-            match scan(&bytes[at..]) {
+            match scan(&bytes[at..], false) {
                 Scan::Need => {
                     // A candidate longer than the rest of the datagram: its start byte is
                     // garbage (a false one, or a truncated frame), but a real frame may

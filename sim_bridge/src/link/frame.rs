@@ -15,12 +15,13 @@
 //! | `state` (`ideal`) | `odometry`, exact, measured at the frame's instant | ODOMETRY |
 //! | `mocap` | `odometry`, pose only, measured at `sample_time_s`, covariance from its σ | ODOMETRY |
 //! | `swing` | `swing` | DEBUG_VECT "SWING" |
+//! | `battery` | `battery` (V, A, mAh, J, fraction) | BATTERY_STATUS |
 //!
 //! One ODOMETRY per frame: if a configuration has both the exact state and motion capture,
 //! the exact state is sent. Sample instants become µs of simulation time (rounded).
 
 use crate::sensors::SensorReadings;
-use hil_wire::{Baro, Gps, Imu, Mag, Odometry, PoseCovariance, SensorFrame, Swing};
+use hil_wire::{Baro, Battery, Gps, Imu, Mag, Odometry, PoseCovariance, SensorFrame, Swing};
 
 /// A simulation time in s as µs (rounded, ≥ 0).
 fn micros(time_s: f64) -> u64 {
@@ -82,6 +83,13 @@ pub fn sensor_frame(time_usec: u64, reset: bool, readings: &SensorReadings) -> S
         swing: readings.swing.map(|s| Swing {
             theta_l_rad: s.swing_rad[0],
             phi_l_rad: s.swing_rad[1],
+        }),
+        battery: readings.battery.map(|b| Battery {
+            voltage_v: b.voltage_v,
+            current_a: Some(b.current_a),
+            consumed_mah: Some(b.consumed_mah),
+            energy_j: Some(b.energy_j),
+            remaining: Some(b.remaining),
         }),
     }
 }

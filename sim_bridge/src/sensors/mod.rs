@@ -40,6 +40,7 @@
 
 pub mod attitude;
 pub mod baro;
+pub mod battery;
 pub mod geodetic;
 pub mod gps;
 pub mod history;
@@ -58,6 +59,7 @@ use crate::truth::Truth;
 
 pub use attitude::inertial_to_body;
 pub use baro::{BaroParams, BaroSample};
+pub use battery::{BatterySample, BatterySensorParams};
 pub use geodetic::HomeParams;
 pub use gps::{GpsFixType, GpsParams, GpsSample};
 pub use imu::{ImuBias, ImuParams, ImuSample};
@@ -94,6 +96,8 @@ pub struct SensorParams {
     pub mocap: MocapParams,
     /// The payload swing-angle sensor.
     pub swing: SwingSensorParams,
+    /// The power module (battery voltage and current, BATTERY_STATUS).
+    pub battery: BatterySensorParams,
 }
 
 impl Default for SensorParams {
@@ -108,6 +112,7 @@ impl Default for SensorParams {
             gps: GpsParams::default(),
             mocap: MocapParams::default(),
             swing: SwingSensorParams::default(),
+            battery: BatterySensorParams::default(),
         }
     }
 }
@@ -129,6 +134,8 @@ pub struct SensorReadings {
     pub mocap: Option<MocapSample>,
     /// Swing-angle sample (DEBUG_VECT "SWING").
     pub swing: Option<SwingSample>,
+    /// Power-module reading (BATTERY_STATUS).
+    pub battery: Option<BatterySample>,
 }
 
 /// The sensors' current error states (truth, never sent to the autopilot): for estimator
@@ -155,6 +162,7 @@ pub struct SensorSuite {
     gps: gps::Gps,
     mocap: mocap::Mocap,
     swing: swing::SwingSensor,
+    battery: battery::BatterySensor,
 }
 
 impl SensorSuite {
@@ -191,6 +199,7 @@ impl SensorSuite {
             gps,
             mocap,
             swing: swing::SwingSensor::new(&p.swing, global, seed),
+            battery: battery::BatterySensor::new(&p.battery),
         }
     }
 
@@ -209,6 +218,7 @@ impl SensorSuite {
         self.gps.reset_schedule();
         self.mocap.reset_schedule();
         self.swing.reset_schedule();
+        self.battery.reset_schedule();
     }
 
     /// The sensors' current error states (truth).
@@ -232,6 +242,7 @@ impl SensorSuite {
             gps: self.gps.sample(truth, &self.history),
             mocap: self.mocap.sample(truth, &self.history),
             swing: self.swing.sample(truth),
+            battery: self.battery.sample(truth),
         }
     }
 }
