@@ -230,11 +230,10 @@ fn frame_in_signature(buf: &[u8], total: usize) -> Hidden {
             _ => continue,
         }
         match candidate_len(rest) {
-            Some(m) if m <= rest.len() => {
-                if decode_frame(&rest[..m]).is_ok() {
-                    return Hidden::Frame;
-                }
+            Some(m) if m <= rest.len() && decode_frame(&rest[..m]).is_ok() => {
+                return Hidden::Frame;
             }
+            Some(m) if m <= rest.len() => {}
             _ if rest[0] == STX_V2 => hidden = Hidden::Maybe,
             _ => {}
         }
