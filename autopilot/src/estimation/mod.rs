@@ -6,8 +6,11 @@
 //! - [`cdkf`]: continuous–discrete Kalman filter for a swing angle and its rate (paper 3.1).
 //! - [`swing_estimator`]: cable direction and rate from the accelerometer (no swing sensor
 //!   needed), fused with the swing sensor when present (`SWING_SRC`).
+//! - [`ekf`]: the error-state navigation EKF (position, velocity, attitude, IMU and baro
+//!   biases from IMU, GNSS, baro, magnetometer and motion capture).
 
 pub mod cdkf;
+pub mod ekf;
 pub mod eso;
 pub mod eso_reduced;
 pub mod swing_estimator;

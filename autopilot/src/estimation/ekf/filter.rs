@@ -1,0 +1,244 @@
+//! # The filter core at the delayed horizon: predict, gated sequential fusion, resets
+//!
+//! Holds the nominal state, its error covariance and the horizon time. Every operation
+//! either completes with a finite state and a symmetric positive-definite covariance or
+//! changes nothing:
+//! - [`FilterCore::predict`] integrates one IMU step; a non-finite result is discarded;
+//! - [`FilterCore::fuse`] gates a group of scalar observations with the prior covariance
+//!   (test ratio y²/(gate²·S) ≤ 1 for every component, else the group is rejected whole),
+//!   then fuses them one by one with the **Joseph form** written for a scalar
+//!   measurement, P ← (I − K·H)·P·(I − K·H)ᵀ + K·R·Kᵀ = P − K·hᵀ − h·Kᵀ + S·K·Kᵀ
+//!   (h = P·Hᵀ, S = H·h + R; O(n²) per scalar), accumulating the error correction δx
+//!   (later components see the earlier ones through y − H·δx); a variance that would not
+//!   stay positive, or a covariance that fails the Cholesky test, undoes the whole group;
+//!   then δx is injected into the nominal state and P is re-referenced (G·P·Gᵀ);
+//! - resets move a block of states to a measurement and give it the measurement's
+//!   variance, uncorrelated.
+
+use super::fusion::{FusionStatus, GroupOutcome, Scalar};
+use super::math::{self, Vec3};
+use super::predict::{self, ImuStep, ProcessNoise, Workspace};
+use super::state::{idx, Covariance, ErrorVector, Matrix, NominalState, N};
+
+/// Limits applied after every update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateLimits {
+    /// |b_g| per axis, rad/s.
+    pub gyro_bias: f64,
+    /// |b_a| per axis, m/s².
+    pub accel_bias: f64,
+    /// |v| per axis, m/s.
+    pub velocity: f64,
+}
+
+/// State, covariance and time at the delayed horizon.
+#[derive(Debug, Clone)]
+pub struct FilterCore {
+    /// Nominal state.
+    pub x: NominalState,
+    /// Error covariance.
+    pub p: Covariance,
+    /// Time of the state, s.
+    pub time_s: f64,
+    noise: ProcessNoise,
+    limits: StateLimits,
+    work: Workspace,
+    spare: Box<Matrix>,
+}
+
+impl FilterCore {
+    /// A filter at `x` with covariance `p` at `time_s`.
+    pub fn new(
+        x: NominalState,
+        p: Covariance,
+        time_s: f64,
+        noise: ProcessNoise,
+        limits: StateLimits,
+    ) -> Self {
+        Self {
+            x,
+            p,
+            time_s,
+            noise,
+            limits,
+            work: Workspace::default(),
+            spare: Box::new([[0.0; N]; N]),
+        }
+    }
+
+    /// Replace the process noise and limits (live parameter change).
+    pub fn set_tuning(&mut self, noise: ProcessNoise, limits: StateLimits) {
+        self.noise = noise;
+        self.limits = limits;
+    }
+
+    /// One prediction step. Returns false (and changes nothing) if the result would not be
+    /// finite.
+    pub fn predict(&mut self, step: &ImuStep) -> bool {
+        let (x_next, r_half) = predict::propagate_nominal(&self.x, step);
+        predict::propagate_covariance(
+            self.p.matrix(),
+            &self.x,
+            step,
+            &r_half,
+            &self.noise,
+            &mut self.work,
+        );
+        let diag_finite = (0..N).all(|i| self.work.out[i][i].is_finite());
+        if !x_next.is_finite() || !diag_finite {
+            return false;
+        }
+        std::mem::swap(self.p.matrix_mut(), &mut *self.work.out);
+        self.p.constrain();
+        self.x = x_next;
+        self.clamp_velocity();
+        self.time_s = step.sample.time_s;
+        true
+    }
+
+    fn clamp_velocity(&mut self) {
+        let lim = self.limits.velocity;
+        for v in &mut self.x.velocity_m_s {
+            *v = v.clamp(-lim, lim);
+        }
+    }
+
+    /// Innovation variance S = H·P·Hᵀ + R of one observation.
+    pub fn innovation_variance(&self, obs: &Scalar) -> f64 {
+        let p = self.p.matrix();
+        let mut s = obs.variance;
+        for &(i, hi) in obs.entries() {
+            for &(j, hj) in obs.entries() {
+                s += hi * p[i][j] * hj;
+            }
+        }
+        s
+    }
+
+    /// Gate and fuse a group of (at most 3) observations; see the module header.
+    pub fn fuse(&mut self, obs: &[Scalar], gate_sd: f64) -> GroupOutcome {
+        let mut out = GroupOutcome {
+            status: FusionStatus::Rejected,
+            test_ratio: 0.0,
+            innovation: [0.0; 3],
+            innovation_var: [0.0; 3],
+        };
+        let obs = &obs[..obs.len().min(3)];
+        for (k, o) in obs.iter().enumerate() {
+            if !o.is_finite() {
+                out.status = FusionStatus::Numerical;
+                return out;
+            }
+            let s = self.innovation_variance(o);
+            out.innovation[k] = o.innovation;
+            out.innovation_var[k] = s;
+            // S < R means H·P·Hᵀ < 0: the covariance is broken.
+            if !s.is_finite() || s < o.variance * (1.0 - 1e-9) {
+                out.status = FusionStatus::Numerical;
+                return out;
+            }
+            let ratio = o.innovation * o.innovation / (gate_sd * gate_sd * s);
+            out.test_ratio = out.test_ratio.max(ratio);
+        }
+        if out.test_ratio > 1.0 {
+            return out;
+        }
+        // Sequential Joseph updates, undone whole on any numerical trouble.
+        *self.spare = *self.p.matrix();
+        let mut dx: ErrorVector = [0.0; N];
+        let mut h = [0.0; N];
+        let mut k_gain = [0.0; N];
+        for o in obs {
+            let p = self.p.matrix_mut();
+            for (r, hr) in h.iter_mut().enumerate() {
+                *hr = o.entries().iter().map(|&(c, v)| p[r][c] * v).sum();
+            }
+            let s = o.variance + o.entries().iter().map(|&(c, v)| v * h[c]).sum::<f64>();
+            if s.is_nan() || s <= 0.0 || !s.is_finite() {
+                *self.p.matrix_mut() = *self.spare;
+                out.status = FusionStatus::Numerical;
+                return out;
+            }
+            let y = o.innovation - o.entries().iter().map(|&(c, v)| v * dx[c]).sum::<f64>();
+            for r in 0..N {
+                k_gain[r] = h[r] / s;
+                dx[r] += k_gain[r] * y;
+            }
+            for r in 0..N {
+                for c in 0..N {
+                    p[r][c] += -k_gain[r] * h[c] - h[r] * k_gain[c] + s * k_gain[r] * k_gain[c];
+                }
+            }
+            if (0..N).any(|i| p[i][i].is_nan() || p[i][i] <= 0.0) {
+                *self.p.matrix_mut() = *self.spare;
+                out.status = FusionStatus::Numerical;
+                return out;
+            }
+        }
+        self.p.symmetrise();
+        if !self.p.is_positive_definite() || !dx.iter().all(|v| v.is_finite()) {
+            *self.p.matrix_mut() = *self.spare;
+            out.status = FusionStatus::Numerical;
+            return out;
+        }
+        let mut x = self.x;
+        x.inject(&dx, self.limits.gyro_bias, self.limits.accel_bias);
+        if !x.is_finite() {
+            *self.p.matrix_mut() = *self.spare;
+            out.status = FusionStatus::Numerical;
+            return out;
+        }
+        self.x = x;
+        self.clamp_velocity();
+        self.p
+            .reset_attitude_reference([dx[idx::ATT], dx[idx::ATT + 1], dx[idx::ATT + 2]]);
+        self.p.constrain();
+        out.status = FusionStatus::Accepted;
+        out
+    }
+
+    /// Reset the horizontal position to `xy` with variance `var` per axis.
+    pub fn reset_horizontal_position(&mut self, xy: [f64; 2], var: f64) {
+        self.x.position_m[0] = xy[0];
+        self.x.position_m[1] = xy[1];
+        self.p.reset_block(idx::POS..idx::POS + 2, var);
+    }
+
+    /// Reset the height to `z` with variance `var`; the baro bias keeps the baro reading
+    /// consistent (b_b moves with the opposite sign).
+    pub fn reset_height(&mut self, z: f64, var: f64) {
+        let dz = z - self.x.position_m[2];
+        self.x.position_m[2] = z;
+        self.x.baro_bias_m -= dz;
+        self.p.reset_block(idx::POS + 2..idx::POS + 3, var);
+    }
+
+    /// Reset the velocity to `v` with variance `var` per axis.
+    pub fn reset_velocity(&mut self, v: Vec3, var: f64) {
+        self.x.velocity_m_s = v;
+        self.clamp_velocity();
+        self.p.reset_block(idx::VEL..idx::VEL + 3, var);
+    }
+
+    /// Reset the baro bias to `b` with variance `var`.
+    pub fn reset_baro_bias(&mut self, b: f64, var: f64) {
+        self.x.baro_bias_m = b;
+        self.p.reset_block(idx::BARO_BIAS..idx::BARO_BIAS + 1, var);
+    }
+
+    /// Rotate the attitude about the inertial vertical so that its yaw becomes `yaw_rad`
+    /// (roll and pitch unchanged), with yaw variance `var`. Returns the yaw change.
+    pub fn reset_yaw(&mut self, yaw_rad: f64, var: f64) -> f64 {
+        let dyaw = math::wrap_pi(yaw_rad - math::yaw_of(&self.x.rotation()));
+        self.x.attitude =
+            math::quat_normalise(math::quat_mul(math::quat_about_z(dyaw), self.x.attitude));
+        let r = self.x.rotation();
+        self.p.reset_yaw(&r, var);
+        dyaw
+    }
+
+    /// Replace the covariance (numerical recovery, initialisation).
+    pub fn reset_covariance(&mut self, p: Covariance) {
+        self.p = p;
+    }
+}

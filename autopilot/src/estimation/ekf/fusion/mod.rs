@@ -1,0 +1,95 @@
+//! # Measurement models: one file per aiding source
+//!
+//! Each model turns a measurement and the nominal state into [`Scalar`] observations of
+//! the error state: an innovation y = z − h(x̂), a sparse row H of ∂h/∂δx and a noise
+//! variance R. The filter core (`filter`) gates the group with the prior covariance and
+//! fuses it sequentially (valid because R is diagonal), then injects the correction.
+//!
+//! - [`gps`]: GNSS horizontal position, altitude, 3-D velocity;
+//! - [`baro`]: barometric height with its bias;
+//! - [`mag`]: magnetic heading (yaw only, so magnetic disturbances cannot tilt the
+//!   estimate);
+//! - [`mocap`]: motion-capture position and attitude;
+//! - [`const_pos`]: constant position while on the ground without aiding (EKF2's "fake
+//!   position" fusion), which keeps the covariance bounded before the first fix.
+
+pub mod baro;
+pub mod const_pos;
+pub mod gps;
+pub mod mag;
+pub mod mocap;
+
+/// Largest number of non-zero entries of one observation row.
+pub const H_MAX: usize = 3;
+
+/// One scalar observation of the error state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scalar {
+    /// Non-zero entries (error-state index, ∂h/∂δx_i) of the row H; the first `len` are used.
+    pub h: [(usize, f64); H_MAX],
+    /// How many entries of `h` are used.
+    pub len: usize,
+    /// Innovation y = z − h(x̂).
+    pub innovation: f64,
+    /// Measurement noise variance R.
+    pub variance: f64,
+}
+
+impl Scalar {
+    /// A direct observation of error state `i` (H = e_iᵀ).
+    pub fn direct(i: usize, innovation: f64, variance: f64) -> Self {
+        Self {
+            h: [(i, 1.0), (0, 0.0), (0, 0.0)],
+            len: 1,
+            innovation,
+            variance,
+        }
+    }
+
+    /// An observation with an arbitrary row over three consecutive states from `start`.
+    pub fn row3(start: usize, row: [f64; 3], innovation: f64, variance: f64) -> Self {
+        Self {
+            h: [(start, row[0]), (start + 1, row[1]), (start + 2, row[2])],
+            len: 3,
+            innovation,
+            variance,
+        }
+    }
+
+    /// The used entries of H.
+    pub fn entries(&self) -> &[(usize, f64)] {
+        &self.h[..self.len]
+    }
+
+    /// True when the innovation and variance are finite and the variance positive.
+    pub fn is_finite(&self) -> bool {
+        self.innovation.is_finite()
+            && self.variance.is_finite()
+            && self.variance > 0.0
+            && self.entries().iter().all(|(_, v)| v.is_finite())
+    }
+}
+
+/// How a gated group of observations ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FusionStatus {
+    /// Fused.
+    Accepted,
+    /// At least one component failed the innovation gate: nothing fused.
+    Rejected,
+    /// The innovation variance or the updated covariance was unusable: nothing fused.
+    Numerical,
+}
+
+/// The result of one gated group.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroupOutcome {
+    /// What happened.
+    pub status: FusionStatus,
+    /// Largest test ratio y²/(gate²·S) over the components.
+    pub test_ratio: f64,
+    /// The innovations (unused components 0).
+    pub innovation: [f64; 3],
+    /// Their prior variances S = H P Hᵀ + R.
+    pub innovation_var: [f64; 3],
+}
