@@ -67,6 +67,9 @@ pub const READY_TILT_STD_RAD: f64 = 0.052;
 pub const READY_YAW_STD_RAD: f64 = 0.087;
 /// Initial horizontal position standard deviation before any position aiding, m.
 pub const UNAIDED_POS_STD_M: f64 = 100.0;
+/// Weight of one magnetometer sample in the running average of the field's inclination
+/// (0.002: a 500-sample, 10 s memory at 50 Hz).
+pub const INCLINATION_AVERAGING: f64 = 0.002;
 /// Initial velocity standard deviation after a still alignment, m/s.
 pub const ALIGNED_VEL_STD_M_S: f64 = 0.5;
 
@@ -192,6 +195,7 @@ pub struct Ekf {
     last_height_aid_s: Option<f64>,
     const_pos_held: Option<Vec3>,
     const_pos_next_s: f64,
+    mag_tan_inclination: Option<f64>,
 }
 
 fn process_noise(p: &EkfParams) -> ProcessNoise {
@@ -247,6 +251,7 @@ impl Ekf {
             last_height_aid_s: None,
             const_pos_held: None,
             const_pos_next_s: f64::NEG_INFINITY,
+            mag_tan_inclination: None,
         })
     }
 
@@ -354,8 +359,8 @@ impl Ekf {
         let mut yaw_aligned = false;
         if prm.mag_init_enabled() {
             if let Some((_, m)) = self.latest_mag {
-                if let Some(yaw) = fusion::mag::heading(&x, m.field_body, prm.mag_decl_rad()) {
-                    x.attitude = math::quat_mul(math::quat_about_z(yaw), x.attitude);
+                if let Some(h) = fusion::mag::heading(&x, m.field_body, prm.mag_decl_rad(), 0.0) {
+                    x.attitude = math::quat_mul(math::quat_about_z(h.yaw_rad), x.attitude);
                     yaw_std = prm.head_noise;
                     yaw_aligned = true;
                 }
@@ -833,7 +838,20 @@ impl Ekf {
         let Some(core) = &mut self.core else {
             return false;
         };
-        let Some(yaw) = fusion::mag::heading(&core.x, s.field_body, prm.mag_decl_rad()) else {
+        // The field's inclination, averaged (see `fusion::mag`: the tilt coupling must use
+        // a fixed field direction).
+        let Some(tan_i) = fusion::mag::tan_inclination(&core.x, s.field_body) else {
+            self.status.sources.mag.rejected_quality += 1;
+            return false;
+        };
+        let tan_avg = match self.mag_tan_inclination {
+            Some(avg) => avg + INCLINATION_AVERAGING * (tan_i - avg),
+            None => tan_i,
+        };
+        self.mag_tan_inclination = Some(tan_avg);
+        let Some(heading) =
+            fusion::mag::heading(&core.x, s.field_body, prm.mag_decl_rad(), tan_avg)
+        else {
             self.status.sources.mag.rejected_quality += 1;
             return false;
         };
@@ -842,7 +860,7 @@ impl Ekf {
             .rejecting_since_s
             .is_some_and(|r| t - r > YAW_RESET_TIMEOUT_S);
         if !self.status.control.yaw_align || rejected_long {
-            core.reset_yaw(yaw, var);
+            core.reset_yaw(heading.yaw_rad, var);
             self.status.resets.yaw += 1;
             self.status.control.yaw_align = true;
             st.last_fused_s = Some(t);
@@ -852,7 +870,8 @@ impl Ekf {
         if !prm.mag_heading_enabled() {
             return false;
         }
-        let o = core.fuse(&fusion::mag::yaw(&core.x, yaw, var), prm.hdg_gate);
+        let (obs, mask) = fusion::mag::yaw(&core.x, &heading, var);
+        let o = core.fuse_masked(&obs, prm.hdg_gate, &mask);
         self.status.faults.reject_mag = o.status == FusionStatus::Rejected;
         record(st, t, &o)
     }
@@ -929,8 +948,8 @@ impl Ekf {
                 st.rejecting_since_s = None;
                 changed = true;
             } else {
-                let (obs, n) = fusion::mocap::attitude(&core.x, s, avar, tilt, yaw);
-                let o = core.fuse(&obs[..n], prm.eva_gate);
+                let (obs, n, mask) = fusion::mocap::attitude(&core.x, s, avar, tilt, yaw);
+                let o = core.fuse_masked(&obs[..n], prm.eva_gate, &mask);
                 self.status.faults.reject_ev_att = o.status == FusionStatus::Rejected;
                 changed |= record(st, t, &o);
             }

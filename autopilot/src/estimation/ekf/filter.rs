@@ -9,13 +9,15 @@
 //!   then fuses them one by one with the **Joseph form** written for a scalar
 //!   measurement, P ← (I − K·H)·P·(I − K·H)ᵀ + K·R·Kᵀ = P − K·hᵀ − h·Kᵀ + S·K·Kᵀ
 //!   (h = P·Hᵀ, S = H·h + R; O(n²) per scalar), accumulating the error correction δx
-//!   (later components see the earlier ones through y − H·δx); a variance that would not
+//!   (later components see the earlier ones through y − H·δx). The gain is the optimal
+//!   h/S unless a [`GainMask`] restricts it (heading-only fusion, a Schmidt "consider"
+//!   update); the Joseph form keeps P right for any gain. A variance that would not
 //!   stay positive, or a covariance that fails the Cholesky test, undoes the whole group;
 //!   then δx is injected into the nominal state and P is re-referenced (G·P·Gᵀ);
 //! - resets move a block of states to a measurement and give it the measurement's
 //!   variance, uncorrelated.
 
-use super::fusion::{FusionStatus, GroupOutcome, Scalar};
+use super::fusion::{FusionStatus, GainMask, GroupOutcome, Scalar};
 use super::math::{self, Vec3};
 use super::predict::{self, ImuStep, ProcessNoise, Workspace};
 use super::state::{idx, Covariance, ErrorVector, Matrix, NominalState, N};
@@ -115,8 +117,14 @@ impl FilterCore {
         s
     }
 
-    /// Gate and fuse a group of (at most 3) observations; see the module header.
+    /// Gate and fuse a group of (at most 3) observations with the optimal gain.
     pub fn fuse(&mut self, obs: &[Scalar], gate_sd: f64) -> GroupOutcome {
+        self.fuse_masked(obs, gate_sd, &GainMask::All)
+    }
+
+    /// Gate and fuse a group of (at most 3) observations with the gain restricted by
+    /// `mask`; see the module header.
+    pub fn fuse_masked(&mut self, obs: &[Scalar], gate_sd: f64, mask: &GainMask) -> GroupOutcome {
         let mut out = GroupOutcome {
             status: FusionStatus::Rejected,
             test_ratio: 0.0,
@@ -162,6 +170,9 @@ impl FilterCore {
             let y = o.innovation - o.entries().iter().map(|&(c, v)| v * dx[c]).sum::<f64>();
             for r in 0..N {
                 k_gain[r] = h[r] / s;
+            }
+            mask.apply(&mut k_gain);
+            for r in 0..N {
                 dx[r] += k_gain[r] * y;
             }
             for r in 0..N {

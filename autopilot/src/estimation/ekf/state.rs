@@ -147,6 +147,14 @@ impl Covariance {
         c
     }
 
+    /// A covariance from a full matrix: symmetrised, refused (None) unless finite and
+    /// positive-definite.
+    pub fn from_matrix(m: &Matrix) -> Option<Self> {
+        let mut c = Self { p: *m };
+        c.symmetrise();
+        (c.is_finite() && c.is_positive_definite()).then_some(c)
+    }
+
     /// The matrix.
     pub fn matrix(&self) -> &Matrix {
         &self.p

@@ -19,6 +19,9 @@ pub mod gps;
 pub mod mag;
 pub mod mocap;
 
+use super::math::Mat3;
+use super::state::{idx, N};
+
 /// Largest number of non-zero entries of one observation row.
 pub const H_MAX: usize = 3;
 
@@ -67,6 +70,38 @@ impl Scalar {
             && self.variance.is_finite()
             && self.variance > 0.0
             && self.entries().iter().all(|(_, v)| v.is_finite())
+    }
+}
+
+/// Which error states a group may correct.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GainMask {
+    /// Every state: the optimal Kalman gain.
+    All,
+    /// Heading only — a Schmidt ("consider") update: the attitude correction is restricted
+    /// to a rotation about the inertial vertical and the accelerometer bias (which a still
+    /// or hovering vehicle cannot tell from tilt) is not corrected, while the observation
+    /// row keeps its exact tilt terms so the innovation variance and the covariance update
+    /// (Joseph form, valid for any gain) account for the tilt uncertainty. `rotation` is
+    /// the estimate's R̂ (body → inertial).
+    HeadingOnly {
+        /// R̂.
+        rotation: Mat3,
+    },
+}
+
+impl GainMask {
+    /// Restrict a gain column in place.
+    pub fn apply(&self, k: &mut [f64; N]) {
+        if let GainMask::HeadingOnly { rotation: r } = self {
+            let a = idx::ATT;
+            // Inertial z component of the body-frame attitude gain, k_w = R̂·k_θ.
+            let kz = r[2][0] * k[a] + r[2][1] * k[a + 1] + r[2][2] * k[a + 2];
+            for j in 0..3 {
+                k[a + j] = r[2][j] * kz;
+                k[idx::ACCEL_BIAS + j] = 0.0;
+            }
+        }
     }
 }
 
