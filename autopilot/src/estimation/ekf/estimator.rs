@@ -37,7 +37,7 @@
 use super::align::{Alignment, CoarseAlignment};
 use super::delay::{Ring, Timed};
 use super::filter::{FilterCore, StateLimits};
-use super::fusion::{self, FusionStatus, GroupOutcome};
+use super::fusion::{self, FusionStatus, GainMask, GroupOutcome};
 use super::health::{estimator_flags, EkfStatus, EstimatorReport, SourceStats};
 use super::math::{self, Quat, Vec3};
 use super::measurements::{BaroSample, GpsSample, MagSample, MocapSample};
@@ -70,6 +70,9 @@ pub const UNAIDED_POS_STD_M: f64 = 100.0;
 /// Weight of one magnetometer sample in the running average of the field's inclination
 /// (0.002: a 500-sample, 10 s memory at 50 Hz).
 pub const INCLINATION_AVERAGING: f64 = 0.002;
+/// Recent peak horizontal acceleration above which GNSS velocity makes yaw observable,
+/// m/s² (PX4's `EKF2_MAG_ACCLIM` default; the peak decays over 5 s, `filter`).
+pub const YAW_OBSERVABLE_ACCEL_M_S2: f64 = 0.5;
 /// Initial velocity standard deviation after a still alignment, m/s.
 pub const ALIGNED_VEL_STD_M_S: f64 = 0.5;
 
@@ -601,6 +604,24 @@ impl Ekf {
         )
     }
 
+    /// The gain restriction for position, velocity and height fusions: no yaw correction
+    /// while no heading source is fused and the vehicle does not accelerate horizontally.
+    fn aiding_mask(&self) -> GainMask {
+        let Some(core) = &self.core else {
+            return GainMask::All;
+        };
+        let t = core.time_s;
+        let s = &self.status.sources;
+        let heading_aided = recent(&s.mag, t) || recent(&s.ev_att, t);
+        if heading_aided || core.horizontal_accel_m_s2() >= YAW_OBSERVABLE_ACCEL_M_S2 {
+            GainMask::All
+        } else {
+            GainMask::NoYaw {
+                rotation: core.x.rotation(),
+            }
+        }
+    }
+
     // ------------------------------------------------------------------ GNSS
 
     /// A GNSS solution that arrived at `time_s`.
@@ -659,6 +680,7 @@ impl Ekf {
         let bits = prm.gps_bits();
         let n = fusion::gps::noise(s, &prm);
         let timeout = prm.noaid_timeout_s();
+        let mask = self.aiding_mask();
         let Some(core) = &mut self.core else {
             return false;
         };
@@ -690,7 +712,11 @@ impl Ekf {
             changed = true;
         } else {
             if bits & gps_ctrl::HPOS != 0 {
-                let o = core.fuse(&fusion::gps::horizontal(&core.x, s, &n), prm.gps_p_gate);
+                let o = core.fuse_masked(
+                    &fusion::gps::horizontal(&core.x, s, &n),
+                    prm.gps_p_gate,
+                    &mask,
+                );
                 changed |= record(&mut self.status.sources.gps_pos, t, &o);
                 self.status.faults.reject_gps_pos = o.status == FusionStatus::Rejected;
                 if o.status == FusionStatus::Accepted {
@@ -698,7 +724,11 @@ impl Ekf {
                 }
             }
             if bits & gps_ctrl::VEL != 0 {
-                let o = core.fuse(&fusion::gps::velocity(&core.x, s, &n), prm.gps_v_gate);
+                let o = core.fuse_masked(
+                    &fusion::gps::velocity(&core.x, s, &n),
+                    prm.gps_v_gate,
+                    &mask,
+                );
                 changed |= record(&mut self.status.sources.gps_vel, t, &o);
                 self.status.faults.reject_gps_vel = o.status == FusionStatus::Rejected;
                 if o.status == FusionStatus::Accepted {
@@ -717,7 +747,11 @@ impl Ekf {
                 self.last_height_aid_s = Some(t);
                 changed = true;
             } else {
-                let o = core.fuse(&fusion::gps::altitude(&core.x, s, &n), prm.gps_p_gate);
+                let o = core.fuse_masked(
+                    &fusion::gps::altitude(&core.x, s, &n),
+                    prm.gps_p_gate,
+                    &mask,
+                );
                 changed |= record(&mut self.status.sources.gps_hgt, t, &o);
                 self.status.faults.reject_gps_hgt = o.status == FusionStatus::Rejected;
                 if o.status == FusionStatus::Accepted {
@@ -765,6 +799,7 @@ impl Ekf {
         let prm = self.params;
         let var = prm.baro_noise * prm.baro_noise;
         let timeout = prm.noaid_timeout_s();
+        let mask = self.aiding_mask();
         let Some(core) = &mut self.core else {
             return false;
         };
@@ -999,6 +1034,7 @@ impl Ekf {
 
     /// On the ground without horizontal aiding: fuse the held position at a low rate.
     fn constant_position(&mut self) -> bool {
+        let mask = self.aiding_mask();
         let Some(core) = &mut self.core else {
             return false;
         };
@@ -1018,7 +1054,7 @@ impl Ekf {
             return false;
         }
         self.const_pos_next_s = t + 1.0 / fusion::const_pos::RATE_HZ;
-        let o = core.fuse(&fusion::const_pos::horizontal(&core.x, held), 5.0);
+        let o = core.fuse_masked(&fusion::const_pos::horizontal(&core.x, held), 5.0, &mask);
         record(&mut self.status.sources.const_pos, t, &o)
     }
 

@@ -22,6 +22,9 @@ use super::math::{self, Vec3};
 use super::predict::{self, ImuStep, ProcessNoise, Workspace};
 use super::state::{idx, Covariance, ErrorVector, Matrix, NominalState, N};
 
+/// Time constant of the decay of the horizontal-acceleration peak hold, s.
+pub const ACCEL_PEAK_TAU_S: f64 = 5.0;
+
 /// Limits applied after every update.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StateLimits {
@@ -46,6 +49,8 @@ pub struct FilterCore {
     limits: StateLimits,
     work: Workspace,
     spare: Box<Matrix>,
+    /// Recent peak of |horizontal inertial acceleration|, m/s².
+    horizontal_accel_m_s2: f64,
 }
 
 impl FilterCore {
@@ -65,6 +70,7 @@ impl FilterCore {
             limits,
             work: Workspace::default(),
             spare: Box::new([[0.0; N]; N]),
+            horizontal_accel_m_s2: 0.0,
         }
     }
 
@@ -92,6 +98,12 @@ impl FilterCore {
         }
         std::mem::swap(self.p.matrix_mut(), &mut *self.work.out);
         self.p.constrain();
+        let dt = step.dt_s.max(1e-9);
+        let dv = math::sub(x_next.velocity_m_s, self.x.velocity_m_s);
+        let a = dv[0].hypot(dv[1]) / dt;
+        // Peak hold with an exponential decay (time constant ACCEL_PEAK_TAU_S).
+        let decayed = self.horizontal_accel_m_s2 * (-dt / ACCEL_PEAK_TAU_S).exp();
+        self.horizontal_accel_m_s2 = a.max(decayed);
         self.x = x_next;
         self.clamp_velocity();
         self.time_s = step.sample.time_s;
@@ -103,6 +115,12 @@ impl FilterCore {
         for v in &mut self.x.velocity_m_s {
             *v = v.clamp(-lim, lim);
         }
+    }
+
+    /// Recent peak of the horizontal inertial acceleration (peak hold decaying with
+    /// [`ACCEL_PEAK_TAU_S`]), m/s²: how well GNSS velocity has lately observed yaw.
+    pub fn horizontal_accel_m_s2(&self) -> f64 {
+        self.horizontal_accel_m_s2
     }
 
     /// Innovation variance S = H·P·Hᵀ + R of one observation.

@@ -88,18 +88,40 @@ pub enum GainMask {
         /// R̂.
         rotation: Mat3,
     },
+    /// Everything but yaw — a Schmidt update that neither corrects the heading nor the gyro
+    /// bias about the inertial vertical. Used for position/velocity/height fusions while no
+    /// heading source is fused and the vehicle does not accelerate horizontally: yaw is then
+    /// unobservable, and letting noise-level correlations move it would claim information
+    /// nothing provides (measured: a hovering vehicle without magnetometer swung ±20° in
+    /// yaw and lost 0.9° of tilt with the full gain).
+    NoYaw {
+        /// R̂.
+        rotation: Mat3,
+    },
 }
 
 impl GainMask {
     /// Restrict a gain column in place.
     pub fn apply(&self, k: &mut [f64; N]) {
-        if let GainMask::HeadingOnly { rotation: r } = self {
-            let a = idx::ATT;
-            // Inertial z component of the body-frame attitude gain, k_w = R̂·k_θ.
-            let kz = r[2][0] * k[a] + r[2][1] * k[a + 1] + r[2][2] * k[a + 2];
-            for j in 0..3 {
-                k[a + j] = r[2][j] * kz;
-                k[idx::ACCEL_BIAS + j] = 0.0;
+        match self {
+            GainMask::All => {}
+            GainMask::HeadingOnly { rotation: r } => {
+                let a = idx::ATT;
+                // Inertial z component of the body-frame attitude gain, k_w = R̂·k_θ.
+                let kz = r[2][0] * k[a] + r[2][1] * k[a + 1] + r[2][2] * k[a + 2];
+                for j in 0..3 {
+                    k[a + j] = r[2][j] * kz;
+                    k[idx::ACCEL_BIAS + j] = 0.0;
+                }
+            }
+            GainMask::NoYaw { rotation: r } => {
+                // Remove the inertial-vertical component of the attitude and gyro-bias gains.
+                for start in [idx::ATT, idx::GYRO_BIAS] {
+                    let kz = r[2][0] * k[start] + r[2][1] * k[start + 1] + r[2][2] * k[start + 2];
+                    for j in 0..3 {
+                        k[start + j] -= r[2][j] * kz;
+                    }
+                }
             }
         }
     }
