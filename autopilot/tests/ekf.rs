@@ -4,6 +4,8 @@
 //!
 //! Figures are printed (`--nocapture`) so the closing note can quote them.
 
+#![allow(clippy::needless_range_loop)] // index loops read like the vector equations
+
 mod ekf_common;
 
 use autopilot::estimation::ekf::health::estimator_flags as flags;

@@ -5,6 +5,8 @@
 //! with 100 ms latency, baro with drift, magnetometer (and a run without it), turn-on
 //! biases, the filter's noise parameters matched to the simulated sensors.
 
+#![allow(clippy::needless_range_loop)] // index loops read like the vector equations
+
 mod ekf_common;
 
 use autopilot::estimation::ekf::state::N;

@@ -8,6 +8,8 @@
 
 #![allow(dead_code)] // each test binary uses a different subset
 #![allow(clippy::needless_range_loop)] // index loops read like the vector equations
+#![allow(clippy::field_reassign_with_default)] // parameters derived field by field
+#![allow(clippy::excessive_precision)] // published coefficients quoted in full
 
 use std::collections::VecDeque;
 

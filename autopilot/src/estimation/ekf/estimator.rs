@@ -819,10 +819,8 @@ impl Ekf {
             self.last_height_aid_s = Some(t);
             return true;
         }
-        let o = core.fuse(
-            &fusion::baro::height(&core.x, s.height_m, var),
-            prm.baro_gate,
-        );
+        let obs = fusion::baro::height(&core.x, s.height_m, var);
+        let o = core.fuse_masked(&obs, prm.baro_gate, &mask);
         self.status.faults.reject_baro = o.status == FusionStatus::Rejected;
         if o.status == FusionStatus::Accepted {
             self.last_height_aid_s = Some(t);
@@ -956,6 +954,7 @@ impl Ekf {
             .map_or(prm.eva_noise, |v| v.max(prm.eva_noise));
         let (pvar, avar) = (sp * sp, sa * sa);
         let timeout = prm.noaid_timeout_s();
+        let mask = self.aiding_mask();
         let Some(core) = &mut self.core else {
             return false;
         };
@@ -1000,7 +999,8 @@ impl Ekf {
                 self.last_horizontal_aid_s = Some(t);
                 changed = true;
             } else {
-                let o = core.fuse(&fusion::mocap::horizontal(&core.x, s, pvar), prm.evp_gate);
+                let obs = fusion::mocap::horizontal(&core.x, s, pvar);
+                let o = core.fuse_masked(&obs, prm.evp_gate, &mask);
                 self.status.faults.reject_ev_pos = o.status == FusionStatus::Rejected;
                 if o.status == FusionStatus::Accepted {
                     self.last_horizontal_aid_s = Some(t);
@@ -1019,7 +1019,8 @@ impl Ekf {
                 self.last_height_aid_s = Some(t);
                 changed = true;
             } else {
-                let o = core.fuse(&fusion::mocap::vertical(&core.x, s, pvar), prm.evp_gate);
+                let obs = fusion::mocap::vertical(&core.x, s, pvar);
+                let o = core.fuse_masked(&obs, prm.evp_gate, &mask);
                 self.status.faults.reject_ev_pos |= o.status == FusionStatus::Rejected;
                 if o.status == FusionStatus::Accepted {
                     self.last_height_aid_s = Some(t);
