@@ -43,7 +43,7 @@ use super::math::{self, Quat, Vec3};
 use super::measurements::{BaroSample, GpsSample, MagSample, MocapSample};
 use super::output::OutputState;
 use super::params::{ev_ctrl, gps_ctrl, EkfParamError, EkfParams};
-use super::predict::{ImuSample, ImuStep, ProcessNoise};
+use super::predict::{ImuSample, ImuStep, ProcessNoise, GRAVITY_M_S2};
 use super::state::{idx, Covariance, NominalState, N};
 use crate::types::VehicleState;
 
@@ -198,7 +198,7 @@ pub struct Ekf {
     last_height_aid_s: Option<f64>,
     const_pos_held: Option<Vec3>,
     const_pos_next_s: f64,
-    mag_tan_inclination: Option<f64>,
+    mag_sin_inclination: Option<f64>,
 }
 
 fn process_noise(p: &EkfParams) -> ProcessNoise {
@@ -254,7 +254,7 @@ impl Ekf {
             last_height_aid_s: None,
             const_pos_held: None,
             const_pos_next_s: f64::NEG_INFINITY,
-            mag_tan_inclination: None,
+            mag_sin_inclination: None,
         })
     }
 
@@ -873,15 +873,14 @@ impl Ekf {
         };
         // The field's inclination, averaged (see `fusion::mag`: the tilt coupling must use
         // a fixed field direction).
-        let Some(tan_i) = fusion::mag::tan_inclination(&core.x, s.field_body) else {
-            self.status.sources.mag.rejected_quality += 1;
-            return false;
+        let sample =
+            fusion::mag::sin_inclination(s.field_body, core.specific_force_m_s2(), GRAVITY_M_S2);
+        let sin_avg = match (self.mag_sin_inclination, sample) {
+            (Some(avg), Some(v)) => avg + INCLINATION_AVERAGING * (v - avg),
+            (avg, v) => avg.or(v).unwrap_or(0.0),
         };
-        let tan_avg = match self.mag_tan_inclination {
-            Some(avg) => avg + INCLINATION_AVERAGING * (tan_i - avg),
-            None => tan_i,
-        };
-        self.mag_tan_inclination = Some(tan_avg);
+        self.mag_sin_inclination = Some(sin_avg);
+        let tan_avg = sin_avg / (1.0 - sin_avg * sin_avg).sqrt();
         let Some(heading) =
             fusion::mag::heading(&core.x, s.field_body, prm.mag_decl_rad(), tan_avg)
         else {

@@ -51,6 +51,8 @@ pub struct FilterCore {
     spare: Box<Matrix>,
     /// Recent peak of |horizontal inertial acceleration|, m/s².
     horizontal_accel_m_s2: f64,
+    /// Bias-corrected specific force of the last step, body, m/s².
+    specific_force_m_s2: Vec3,
 }
 
 impl FilterCore {
@@ -71,6 +73,7 @@ impl FilterCore {
             work: Workspace::default(),
             spare: Box::new([[0.0; N]; N]),
             horizontal_accel_m_s2: 0.0,
+            specific_force_m_s2: [0.0, 0.0, predict::GRAVITY_M_S2],
         }
     }
 
@@ -104,6 +107,7 @@ impl FilterCore {
         // Peak hold with an exponential decay (time constant ACCEL_PEAK_TAU_S).
         let decayed = self.horizontal_accel_m_s2 * (-dt / ACCEL_PEAK_TAU_S).exp();
         self.horizontal_accel_m_s2 = a.max(decayed);
+        self.specific_force_m_s2 = math::sub(step.accel_m_s2, self.x.accel_bias_m_s2);
         self.x = x_next;
         self.clamp_velocity();
         self.time_s = step.sample.time_s;
@@ -121,6 +125,11 @@ impl FilterCore {
     /// [`ACCEL_PEAK_TAU_S`]), m/s²: how well GNSS velocity has lately observed yaw.
     pub fn horizontal_accel_m_s2(&self) -> f64 {
         self.horizontal_accel_m_s2
+    }
+
+    /// Bias-corrected specific force of the last prediction step, body, m/s².
+    pub fn specific_force_m_s2(&self) -> Vec3 {
+        self.specific_force_m_s2
     }
 
     /// Innovation variance S = H·P·Hᵀ + R of one observation.

@@ -25,8 +25,9 @@
 //! correlations while only the heading moves.
 //!
 //! The coupling coefficients use a **fixed** field direction — the declination and a
-//! slowly averaged inclination (`tan_inclination`, learned by the caller from the levelled
-//! field) — not the current levelled sample. A row that turned with the estimate would
+//! slowly averaged inclination (learned by the caller from [`sin_inclination`], the angle
+//! between the body field and the specific force, which no attitude error biases) — not
+//! the current levelled sample. A row that turned with the estimate would
 //! report information along directions nothing observes (the EKF's classic spurious
 //! information gain): measured here, the per-sample row made a still vehicle with only a
 //! magnetometer tilt 30° in 6 s while its covariance claimed 5°; a yaw-only row without
@@ -52,12 +53,20 @@ pub struct MagHeading {
     pub tilt_coupling: [f64; 2],
 }
 
-/// tan I of the levelled field u (inertial frame), if the field has a usable horizontal
-/// part: the sample the caller averages into `tan_inclination`.
-pub fn tan_inclination(x: &NominalState, field_body: Vec3) -> Option<f64> {
-    let u = math::mat_vec(&x.rotation(), field_body);
-    let h = u[0].hypot(u[1]);
-    (h > MIN_HORIZONTAL_FRACTION * math::norm(field_body)).then(|| -u[2] / h)
+/// Largest |f|/g − 1 at which the specific force is taken as "up" for the inclination.
+pub const INCLINATION_FORCE_TOLERANCE: f64 = 0.1;
+
+/// sin I from the angle between the body field and the specific force (which points up
+/// when the vehicle does not accelerate): m_b·f_b = |m||f|·(−sin I). Independent of the
+/// attitude estimate, so a tilt error cannot bias the coupling row. None while the
+/// vehicle accelerates (|f| not within [`INCLINATION_FORCE_TOLERANCE`] of g) or for a
+/// degenerate sample.
+pub fn sin_inclination(field_body: Vec3, specific_force: Vec3, gravity: f64) -> Option<f64> {
+    let (nm, nf) = (math::norm(field_body), math::norm(specific_force));
+    if !(nm > 0.0) || (nf / gravity - 1.0).abs() > INCLINATION_FORCE_TOLERANCE {
+        return None;
+    }
+    Some((-math::dot(field_body, specific_force) / (nm * nf)).clamp(-0.999, 0.999))
 }
 
 /// The true heading (rad) measured by `field_body` at the estimated tilt, if defined, with

@@ -78,12 +78,14 @@ impl Scalar {
 pub enum GainMask {
     /// Every state: the optimal Kalman gain.
     All,
-    /// Heading only — a Schmidt ("consider") update: the attitude correction is restricted
-    /// to a rotation about the inertial vertical and the accelerometer bias (which a still
-    /// or hovering vehicle cannot tell from tilt) is not corrected, while the observation
-    /// row keeps its exact tilt terms so the innovation variance and the covariance update
-    /// (Joseph form, valid for any gain) account for the tilt uncertainty. `rotation` is
-    /// the estimate's R̂ (body → inertial).
+    /// Heading only — a Schmidt ("consider") update: only the rotation about the inertial
+    /// vertical and the gyro bias about it are corrected; tilt, position, velocity and the
+    /// other biases are considered (uncorrected), while the observation row keeps its exact
+    /// tilt terms so the innovation variance and the covariance update (Joseph form, valid
+    /// for any gain) account for them. Measured: also letting the heading correct velocity
+    /// and position (through their correlation with the tilt) stopped a 10° initial tilt
+    /// error from converging on the ground (still 6° after 10 s; 0.6° without). `rotation`
+    /// is the estimate's R̂ (body → inertial).
     HeadingOnly {
         /// R̂.
         rotation: Mat3,
@@ -106,12 +108,18 @@ impl GainMask {
         match self {
             GainMask::All => {}
             GainMask::HeadingOnly { rotation: r } => {
-                let a = idx::ATT;
-                // Inertial z component of the body-frame attitude gain, k_w = R̂·k_θ.
-                let kz = r[2][0] * k[a] + r[2][1] * k[a + 1] + r[2][2] * k[a + 2];
-                for j in 0..3 {
-                    k[a + j] = r[2][j] * kz;
-                    k[idx::ACCEL_BIAS + j] = 0.0;
+                // Keep only the inertial-vertical components of the attitude and gyro-bias
+                // gains (k_w = R̂·k, body → inertial); every other state is considered.
+                for start in [idx::ATT, idx::GYRO_BIAS] {
+                    let kz = r[2][0] * k[start] + r[2][1] * k[start + 1] + r[2][2] * k[start + 2];
+                    for j in 0..3 {
+                        k[start + j] = r[2][j] * kz;
+                    }
+                }
+                for (i, ki) in k.iter_mut().enumerate() {
+                    if !(idx::ATT..idx::ACCEL_BIAS).contains(&i) {
+                        *ki = 0.0;
+                    }
                 }
             }
             GainMask::NoYaw { rotation: r } => {
