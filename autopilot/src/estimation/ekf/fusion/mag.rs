@@ -63,7 +63,7 @@ pub const INCLINATION_FORCE_TOLERANCE: f64 = 0.1;
 /// degenerate sample.
 pub fn sin_inclination(field_body: Vec3, specific_force: Vec3, gravity: f64) -> Option<f64> {
     let (nm, nf) = (math::norm(field_body), math::norm(specific_force));
-    if !(nm > 0.0) || (nf / gravity - 1.0).abs() > INCLINATION_FORCE_TOLERANCE {
+    if nm.is_nan() || nm <= 0.0 || (nf / gravity - 1.0).abs() > INCLINATION_FORCE_TOLERANCE {
         return None;
     }
     Some((-math::dot(field_body, specific_force) / (nm * nf)).clamp(-0.999, 0.999))
