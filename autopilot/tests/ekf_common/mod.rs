@@ -365,6 +365,74 @@ impl Sensors {
     }
 }
 
+/// Where the world's samples go: an [`Ekf`], or a recording to replay (benchmarks).
+pub trait Sink {
+    fn imu(&mut self, s: &ImuSample);
+    fn gps(&mut self, t: f64, s: &GpsSample);
+    fn baro(&mut self, t: f64, s: &BaroSample);
+    fn mag(&mut self, t: f64, s: &MagSample);
+    fn mocap(&mut self, t: f64, s: &MocapSample);
+}
+
+impl Sink for Ekf {
+    fn imu(&mut self, s: &ImuSample) {
+        self.push_imu(s);
+    }
+    fn gps(&mut self, t: f64, s: &GpsSample) {
+        self.push_gps(t, s);
+    }
+    fn baro(&mut self, t: f64, s: &BaroSample) {
+        self.push_baro(t, s);
+    }
+    fn mag(&mut self, t: f64, s: &MagSample) {
+        self.push_mag(t, s);
+    }
+    fn mocap(&mut self, t: f64, s: &MocapSample) {
+        self.push_mocap(t, s);
+    }
+}
+
+/// One recorded input.
+#[derive(Debug, Clone, Copy)]
+pub enum Input {
+    Imu(ImuSample),
+    Gps(f64, GpsSample),
+    Baro(f64, BaroSample),
+    Mag(f64, MagSample),
+    Mocap(f64, MocapSample),
+}
+
+impl Input {
+    /// Push into an EKF.
+    pub fn apply(&self, ekf: &mut Ekf) {
+        match self {
+            Input::Imu(s) => ekf.imu(s),
+            Input::Gps(t, s) => ekf.gps(*t, s),
+            Input::Baro(t, s) => ekf.baro(*t, s),
+            Input::Mag(t, s) => ekf.mag(*t, s),
+            Input::Mocap(t, s) => ekf.mocap(*t, s),
+        }
+    }
+}
+
+impl Sink for Vec<Input> {
+    fn imu(&mut self, s: &ImuSample) {
+        self.push(Input::Imu(*s));
+    }
+    fn gps(&mut self, t: f64, s: &GpsSample) {
+        self.push(Input::Gps(t, *s));
+    }
+    fn baro(&mut self, t: f64, s: &BaroSample) {
+        self.push(Input::Baro(t, *s));
+    }
+    fn mag(&mut self, t: f64, s: &MagSample) {
+        self.push(Input::Mag(t, *s));
+    }
+    fn mocap(&mut self, t: f64, s: &MocapSample) {
+        self.push(Input::Mocap(t, *s));
+    }
+}
+
 /// One measurement waiting for its arrival time.
 #[derive(Debug, Clone, Copy)]
 pub enum Pending {
@@ -453,7 +521,7 @@ impl<T: Trajectory> World<T> {
 
     /// Advance one IMU tick: sample every sensor due, push into `ekf` (IMU first, then
     /// what has arrived), and return the tick's truth.
-    pub fn step(&mut self, ekf: &mut Ekf) -> Tick {
+    pub fn step<S: Sink>(&mut self, ekf: &mut S) -> Tick {
         let k = self.k;
         self.k += 1;
         let dt = self.dt();
@@ -473,7 +541,7 @@ impl<T: Trajectory> World<T> {
             gyro[i] = truth.omega[i] + self.gyro_bias[i] + sg * gauss(&mut self.rng);
             accel[i] = truth.f[i] + self.accel_bias[i] + sa * gauss(&mut self.rng);
         }
-        ekf.push_imu(&ImuSample {
+        ekf.imu(&ImuSample {
             time_s: t,
             gyro_rad_s: gyro,
             accel_m_s2: accel,
@@ -485,7 +553,7 @@ impl<T: Trajectory> World<T> {
             self.baro_bias += b.bias_rw * dt.sqrt() * gauss(&mut self.rng);
             if self.due(k, b.rate_hz) {
                 let h = truth.p[2] + self.baro_bias + b.sigma * gauss(&mut self.rng);
-                ekf.push_baro(t, &BaroSample { height_m: h });
+                ekf.baro(t, &BaroSample { height_m: h });
             }
         }
         if let Some(m) = self.sensors.mag {
@@ -494,7 +562,7 @@ impl<T: Trajectory> World<T> {
                 for c in &mut field {
                     *c += m.sigma * gauss(&mut self.rng);
                 }
-                ekf.push_mag(t, &MagSample { field_body: field });
+                ekf.mag(t, &MagSample { field_body: field });
             }
         }
         if let Some(g) = self.sensors.gps {
@@ -545,12 +613,8 @@ impl<T: Trajectory> World<T> {
         while self.pending.front().is_some_and(|(at, _)| *at <= t + 1e-9) {
             if let Some((_, m)) = self.pending.pop_front() {
                 match m {
-                    Pending::Gps(s) => {
-                        ekf.push_gps(t, &s);
-                    }
-                    Pending::Mocap(s) => {
-                        ekf.push_mocap(t, &s);
-                    }
+                    Pending::Gps(s) => ekf.gps(t, &s),
+                    Pending::Mocap(s) => ekf.mocap(t, &s),
                 }
             }
         }
@@ -569,19 +633,19 @@ impl<T: Trajectory> World<T> {
 }
 
 /// Push one non-finite sample of every kind.
-pub fn push_corrupt(ekf: &mut Ekf, t: f64) {
+pub fn push_corrupt<S: Sink>(ekf: &mut S, t: f64) {
     let nan = f64::NAN;
-    ekf.push_imu(&ImuSample {
+    ekf.imu(&ImuSample {
         time_s: t + 1e-6,
         gyro_rad_s: [nan, 0.0, 0.0],
         accel_m_s2: [0.0, 0.0, 9.81],
     });
-    ekf.push_imu(&ImuSample {
+    ekf.imu(&ImuSample {
         time_s: t + 1e-6,
         gyro_rad_s: [0.0; 3],
         accel_m_s2: [0.0, f64::INFINITY, 9.81],
     });
-    ekf.push_gps(
+    ekf.gps(
         t,
         &GpsSample {
             position_m: [nan, 0.0, 0.0],
@@ -590,7 +654,7 @@ pub fn push_corrupt(ekf: &mut Ekf, t: f64) {
             ..GpsSample::default()
         },
     );
-    ekf.push_gps(
+    ekf.gps(
         t,
         &GpsSample {
             eph_m: Some(nan),
@@ -599,39 +663,39 @@ pub fn push_corrupt(ekf: &mut Ekf, t: f64) {
             ..GpsSample::default()
         },
     );
-    ekf.push_baro(
+    ekf.baro(
         t,
         &BaroSample {
             height_m: f64::INFINITY,
         },
     );
-    ekf.push_mag(
+    ekf.mag(
         t,
         &MagSample {
             field_body: [0.0, nan, 0.0],
         },
     );
-    ekf.push_mag(
+    ekf.mag(
         t,
         &MagSample {
             field_body: [0.0; 3],
         },
     );
-    ekf.push_mocap(
+    ekf.mocap(
         t,
         &MocapSample {
             attitude: [nan, 0.0, 0.0, 0.0],
             ..MocapSample::default()
         },
     );
-    ekf.push_mocap(
+    ekf.mocap(
         t,
         &MocapSample {
             attitude: [0.0; 4],
             ..MocapSample::default()
         },
     );
-    ekf.push_baro(nan, &BaroSample { height_m: 1.0 });
+    ekf.baro(nan, &BaroSample { height_m: 1.0 });
 }
 
 /// Initialise `ekf` at the truth of `traj` at `t` (with the given errors added to the

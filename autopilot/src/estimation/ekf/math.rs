@@ -132,19 +132,20 @@ pub fn quat_normalise(q: Quat) -> Quat {
 }
 
 /// Exp: the unit quaternion of the rotation vector `theta` (axis·angle, rad).
+///
+/// Below 0.1 rad (every IMU step: 25 rad/s at 250 Hz) the half-angle sine and cosine come
+/// from their Taylor series to the θ⁶ term — relative error < 1e-13, far below a double's
+/// use here — instead of `sin_cos` and a square root: a strapdown step (and the output
+/// re-integration that repeats it) is dominated by this function.
 pub fn quat_from_rotation_vector(theta: Vec3) -> Quat {
-    let angle2 = dot(theta, theta);
-    if angle2 < 1e-12 {
-        // Second-order series: exact to round-off for |θ| < 1e-6.
-        let half = 0.5;
-        return quat_normalise([
-            1.0 - angle2 / 8.0,
-            half * theta[0],
-            half * theta[1],
-            half * theta[2],
-        ]);
+    let a2 = dot(theta, theta);
+    if a2 < 0.01 {
+        // cos(a/2) and sin(a/2)/a as series in a².
+        let c = 1.0 - a2 / 8.0 + a2 * a2 / 384.0 - a2 * a2 * a2 / 46080.0;
+        let k = 0.5 - a2 / 48.0 + a2 * a2 / 3840.0 - a2 * a2 * a2 / 645120.0;
+        return [c, k * theta[0], k * theta[1], k * theta[2]];
     }
-    let angle = angle2.sqrt();
+    let angle = a2.sqrt();
     let (s, c) = (0.5 * angle).sin_cos();
     let k = s / angle;
     [c, k * theta[0], k * theta[1], k * theta[2]]
@@ -274,6 +275,19 @@ mod tests {
             let back = rotation_vector_from_quat(quat_from_rotation_vector(v));
             for i in 0..3 {
                 assert!(close(v[i], back[i], 1e-12), "{v:?} -> {back:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn given_small_and_large_angles_when_exp_then_series_matches_trigonometry() {
+        for a in [1e-8, 1e-3, 0.05, 0.0999, 0.1001, 0.5] {
+            let v = [a * 0.6, -a * 0.8, 0.0];
+            let q = quat_from_rotation_vector(v);
+            let (s, c) = (0.5 * a).sin_cos();
+            let want = [c, s * 0.6, -s * 0.8, 0.0];
+            for i in 0..4 {
+                assert!((q[i] - want[i]).abs() < 1e-15, "{a}: {q:?} vs {want:?}");
             }
         }
     }

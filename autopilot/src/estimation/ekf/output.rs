@@ -13,12 +13,18 @@
 //!   the identity "output = core carried through the buffer" holds exactly (the same
 //!   deterministic function of the same inputs);
 //! - after a fusion or reset changed the core, the output is rebuilt by re-integrating the
-//!   buffer: with the `gps` profile (GNSS 10 Hz + baro 50 Hz + mag 50 Hz, horizon 110 ms at
-//!   250 Hz ≈ 28 samples) that is ≈ 110 rebuilds × 28 ≈ 3 000 nominal steps per simulated
-//!   second, ~100 flops each — a fraction of the 250 covariance predictions of the same
-//!   second (~1 500 flops each). Re-propagating the *covariance* over the horizon for every
-//!   delayed measurement instead (state-history re-propagation) would add 28 covariance
-//!   steps per GNSS sample alone (+112 % prediction cost), and far more for a 200 Hz mocap.
+//!   buffer (once per IMU step, however many groups were fused in it).
+//!
+//! Cost, measured with callgrind on the `ekf` bench (instruction counts hold on a loaded
+//! machine): one strapdown step ≈ 330 instructions, one covariance prediction ≈ 5 000.
+//! With the `gps` profile (GNSS 10 Hz, 110 ms horizon ≈ 28 samples at 250 Hz; baro and
+//! magnetometer at 50 Hz on the same ticks) the rebuilds come 50 times a second: 50 × 28 ×
+//! 330 ≈ 0.46 M instructions per simulated second, ≈ 1.8 k per IMU sample, next to the
+//! 16 k per IMU sample of the whole filter. Re-propagating the state *and covariance*
+//! from a delayed GNSS sample instead (a filter at the current time with a state history)
+//! would cost 10 × 28 × 5 000 ≈ 1.4 M instructions per second for GNSS alone (≈ 5.6 k per
+//! IMU sample, three times the rebuilds), and grow with every delayed source (a 200 Hz
+//! mocap with a few ms of delay).
 //!
 //! The result: the output is the optimal delayed estimate carried forward without the
 //! complementary filter's tracking lag, at a bounded cost.

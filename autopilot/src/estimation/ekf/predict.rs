@@ -118,15 +118,11 @@ fn corrected(x: &NominalState, imu: &ImuStep) -> (Vec3, Vec3) {
 pub fn propagate_nominal(x: &NominalState, imu: &ImuStep) -> (NominalState, Mat3) {
     let dt = imu.dt_s;
     let (omega, accel) = corrected(x, imu);
-    let q_half = math::quat_mul(
-        x.attitude,
-        math::quat_from_rotation_vector(math::scale(omega, 0.5 * dt)),
-    );
+    // One half-step rotation serves twice: q_½ = q ⊗ Exp(ω·dt/2), q⁺ = q_½ ⊗ Exp(ω·dt/2).
+    let dq_half = math::quat_from_rotation_vector(math::scale(omega, 0.5 * dt));
+    let q_half = math::quat_mul(x.attitude, dq_half);
     let r_half = math::quat_to_rotation(q_half);
-    let q_next = math::quat_normalise(math::quat_mul(
-        x.attitude,
-        math::quat_from_rotation_vector(math::scale(omega, dt)),
-    ));
+    let q_next = math::quat_normalise(math::quat_mul(q_half, dq_half));
     let mut acc_world = math::mat_vec(&r_half, accel);
     acc_world[2] -= GRAVITY_M_S2;
     let v_next = math::add(x.velocity_m_s, math::scale(acc_world, dt));
