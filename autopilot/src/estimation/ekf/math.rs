@@ -2,7 +2,7 @@
 //!
 //! Plain `[f64; 3]` vectors, row-major `[[f64; 3]; 3]` matrices and unit quaternions
 //! `[w, x, y, z]` (Hamilton convention, `q ⊗ p`, rotating body → inertial as in
-//! [`crate::frames::quaternion_rotation`]). No allocation; every function is total (a zero
+//! `hil_wire::frames::quaternion_rotation`). No allocation; every function is total (a zero
 //! rotation vector gives the identity, a zero quaternion normalises to the identity), so the
 //! filter cannot produce NaN from a degenerate but finite input.
 
@@ -98,7 +98,7 @@ pub fn transpose(m: &Mat3) -> Mat3 {
     ]
 }
 
-/// The skew-symmetric matrix [a]× with [a]×·b = a × b.
+/// The skew-symmetric matrix `[a]×` with `[a]×·b = a × b`.
 pub fn skew(a: Vec3) -> Mat3 {
     [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]
 }
@@ -256,7 +256,7 @@ mod tests {
     fn given_quaternion_when_rotation_matrix_then_matches_frames_module() {
         let e = [0.2, 0.5, -1.0];
         let r = quat_to_rotation(quat_from_euler(e));
-        let r_ref = crate::frames::paper_rotation(e);
+        let r_ref = hil_wire::frames::paper_rotation(e);
         for i in 0..3 {
             for j in 0..3 {
                 assert!(close(r[i][j], r_ref[i][j], 1e-12));

@@ -16,7 +16,7 @@
 //!
 //! Error state (Solà 2017, §7.2, body-frame attitude error), first order in dt:
 //! - δp⁺ = δp + δv·dt
-//! - δv⁺ = δv − R_½[a]×·δθ·dt − R_½·δb_a·dt + n_v, var(n_v) = σ_a²·dt·I
+//! - δv⁺ = δv − R_½`[a]×`·δθ·dt − R_½·δb_a·dt + n_v, var(n_v) = σ_a²·dt·I
 //! - δθ⁺ = R{ω·dt}ᵀ·δθ − δb_g·dt + n_θ, var(n_θ) = σ_g²·dt·I (R{·}: rotation of a vector)
 //! - δb⁺ = δb + n_b, var = σ_b²·dt (random walks of both IMU biases and the baro bias)
 //!
@@ -145,7 +145,7 @@ pub fn propagate_nominal(x: &NominalState, imu: &ImuStep) -> (NominalState, Mat3
 #[derive(Debug, Clone, Copy)]
 struct Transition {
     dt: f64,
-    /// ∂δv⁺/∂δθ = −R_½[a]×·dt.
+    /// ∂δv⁺/∂δθ = −R_½·`[a]×`·dt.
     v_theta: Mat3,
     /// ∂δv⁺/∂δb_a = −R_½·dt.
     v_ba: Mat3,

@@ -239,7 +239,7 @@ impl Covariance {
     }
 
     /// After injecting an attitude correction δθ the error is re-referenced to the new
-    /// nominal: P ← G·P·Gᵀ with G = I except G_θθ = I − ½[δθ]× (Solà §7.2). Only the
+    /// nominal: P ← G·P·Gᵀ with G = I except G_θθ = I − ½`[δθ]×` (Solà §7.2). Only the
     /// attitude rows and columns change.
     pub fn reset_attitude_reference(&mut self, dtheta: Vec3) {
         if math::dot(dtheta, dtheta) < 1e-14 {
