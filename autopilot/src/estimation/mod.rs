@@ -8,9 +8,12 @@
 //!   needed), fused with the swing sensor when present (`SWING_SRC`).
 //! - [`ekf`]: the error-state navigation EKF (position, velocity, attitude, IMU and baro
 //!   biases from IMU, GNSS, baro, magnetometer and motion capture).
+//! - [`navigation`]: the front-end that turns simulator frames into the state the
+//!   controllers fly (exact odometry passed through, raw sensors through the EKF).
 
 pub mod cdkf;
 pub mod ekf;
 pub mod eso;
 pub mod eso_reduced;
 pub mod swing_estimator;
+pub mod navigation;
