@@ -17,10 +17,15 @@
 //! m/s²/√Hz, 0.015 rad/s ≈ 1.5e-3 rad/s/√Hz. Bias noises: PX4 `EKF2_ACC_B_NOISE` 0.003
 //! m/s³ per step ≈ 3e-4 m/s³/√Hz as a density.
 //!
-//! Defaults target the `gps` sensing profile (a consumer GNSS receiver and a MEMS IMU with
-//! Gazebo's ADIS16448 densities, `research/anchors.md` 1.1): process noises about twice
-//! the simulated densities (room for integration error at 250 Hz and unmodelled motion),
-//! PX4's measurement gates and timeouts.
+//! Defaults target the simulator's `gps` sensing profile (`sim_bridge/config/sensing/`,
+//! Gazebo's ADIS16448 IMU, a consumer GNSS receiver with 100 ms latency, an MS5611-class
+//! baro, PX4's simulated magnetometer in the WMM field at PX4's SITL home, declination
+//! 3.33°): IMU white noise about twice the simulated densities (room for integration error
+//! at 250 Hz and unmodelled motion), the accel-bias walk as simulated (6e-3), the baro-bias
+//! walk of its 0.44 m / 300 s drift (σ·√(2/τ) ≈ 0.036), heading noise 0.1 rad (0.02 G on a
+//! 0.22 G horizontal field). The `mocap` profile's tracker reports its accuracy (2 mm,
+//! 6 mrad), so the vision noises are only floors, and its 4 ms latency is the default
+//! `EKF2_EV_DELAY`. PX4's measurement gates and timeouts.
 
 use crate::types::ConfigError;
 
@@ -133,9 +138,9 @@ ekf_params! {
         "Accelerometer white-noise density for covariance prediction";
     gyr_b_noise => "EKF2_GYR_B_NOISE", Float, 1.0e-4, 0.0, 0.01, "rad/s^2/sqrt(Hz)",
         "Gyro-bias random-walk density";
-    acc_b_noise => "EKF2_ACC_B_NOISE", Float, 3.0e-3, 0.0, 0.1, "m/s^3/sqrt(Hz)",
+    acc_b_noise => "EKF2_ACC_B_NOISE", Float, 6.0e-3, 0.0, 0.1, "m/s^3/sqrt(Hz)",
         "Accelerometer-bias random-walk density";
-    baro_b_noise => "EKF2_BARO_B_NSD", Float, 0.01, 0.0, 1.0, "m/s/sqrt(Hz)",
+    baro_b_noise => "EKF2_BARO_B_NSD", Float, 0.03, 0.0, 1.0, "m/s/sqrt(Hz)",
         "Baro height-bias random-walk density (slung-sitl)";
     // --- initial uncertainties ---
     angerr_init => "EKF2_ANGERR_INIT", Float, 0.1, 0.0, 0.5, "rad",
@@ -156,11 +161,11 @@ ekf_params! {
     // --- GNSS ---
     gps_ctrl => "EKF2_GPS_CTRL", Int, 7.0, 0.0, 7.0, "",
         "GNSS aiding bitmask: 0 horizontal position, 1 altitude, 2 3-D velocity";
-    gps_delay => "EKF2_GPS_DELAY", Float, 110.0, 0.0, 300.0, "ms",
+    gps_delay => "EKF2_GPS_DELAY", Float, 100.0, 0.0, 300.0, "ms",
         "GNSS measurement delay relative to the IMU";
     gps_p_noise => "EKF2_GPS_P_NOISE", Float, 0.5, 0.01, 10.0, "m",
         "GNSS position noise (lower bound of the receiver's reported accuracy)";
-    gps_v_noise => "EKF2_GPS_V_NOISE", Float, 0.2, 0.01, 5.0, "m/s",
+    gps_v_noise => "EKF2_GPS_V_NOISE", Float, 0.15, 0.01, 5.0, "m/s",
         "GNSS velocity noise (lower bound of the receiver's reported speed accuracy)";
     gps_p_gate => "EKF2_GPS_P_GATE", Float, 5.0, 1.0, 100.0, "SD",
         "GNSS position innovation gate";
@@ -190,7 +195,7 @@ ekf_params! {
         "Magnetometer use: 0 automatic (= heading), 1 heading, 5 none, 6 initial heading only";
     mag_delay => "EKF2_MAG_DELAY", Float, 0.0, 0.0, 300.0, "ms",
         "Magnetometer measurement delay relative to the IMU";
-    mag_decl => "EKF2_MAG_DECL", Float, 0.0, -180.0, 180.0, "deg",
+    mag_decl => "EKF2_MAG_DECL", Float, 3.33, -180.0, 180.0, "deg",
         "Magnetic declination, east positive";
     head_noise => "EKF2_HEAD_NOISE", Float, 0.1, 0.01, 1.0, "rad",
         "Magnetic heading noise";
@@ -199,11 +204,11 @@ ekf_params! {
     // --- external vision / motion capture ---
     ev_ctrl => "EKF2_EV_CTRL", Int, 27.0, 0.0, 31.0, "",
         "Vision/mocap aiding bitmask: 0 horizontal position, 1 vertical position, 3 yaw, 4 roll/pitch (slung-sitl)";
-    ev_delay => "EKF2_EV_DELAY", Float, 0.0, 0.0, 300.0, "ms",
+    ev_delay => "EKF2_EV_DELAY", Float, 4.0, 0.0, 300.0, "ms",
         "Vision/mocap measurement delay relative to the IMU";
-    evp_noise => "EKF2_EVP_NOISE", Float, 0.005, 1e-4, 10.0, "m",
+    evp_noise => "EKF2_EVP_NOISE", Float, 0.001, 1e-4, 10.0, "m",
         "Vision/mocap position noise (lower bound of the reported accuracy)";
-    eva_noise => "EKF2_EVA_NOISE", Float, 0.01, 1e-4, 1.0, "rad",
+    eva_noise => "EKF2_EVA_NOISE", Float, 0.005, 1e-4, 1.0, "rad",
         "Vision/mocap angle noise (lower bound of the reported accuracy)";
     evp_gate => "EKF2_EVP_GATE", Float, 5.0, 1.0, 100.0, "SD",
         "Vision/mocap position innovation gate";
