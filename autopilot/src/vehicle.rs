@@ -57,11 +57,16 @@ use crate::commander::{
     landed_state, mav_state, Commander, CommanderInputs, CommanderOutputs, FlightMode,
 };
 use crate::control::pbc::SwingEstimate;
+use crate::estimation::navigation::{Navigation, StateSource};
+use crate::types::StateSource as ControlStateSource;
+use crate::gcs::identity::sensor;
 use crate::gcs::messages::{Destination, GcsInbound, GcsOutbound, InboundFrame};
 use crate::gcs::params_service::ParamHost;
+use crate::gcs::SensorBits;
 use crate::gcs::{GcsConfig, GcsServices, VehicleContext, VehicleSnapshot};
 use crate::mission::{MissionMsg, MissionProtocol, MissionProtocolParams, MissionReplies, PeerId};
 use crate::navigator::{mission_state, NavInputs, NavStatus, Navigator};
+use crate::params::flight::PositionLossAction;
 use crate::params::{ParamChange, ParamRegistry};
 use crate::profile::SetpointProfile;
 use crate::scheduler::{ControlInput, ControlOutput, FlightControl, FlightControlError};
@@ -120,6 +125,7 @@ struct Ctx<'a> {
     mission: &'a mut MissionProtocol,
     flight: &'a mut FlightControl,
     navigator: &'a mut Navigator,
+    nav: &'a mut Navigation,
 }
 
 impl ParamHost for Ctx<'_> {
@@ -132,6 +138,9 @@ impl ParamHost for Ctx<'_> {
     fn apply_param_change(&mut self, _change: &ParamChange) -> Result<(), StatusText> {
         self.flight
             .apply_registry(self.registry)
+            .map_err(|e| StatusText::fmt(severity::WARNING, format_args!("Param refused: {e}")))?;
+        self.nav
+            .set_params(&self.registry.ekf_params())
             .map_err(|e| StatusText::fmt(severity::WARNING, format_args!("Param refused: {e}")))?;
         self.commander.set_params(self.registry.commander_params());
         self.navigator.set_params(self.registry.navigator_params());
@@ -198,6 +207,25 @@ pub struct Vehicle {
     counters: VehicleCounters,
     /// Frames lost before the next sensor frame (HIL-loss failsafe).
     hil_frames_lost: u64,
+    /// The navigation front-end: exact state passed through, or the EKF.
+    nav: Navigation,
+    /// `MAV_SYS_STATUS_SENSOR` bits of the sensor groups seen so far.
+    sensors_seen: u32,
+    /// Simulation time of the last IMU sample, s.
+    last_imu_s: Option<f64>,
+    /// Position-loss failsafe state.
+    pos_loss: PositionLoss,
+}
+
+/// The position-loss failsafe's memory (see [`Vehicle::on_sensor_frame`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct PositionLoss {
+    /// Since when the horizontal position has been invalid while flying.
+    invalid_since_s: Option<f64>,
+    /// "Dead-reckoning" announced for the current outage.
+    announced_dead_reckoning: bool,
+    /// The failsafe fired for the current outage.
+    fired: bool,
 }
 
 impl Vehicle {
@@ -205,6 +233,16 @@ impl Vehicle {
     pub fn new(registry: ParamRegistry, cfg: &VehicleConfig) -> Result<Self, FlightControlError> {
         let flight = FlightControl::from_registry(&registry)?;
         let origin = cfg.gcs.origin;
+        let ekf_params = registry.ekf_params();
+        // The registry's rows keep every value in range, so this cannot fail; checked anyway
+        // (a typed error, never a panic).
+        ekf_params.validate_config()?;
+        let nav = Navigation::new(&ekf_params, origin).map_err(|_| {
+            FlightControlError::Config(crate::types::ConfigError::NonFinite {
+                field: "EKF2_*",
+                value: f64::NAN,
+            })
+        })?;
         Ok(Self {
             commander: Commander::new(registry.commander_params(), origin),
             navigator: Navigator::new(registry.navigator_params(), origin),
@@ -233,6 +271,12 @@ impl Vehicle {
             snapshot: VehicleSnapshot::at_rest(),
             counters: VehicleCounters::default(),
             hil_frames_lost: 0,
+    }
+
+            nav,
+            sensors_seen: 0,
+            last_imu_s: None,
+            pos_loss: PositionLoss::default(),
         })
     }
 
@@ -285,6 +329,15 @@ impl Vehicle {
     /// The latest swing measurement (None until one arrived).
     pub fn swing_measured(&self) -> Option<&SwingMeasurement> {
         self.swing_measured.as_ref()
+    /// The navigation front-end (where the state comes from; the EKF and its health).
+    pub fn navigation(&self) -> &Navigation {
+        &self.nav
+    }
+
+    /// Start the EKF at a known state (an airborne scenario start: the vehicle aligned on
+    /// the ground before it; see [`Navigation::initialise_at`]). No effect on exact odometry.
+    pub fn initialise_estimate(&mut self, time_s: f64, state: &VehicleState) -> bool {
+        self.nav.initialise_at(time_s, state)
     }
 
     /// Counters so far.
@@ -376,6 +429,9 @@ impl Vehicle {
         self.motors_on = false;
         self.external_active = false;
         self.counters.restarts += 1;
+        self.nav.restart();
+        self.last_imu_s = None;
+        self.pos_loss = PositionLoss::default();
     }
 
     /// One new simulator frame `frame` at simulation time `time_s` (the shell passes
@@ -385,10 +441,12 @@ impl Vehicle {
     /// barometer, GPS, a pose without velocity) are carried for the estimator and not used
     /// yet.
     pub fn on_sensor_frame(&mut self, time_s: f64, frame: &SensorFrame) -> ActuatorDecision {
-        let state = frame
-            .odometry
-            .as_ref()
-            .and_then(VehicleState::from_odometry);
+        // The land detector's view of the previous step tells the EKF whether it may fuse
+        // a constant position (on the ground, no aiding).
+        let in_air = self.external_active() || self.cmd_out.as_ref().is_some_and(|c| !c.landed);
+        self.nav.set_in_air(in_air);
+        let state = self.nav.on_frame(frame);
+        self.note_sensors(frame);
         let swing = frame.swing.map(SwingMeasurement::from);
         self.imu = frame.imu.map(ImuSample::from);
         let t = if time_s.is_finite() {
@@ -407,6 +465,14 @@ impl Vehicle {
         self.last_sim_s = Some(t);
         self.now_s = (t + self.clock_offset_s).max(self.now_s);
         let now = self.now_s;
+        // The control core tunes its observers for where the state comes from (ESO_MODE
+        // auto: full ESO on exact odometry, reduced-order on the EKF). Set on every frame:
+        // a rebuilt control core (parameter change, restart) starts at `Exact`.
+        match self.nav.source() {
+            StateSource::Exact => self.flight.set_state_source(ControlStateSource::Exact),
+            StateSource::Estimate => self.flight.set_state_source(ControlStateSource::Estimate),
+            StateSource::None => {}
+        }
         if let Some(s) = state {
             self.state = Some(s);
         }
@@ -417,7 +483,10 @@ impl Vehicle {
         self.commander
             .note_hil_frame(now, core::mem::take(&mut self.hil_frames_lost));
         let st = self.state.unwrap_or_default();
-        let state_valid = self.state.is_some_and(|s| state_finite(&s));
+        // Flyable: a finite state exists (exact, or the EKF's, dead-reckoned or not).
+        // Valid (what the commander arms on and keeps flying on): see `estimate_valid`.
+        let flyable = self.state.is_some_and(|s| state_finite(&s));
+        let state_valid = flyable && self.estimate_valid(now);
 
         let inputs = CommanderInputs {
             state: st,
@@ -436,7 +505,7 @@ impl Vehicle {
         self.cmd_out = Some(co);
 
         // External source: offboard-like, bypasses the navigator.
-        if let Some(sp) = self.external_setpoint(t, state_valid) {
+        if let Some(sp) = self.external_setpoint(t, flyable) {
             return self.fly(t, &st, swing, &sp);
         }
 
@@ -454,11 +523,148 @@ impl Vehicle {
         if let Some(seq) = no.item_reached {
             self.gcs.item_reached(seq);
         }
-        if co.motors_enabled && no.active && state_valid {
+        if co.motors_enabled && no.active && flyable {
             self.fly(t, &st, swing, &no.setpoint)
         } else {
             self.motors_off()
         }
+    }
+
+    /// Is the state good enough for the commander?
+    /// - exact odometry: always;
+    /// - the EKF on the ground, not flying: its readiness checks (aligned, converged,
+    ///   innovations consistent — PX4's pre-flight EKF checks), so arming is refused
+    ///   ("Arming denied: no valid state estimate") until the estimate is good;
+    /// - the EKF while flying: the horizontal solution valid (dead-reckoning at most
+    ///   `EKF2_NOAID_TOUT`); once invalid for `COM_POS_FS_DELAY`, the position-loss
+    ///   failsafe: `COM_POS_FS_ACT` = land reports the state invalid (the commander's
+    ///   estimate-loss landing, flown on the dead-reckoned estimate), = hold keeps it valid
+    ///   (the vehicle holds on dead-reckoning) with a warning.
+    fn estimate_valid(&mut self, now: f64) -> bool {
+        match self.nav.source() {
+            StateSource::Exact => true,
+            StateSource::None => false,
+            StateSource::Estimate => {
+                let ekf = self.nav.ekf();
+                if !self.motors_on {
+                    self.pos_loss = PositionLoss::default();
+                    return ekf.readiness().converged;
+                }
+                let st = ekf.status();
+                if st.control.dead_reckoning && !self.pos_loss.announced_dead_reckoning {
+                    self.pos_loss.announced_dead_reckoning = true;
+                    self.gcs.push_status(StatusText::new(
+                        severity::WARNING,
+                        "Position aiding lost: dead-reckoning",
+                    ));
+                }
+                if ekf.horizontal_valid() {
+                    if self.pos_loss.fired || self.pos_loss.invalid_since_s.is_some() {
+                        self.gcs.push_status(StatusText::new(
+                            severity::NOTICE,
+                            "Position estimate regained",
+                        ));
+                    }
+                    if !st.control.dead_reckoning {
+                        self.pos_loss = PositionLoss::default();
+                    }
+                    return true;
+                }
+                let since = *self.pos_loss.invalid_since_s.get_or_insert(now);
+                let (delay, action) = self.registry.position_failsafe();
+                if now - since < delay {
+                    return true;
+                }
+                if !self.pos_loss.fired {
+                    self.pos_loss.fired = true;
+                    let text = match action {
+                        PositionLossAction::Land => "Position lost: failsafe, landing",
+                        PositionLossAction::Hold => {
+                            "Position lost: failsafe, holding on dead-reckoning"
+                        }
+                    };
+                    self.gcs
+                        .push_status(StatusText::new(severity::CRITICAL, text));
+                }
+                action == PositionLossAction::Hold
+            }
+        }
+    }
+
+    /// Record which sensor groups this frame carries.
+    fn note_sensors(&mut self, frame: &SensorFrame) {
+        if frame.imu.is_some() {
+            self.sensors_seen |= sensor::GYRO | sensor::ACCEL;
+            self.last_imu_s = Some(frame.time_usec as f64 * 1e-6);
+        }
+        if frame.mag.is_some() {
+            self.sensors_seen |= sensor::MAG;
+        }
+        if frame.baro.is_some() {
+            self.sensors_seen |= sensor::ABSOLUTE_PRESSURE;
+        }
+        if frame.gps.is_some() {
+            self.sensors_seen |= sensor::GPS;
+        }
+        if frame
+            .odometry
+            .is_some_and(|o| o.source == hil_wire::OdometrySource::Mocap)
+        {
+            self.sensors_seen |= sensor::VISION_POSITION;
+        }
+    }
+
+    /// SYS_STATUS sensor bits while the EKF flies the vehicle (None for exact odometry).
+    fn sensor_bits(&self) -> Option<SensorBits> {
+        if self.nav.source() == StateSource::Exact {
+            return None;
+        }
+        let ekf = self.nav.ekf();
+        let present = self.sensors_seen | sensor::AHRS;
+        let p = ekf.params();
+        let mut enabled = present & (sensor::GYRO | sensor::ACCEL | sensor::AHRS);
+        if p.mag_init_enabled() {
+            enabled |= present & sensor::MAG;
+        }
+        if p.baro_enabled() {
+            enabled |= present & sensor::ABSOLUTE_PRESSURE;
+        }
+        if p.gps_bits() != 0 {
+            enabled |= present & sensor::GPS;
+        }
+        if p.ev_bits() != 0 {
+            enabled |= present & sensor::VISION_POSITION;
+        }
+        let mut health = 0;
+        let c = &ekf.status().control;
+        let imu_fresh = match (self.last_imu_s, self.last_sim_s) {
+            (Some(i), Some(t)) => t - i <= 0.1,
+            _ => false,
+        };
+        if imu_fresh && !ekf.status().faults.bad_imu {
+            health |= sensor::GYRO | sensor::ACCEL;
+        }
+        if c.mag_hdg {
+            health |= sensor::MAG;
+        }
+        if c.baro_hgt {
+            health |= sensor::ABSOLUTE_PRESSURE;
+        }
+        let ready = ekf.readiness();
+        if c.gps_pos && ekf.horizontal_valid() && ready.horizontal_position_ok {
+            health |= sensor::GPS;
+        }
+        if c.ev_pos && ekf.horizontal_valid() {
+            health |= sensor::VISION_POSITION;
+        }
+        if ready.attitude_ok {
+            health |= sensor::AHRS;
+        }
+        Some(SensorBits {
+            present,
+            enabled,
+            health: health & enabled,
+        })
     }
 
     fn external_setpoint(&mut self, t: f64, state_valid: bool) -> Option<PositionSetpoint> {
@@ -589,6 +795,7 @@ impl Vehicle {
             mission: &mut self.mission,
             flight: &mut self.flight,
             navigator: &mut self.navigator,
+            nav: &mut self.nav,
         };
         self.gcs.on_message(now_s, frame, &mut ctx)
     }
@@ -604,13 +811,16 @@ impl Vehicle {
 
     fn fill_snapshot(&mut self, now_s: f64) {
         let external = self.external_active();
+        let bits = self.sensor_bits();
         let s = &mut self.snapshot;
+        s.sensor_bits = bits;
         s.time_s = now_s;
         s.unix_time_us = self.unix_time_us;
         s.state = self.state.unwrap_or_default();
         s.state_valid = self.state.is_some_and(|st| state_finite(&st));
         s.sim_link_alive = self.sim_alive;
         s.swing_measured = self.swing_measured;
+        s.estimator = (self.nav.source() == StateSource::Estimate).then(|| self.nav.ekf().report());
         match self.last_output.as_ref().filter(|_| self.motors_on) {
             Some(o) => {
                 s.swing_estimate = o.telemetry.swing;

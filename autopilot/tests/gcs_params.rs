@@ -90,7 +90,7 @@ fn two_links_can_download_at_once() {
     v.handle(0.0, &frame(1, GcsInbound::ParamRequestList));
     v.handle(0.0, &frame(2, GcsInbound::ParamRequestList));
     let mut per_link = [0usize; 3];
-    for k in 0..100 {
+    for k in 0..400 {
         for (d, _) in param_values(&v.poll(k as f64 * 0.004)) {
             if let Destination::Peer(p) = d {
                 per_link[usize::from(p.link)] += 1;

@@ -3,22 +3,22 @@
 use autopilot::control::attitude::FeedForward;
 use autopilot::estimation::eso::EsoDiscretisation;
 use autopilot::params::{
-    widen_f32, ControlConfig, OuterController, ParamError, ParamId, ParamKind, ParamRegistry,
-    NAME_MAX_LEN, PARAMS,
+    all_params, widen_f32, ControlConfig, OuterController, ParamError, ParamId, ParamKind,
+    ParamRegistry, NAME_MAX_LEN, PARAMS,
 };
 use std::collections::HashSet;
 
 const PREFIXES: &[&str] = &[
     "ADRC_", "PBC_", "ESO_", "CDKF_", "ATT_", "RATE_", "MIX_", "SCHED_", "VEH_", "PAY_", "CTRL_",
-    "COM_", "FS_", "LND_", "MIS_", "NAV_", "HIL_", "BAT_", "SWING_", "SWE_",
+    "COM_", "FS_", "LND_", "MIS_", "NAV_", "HIL_", "BAT_", "SWING_", "SWE_", "EKF2_",
 ];
 
 #[test]
 fn table_rows_are_well_formed() {
-    // Given the static table, Then every name is a valid, unique, prefixed MAVLink id and
-    // every default is acceptable for its own row.
+    // Given the static tables (control rows, then the EKF's), Then every name is a valid,
+    // unique, prefixed MAVLink id and every default is acceptable for its own row.
     let mut seen = HashSet::new();
-    for (i, d) in PARAMS.iter().enumerate() {
+    for (i, d) in all_params().enumerate() {
         assert!(
             !d.name.is_empty() && d.name.len() <= NAME_MAX_LEN,
             "{}",
@@ -96,14 +96,14 @@ fn defaults_are_the_papers() {
 #[test]
 fn lookup_by_name_and_index_agree() {
     let r = ParamRegistry::new();
-    assert_eq!(r.len(), PARAMS.len());
+    assert_eq!(r.len(), all_params().count());
     for (i, def, v) in r.iter() {
         let (j, d2, v2) = r.by_name(def.name).unwrap();
         assert_eq!((i, def.name, v), (j, d2.name, v2));
         let (d3, v3) = r.by_index(i).unwrap();
         assert_eq!((d3.name, v3), (def.name, v));
     }
-    assert!(r.by_index(PARAMS.len()).is_none());
+    assert!(r.by_index(all_params().count()).is_none());
     assert!(r.by_name("NOPE").is_none());
     // MAVLink ids are case-sensitive.
     assert!(r.by_name("adrc_kp_x").is_none());
@@ -166,7 +166,7 @@ fn refused_sets_change_nothing() {
         Err(ParamError::OutOfRange { .. })
     ));
     assert!(matches!(
-        r.set_index(PARAMS.len(), 1.0),
+        r.set_index(all_params().count(), 1.0),
         Err(ParamError::UnknownIndex(_))
     ));
     assert_eq!(r, before);

@@ -337,7 +337,9 @@ mod tests {
         assert_eq!(nav.source(), StateSource::Estimate);
         assert!(s.position_m.iter().all(|v| v.abs() < 0.5), "{s:?}");
         assert!(s.euler_rad[0].abs() < 1e-3 && s.euler_rad[1].abs() < 1e-3);
-        assert!(s.euler_rad[2].abs() < 0.05, "heading north: {s:?}");
+        // The field points to magnetic north: the true heading is −declination.
+        let decl = EkfParams::default().mag_decl_rad();
+        assert!((s.euler_rad[2] + decl).abs() < 0.01, "heading: {s:?}");
         assert!(
             nav.ekf().readiness().converged,
             "{:?}",

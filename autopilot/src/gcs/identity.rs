@@ -63,8 +63,12 @@ pub mod sensor {
     pub const ACCEL: u32 = 2;
     /// Magnetometer (heading source).
     pub const MAG: u32 = 4;
+    /// Absolute pressure (barometer).
+    pub const ABSOLUTE_PRESSURE: u32 = 8;
     /// GPS (position source).
     pub const GPS: u32 = 32;
+    /// Computer-vision position (motion capture).
+    pub const VISION_POSITION: u32 = 128;
     /// Rate control.
     pub const ANGULAR_RATE_CONTROL: u32 = 1024;
     /// Attitude stabilisation.
@@ -118,7 +122,38 @@ pub fn autopilot_version(system_id: u8) -> GcsOutbound {
 }
 
 /// SYS_STATUS (honest sensor bits, battery, comm errors).
+///
+/// With [`VehicleSnapshot::sensor_bits`] (the vehicle knows which sensors exist: an
+/// estimator flies it) the sensor part is exactly those bits — present only for sensors
+/// that delivered data, healthy only while fresh and fused — so a client's health checks
+/// (MAVSDK reads GPS for "global position OK") see the truth. Without it (the exact state
+/// is flown) the legacy set is claimed as before.
 pub fn sys_status(s: &VehicleSnapshot, battery: &Battery, comm_errors: u32) -> GcsOutbound {
+    if let Some(b) = s.sensor_bits {
+        let present = b.present
+            | CONTROLLERS
+            | sensor::MOTOR_OUTPUTS
+            | sensor::BATTERY
+            | sensor::PREARM_CHECK;
+        let mut enabled = b.enabled | sensor::BATTERY | sensor::PREARM_CHECK;
+        if s.armed {
+            enabled |= CONTROLLERS;
+        }
+        if s.motors_enabled {
+            enabled |= sensor::MOTOR_OUTPUTS;
+        }
+        let mut health = CONTROLLERS | sensor::MOTOR_OUTPUTS;
+        if s.sim_link_alive {
+            health |= b.health;
+        }
+        if battery.remaining_pct() > BATTERY_LOW_PCT {
+            health |= sensor::BATTERY;
+        }
+        if s.prearm_ok {
+            health |= sensor::PREARM_CHECK;
+        }
+        return sys_status_message(present, enabled, health, battery, comm_errors);
+    }
     let present =
         SENSORS | CONTROLLERS | sensor::MOTOR_OUTPUTS | sensor::BATTERY | sensor::PREARM_CHECK;
     let mut enabled = SENSORS | sensor::BATTERY | sensor::PREARM_CHECK;
@@ -140,6 +175,16 @@ pub fn sys_status(s: &VehicleSnapshot, battery: &Battery, comm_errors: u32) -> G
     if s.prearm_ok {
         health |= sensor::PREARM_CHECK;
     }
+    sys_status_message(present, enabled, health, battery, comm_errors)
+}
+
+fn sys_status_message(
+    present: u32,
+    enabled: u32,
+    health: u32,
+    battery: &Battery,
+    comm_errors: u32,
+) -> GcsOutbound {
     GcsOutbound::SysStatus(SysStatus {
         present,
         enabled,

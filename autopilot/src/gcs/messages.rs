@@ -45,6 +45,8 @@ pub mod msg_id {
     pub const BATTERY_STATUS: u32 = 147;
     /// AUTOPILOT_VERSION.
     pub const AUTOPILOT_VERSION: u32 = 148;
+    /// ESTIMATOR_STATUS.
+    pub const ESTIMATOR_STATUS: u32 = 230;
     /// HOME_POSITION.
     pub const HOME_POSITION: u32 = 242;
     /// MESSAGE_INTERVAL.
@@ -165,6 +167,31 @@ pub struct AttitudeQuaternion {
     pub q: [f32; 4],
     /// FRD body rates, rad/s.
     pub rates_rad_s: [f32; 3],
+}
+
+/// ESTIMATOR_STATUS fields (the EKF's report, `estimation::ekf::EstimatorReport`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EstimatorStatus {
+    /// Time since boot, µs.
+    pub time_us: u64,
+    /// `ESTIMATOR_STATUS_FLAGS` bits.
+    pub flags: u16,
+    /// Velocity innovation test ratio.
+    pub vel_ratio: f32,
+    /// Horizontal position innovation test ratio.
+    pub pos_horiz_ratio: f32,
+    /// Vertical position innovation test ratio.
+    pub pos_vert_ratio: f32,
+    /// Heading innovation test ratio.
+    pub mag_ratio: f32,
+    /// Height-above-ground innovation test ratio.
+    pub hagl_ratio: f32,
+    /// Airspeed innovation test ratio.
+    pub tas_ratio: f32,
+    /// Horizontal position accuracy (1σ), m.
+    pub pos_horiz_accuracy_m: f32,
+    /// Vertical position accuracy (1σ), m.
+    pub pos_vert_accuracy_m: f32,
 }
 
 /// LOCAL_POSITION_NED fields.
@@ -307,6 +334,8 @@ pub enum GcsOutbound {
     AttitudeQuaternion(AttitudeQuaternion),
     /// LOCAL_POSITION_NED.
     LocalPositionNed(LocalPositionNed),
+    /// ESTIMATOR_STATUS.
+    EstimatorStatus(EstimatorStatus),
     /// GLOBAL_POSITION_INT.
     GlobalPositionInt(GlobalPositionInt),
     /// GPS_RAW_INT.

@@ -45,7 +45,7 @@ pub use messages::{Destination, GcsInbound, GcsOutbound, InboundFrame};
 pub use params_service::{ParamHost, ParamsService};
 pub use router::{CoreContext, GcsServices, VehicleContext};
 pub use streams::{StreamRates, Streams};
-pub use telemetry::VehicleSnapshot;
+pub use telemetry::{SensorBits, VehicleSnapshot};
 
 use hil_wire::GeoOrigin;
 use serde::{Deserialize, Serialize};

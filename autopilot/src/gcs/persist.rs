@@ -36,7 +36,7 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 use super::messages::param_type;
-use crate::params::{widen_f32, ParamError, ParamKind, ParamRegistry, PARAMS};
+use crate::params::{param_def, widen_f32, ParamError, ParamKind, ParamRegistry};
 
 /// A `.params` line that cannot be imported.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -165,7 +165,7 @@ fn parse_line(line: usize, raw: &str) -> Result<Option<(&'static str, f64)>, Imp
     let name = f[2].trim();
     let value: f64 = f[3].trim().parse().map_err(|_| num("value", f[3]))?;
     let t: u32 = f[4].trim().parse().map_err(|_| num("type", f[4]))?;
-    let Some(def) = ParamRegistry::index_of(name).map(|i| &PARAMS[i]) else {
+    let Some(def) = ParamRegistry::index_of(name).and_then(param_def) else {
         return Err(ImportError::UnknownName {
             line,
             name: name.to_owned(),

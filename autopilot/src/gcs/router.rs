@@ -455,6 +455,10 @@ impl GcsServices {
             msg_id::ATTITUDE => t.attitude(s),
             msg_id::ATTITUDE_QUATERNION => t.attitude_quaternion(s),
             msg_id::LOCAL_POSITION_NED => t.local_position(s),
+            msg_id::ESTIMATOR_STATUS => match t.estimator_status(s) {
+                Some(m) => m,
+                None => return,
+            },
             msg_id::GLOBAL_POSITION_INT => t.global_position(s),
             msg_id::GPS_RAW_INT => t.gps_raw(s),
             msg_id::VFR_HUD => t.vfr_hud(s),

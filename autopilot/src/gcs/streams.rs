@@ -55,6 +55,8 @@ pub struct StreamRates {
     pub named_value_float: f64,
     /// DEBUG_VECT slung-load vectors, Hz. Default 10.
     pub debug_vect: f64,
+    /// ESTIMATOR_STATUS, Hz (only while the EKF flies the vehicle). Default 1.
+    pub estimator_status: f64,
 }
 
 impl Default for StreamRates {
@@ -76,13 +78,14 @@ impl Default for StreamRates {
             servo_output_raw: 5.0,
             named_value_float: 10.0,
             debug_vect: 10.0,
+            estimator_status: 1.0,
         }
     }
 }
 
 impl StreamRates {
     /// (message id, Hz) for every stream, AUTOPILOT_VERSION included (request only).
-    pub fn table(&self) -> [(u32, f64); 17] {
+    pub fn table(&self) -> [(u32, f64); 18] {
         [
             (msg_id::HEARTBEAT, self.heartbeat),
             (msg_id::SYS_STATUS, self.sys_status),
@@ -100,6 +103,7 @@ impl StreamRates {
             (msg_id::SERVO_OUTPUT_RAW, self.servo_output_raw),
             (msg_id::NAMED_VALUE_FLOAT, self.named_value_float),
             (msg_id::DEBUG_VECT, self.debug_vect),
+            (msg_id::ESTIMATOR_STATUS, self.estimator_status),
             (msg_id::AUTOPILOT_VERSION, 0.0),
         ]
     }

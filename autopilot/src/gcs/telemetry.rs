@@ -104,6 +104,23 @@ pub struct VehicleSnapshot {
     pub mission_total: u16,
     /// `MISSION_STATE`.
     pub mission_state: u8,
+    /// The EKF's ESTIMATOR_STATUS report while it flies the vehicle (None: the exact state
+    /// is flown, no estimator runs).
+    pub estimator: Option<crate::estimation::ekf::EstimatorReport>,
+    /// SYS_STATUS sensor bits of the sensors that exist (None: no sensor information
+    /// beyond the state, the IMU-and-exact-state bits of the `ideal` profile).
+    pub sensor_bits: Option<SensorBits>,
+}
+
+/// `MAV_SYS_STATUS_SENSOR` sets for the sensors, as the vehicle sees them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SensorBits {
+    /// Sensors that exist (have delivered data).
+    pub present: u32,
+    /// Sensors in use.
+    pub enabled: u32,
+    /// Sensors healthy (data fresh and accepted).
+    pub health: u32,
 }
 
 impl VehicleSnapshot {
@@ -212,6 +229,26 @@ impl TelemetryBuilder {
             q,
             rates_rad_s: f32s(frames::frd_from_paper_body(s.state.body_rate_rad_s)),
         })
+    }
+
+    /// ESTIMATOR_STATUS, while an estimator flies the vehicle.
+    pub fn estimator_status(&self, s: &VehicleSnapshot) -> Option<GcsOutbound> {
+        let r = s.estimator?;
+        let f = |v: f64| if v.is_finite() { v as f32 } else { 0.0 };
+        Some(GcsOutbound::EstimatorStatus(
+            super::messages::EstimatorStatus {
+                time_us: boot_us(s.time_s),
+                flags: r.flags,
+                vel_ratio: f(r.vel_ratio),
+                pos_horiz_ratio: f(r.pos_horiz_ratio),
+                pos_vert_ratio: f(r.pos_vert_ratio),
+                mag_ratio: f(r.mag_ratio),
+                hagl_ratio: f(r.hagl_ratio),
+                tas_ratio: f(r.tas_ratio),
+                pos_horiz_accuracy_m: f(r.pos_horiz_accuracy_m),
+                pos_vert_accuracy_m: f(r.pos_vert_accuracy_m),
+            },
+        ))
     }
 
     /// LOCAL_POSITION_NED.

@@ -34,14 +34,14 @@
 #![allow(clippy::needless_update)]
 
 use mavlink::dialects::common::{
-    GpsFixType, MavAutopilot, MavBatteryFunction, MavBatteryType, MavLandedState, MavMessage,
-    MavModeFlag, MavParamType, MavProtocolCapability, MavSeverity, MavState, MavSysStatusSensor,
-    MavType, MavVtolState, ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, AUTOPILOT_VERSION_DATA,
-    BATTERY_STATUS_DATA, DEBUG_VECT_DATA, EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA,
-    GPS_RAW_INT_DATA, HEARTBEAT_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA,
-    MESSAGE_INTERVAL_DATA, MISSION_ITEM_REACHED_DATA, NAMED_VALUE_FLOAT_DATA, PARAM_VALUE_DATA,
-    SERVO_OUTPUT_RAW_DATA, STATUSTEXT_DATA, SYSTEM_TIME_DATA, SYS_STATUS_DATA, TIMESYNC_DATA,
-    VFR_HUD_DATA,
+    EstimatorStatusFlags, GpsFixType, MavAutopilot, MavBatteryFunction, MavBatteryType,
+    MavLandedState, MavMessage, MavModeFlag, MavParamType, MavProtocolCapability, MavSeverity,
+    MavState, MavSysStatusSensor, MavType, MavVtolState, ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA,
+    AUTOPILOT_VERSION_DATA, BATTERY_STATUS_DATA, DEBUG_VECT_DATA, ESTIMATOR_STATUS_DATA,
+    EXTENDED_SYS_STATE_DATA, GLOBAL_POSITION_INT_DATA, GPS_RAW_INT_DATA, HEARTBEAT_DATA,
+    HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, MESSAGE_INTERVAL_DATA, MISSION_ITEM_REACHED_DATA,
+    NAMED_VALUE_FLOAT_DATA, PARAM_VALUE_DATA, SERVO_OUTPUT_RAW_DATA, STATUSTEXT_DATA,
+    SYSTEM_TIME_DATA, SYS_STATUS_DATA, TIMESYNC_DATA, VFR_HUD_DATA,
 };
 use mavlink::types::CharArray;
 use mavlink::{MavHeader, MavlinkVersion, Message};
@@ -853,6 +853,20 @@ impl GcsCodec {
                     pitchspeed: a.rates_rad_s[1],
                     yawspeed: a.rates_rad_s[2],
                     ..Default::default()
+                })
+            }
+            GcsOutbound::EstimatorStatus(e) => {
+                MavMessage::ESTIMATOR_STATUS(ESTIMATOR_STATUS_DATA {
+                    time_usec: e.time_us,
+                    vel_ratio: e.vel_ratio,
+                    pos_horiz_ratio: e.pos_horiz_ratio,
+                    pos_vert_ratio: e.pos_vert_ratio,
+                    mag_ratio: e.mag_ratio,
+                    hagl_ratio: e.hagl_ratio,
+                    tas_ratio: e.tas_ratio,
+                    pos_horiz_accuracy: e.pos_horiz_accuracy_m,
+                    pos_vert_accuracy: e.pos_vert_accuracy_m,
+                    flags: EstimatorStatusFlags::from_bits_retain(e.flags),
                 })
             }
             GcsOutbound::LocalPositionNed(l) => {

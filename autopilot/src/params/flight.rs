@@ -13,6 +13,16 @@ use crate::commander::hil_loss::HilLossParams;
 use crate::commander::{CommanderParams, GcsLossAction};
 use crate::navigator::NavigatorParams;
 
+/// What the vehicle does when its position estimate stays invalid (`COM_POS_FS_ACT`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PositionLossAction {
+    /// Land (the commander's estimate-loss landing, flown on the dead-reckoned estimate).
+    #[default]
+    Land,
+    /// Keep the current mode on the dead-reckoned estimate (a warning is sent).
+    Hold,
+}
+
 impl ParamRegistry {
     /// The commander's parameters.
     pub fn commander_params(&self) -> CommanderParams {
@@ -67,5 +77,15 @@ impl ParamRegistry {
             yaw_rate_max_rad_s: g(P::NavYawRate),
             land_lead_m: g(P::NavLandLead),
         }
+    }
+
+    /// Position-loss failsafe: (delay s, action) from `COM_POS_FS_DELAY`, `COM_POS_FS_ACT`.
+    pub fn position_failsafe(&self) -> (f64, PositionLossAction) {
+        let action = if self.get(P::ComPosFsAct) >= 1.0 {
+            PositionLossAction::Hold
+        } else {
+            PositionLossAction::Land
+        };
+        (self.get(P::ComPosFsDelay), action)
     }
 }

@@ -8,6 +8,8 @@
 //!   unit, description. Indices are the row order and are stable.
 //! - [`config`]: [`ControlConfig`], the typed view, built with
 //!   [`ControlConfig::from_registry`].
+//! - the EKF's rows (`estimation::ekf::EKF_PARAMS`, PX4's `EKF2_*` names, defined beside
+//!   the filter) follow the control rows; [`ParamRegistry::ekf_params`] is their typed view.
 //!
 //! Values are stored as f64 (SI units, as everywhere inside). MAVLink carries them as f32
 //! (`ParamKind::Float` → MAV_PARAM_TYPE_REAL32) or as an int32 (`ParamKind::Int` →
@@ -24,6 +26,21 @@ pub mod table;
 
 pub use config::{AxisGains, ControlConfig, EsoMode, LoopLambdas, OuterController, VehicleModel};
 pub use table::{ParamId, PARAMS};
+
+use crate::estimation::ekf::EKF_PARAMS;
+
+/// The row at registry index `i`: the control table ([`PARAMS`]) first, then the EKF's
+/// (`estimation::ekf::EKF_PARAMS`, PX4's `EKF2_*` names).
+pub fn param_def(i: usize) -> Option<&'static ParamDef> {
+    PARAMS
+        .get(i)
+        .or_else(|| EKF_PARAMS.get(i.checked_sub(PARAMS.len())?))
+}
+
+/// Every row of the registry in index order.
+pub fn all_params() -> impl Iterator<Item = &'static ParamDef> + Clone {
+    PARAMS.iter().chain(EKF_PARAMS.iter())
+}
 
 use thiserror::Error;
 
@@ -161,7 +178,7 @@ impl ParamRegistry {
     /// A registry holding every default.
     pub fn new() -> Self {
         Self {
-            values: PARAMS.iter().map(|d| d.default).collect(),
+            values: all_params().map(|d| d.default).collect(),
         }
     }
 
@@ -177,18 +194,18 @@ impl ParamRegistry {
 
     /// Stable index of `name` (exact, case-sensitive match as in MAVLink).
     pub fn index_of(name: &str) -> Option<usize> {
-        PARAMS.iter().position(|d| d.name == name)
+        all_params().position(|d| d.name == name)
     }
 
     /// Table row and current value at `index`.
     pub fn by_index(&self, index: usize) -> Option<(&'static ParamDef, f64)> {
-        Some((PARAMS.get(index)?, self.values[index]))
+        Some((param_def(index)?, self.values[index]))
     }
 
     /// Stable index, table row and current value of `name`.
     pub fn by_name(&self, name: &str) -> Option<(usize, &'static ParamDef, f64)> {
         let i = Self::index_of(name)?;
-        Some((i, &PARAMS[i], self.values[i]))
+        Some((i, param_def(i)?, self.values[i]))
     }
 
     /// Current value of `name`.
@@ -209,7 +226,7 @@ impl ParamRegistry {
 
     /// Set the parameter at `index` to `value`; refused sets change nothing.
     pub fn set_index(&mut self, index: usize, value: f64) -> Result<ParamChange, ParamError> {
-        let def = PARAMS.get(index).ok_or(ParamError::UnknownIndex(index))?;
+        let def = param_def(index).ok_or(ParamError::UnknownIndex(index))?;
         def.check(value)?;
         let old = self.values[index];
         self.values[index] = value;
@@ -240,8 +257,10 @@ impl ParamRegistry {
         I: IntoIterator<Item = (&'a str, f64)> + Clone,
     {
         for (name, value) in pairs.clone() {
-            let i = Self::index_of(name).ok_or_else(|| ParamError::UnknownName(name.to_owned()))?;
-            PARAMS[i].check(value)?;
+            let def = Self::index_of(name)
+                .and_then(param_def)
+                .ok_or_else(|| ParamError::UnknownName(name.to_owned()))?;
+            def.check(value)?;
         }
         let mut n = 0;
         for (name, value) in pairs {
@@ -255,8 +274,7 @@ impl ParamRegistry {
 
     /// Every parameter in index order: (index, row, value).
     pub fn iter(&self) -> impl Iterator<Item = (usize, &'static ParamDef, f64)> + '_ {
-        PARAMS
-            .iter()
+        all_params()
             .zip(self.values.iter())
             .enumerate()
             .map(|(i, (d, v))| (i, d, *v))
@@ -264,7 +282,7 @@ impl ParamRegistry {
 
     /// Restore every default.
     pub fn reset_to_defaults(&mut self) {
-        for (v, d) in self.values.iter_mut().zip(PARAMS) {
+        for (v, d) in self.values.iter_mut().zip(all_params()) {
             *v = d.default;
         }
     }
@@ -272,5 +290,15 @@ impl ParamRegistry {
     /// The typed configuration for the scheduler.
     pub fn control_config(&self) -> ControlConfig {
         ControlConfig::from_registry(self)
+    }
+
+    /// The EKF's typed configuration (its rows are always in range, so it validates).
+    pub fn ekf_params(&self) -> crate::estimation::ekf::EkfParams {
+        let mut p = crate::estimation::ekf::EkfParams::default();
+        for (_, def, v) in self.iter().skip(PARAMS.len()) {
+            // Every EKF row has its field: set cannot fail for an in-range value.
+            let _ = p.set(def.name, v);
+        }
+        p
     }
 }

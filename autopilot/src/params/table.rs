@@ -224,4 +224,9 @@ param_table! {
         "Swing estimator: process-noise density on the cable acceleration";
     SweTMin => "SWE_T_MIN", Float, 0.5, 0.0, 1000.0, "N",
         "Swing estimator: least cable tension for the accelerometer direction";
+    // --- position-loss failsafe (vehicle.rs; PX4's COM_POS_FS_DELAY) ---
+    ComPosFsDelay => "COM_POS_FS_DELAY", Float, 1.0, 0.0, 100.0, "s",
+        "Position invalid (dead-reckoning past EKF2_NOAID_TOUT) this long: position-loss failsafe";
+    ComPosFsAct => "COM_POS_FS_ACT", Int, 0.0, 0.0, 1.0, "",
+        "Position-loss failsafe: 0 land, 1 hold on the dead-reckoned estimate";
 }

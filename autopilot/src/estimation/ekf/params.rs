@@ -29,33 +29,12 @@
 
 use crate::types::ConfigError;
 
-/// How a parameter travels on MAVLink (same meaning as `params::ParamKind`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum EkfParamKind {
-    /// Real number.
-    Float,
-    /// Integer, enumeration or bitmask: only integral values are accepted.
-    Int,
-}
+/// How a parameter travels on MAVLink (the registry's kind).
+pub use crate::params::ParamKind as EkfParamKind;
 
-/// One row of the EKF parameter table.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EkfParamSpec {
-    /// MAVLink name (≤ 16 chars).
-    pub name: &'static str,
-    /// Wire type.
-    pub kind: EkfParamKind,
-    /// Default, in `unit`.
-    pub default: f64,
-    /// Smallest accepted value.
-    pub min: f64,
-    /// Largest accepted value.
-    pub max: f64,
-    /// Unit ("" for enumerations, bitmasks, SD gates).
-    pub unit: &'static str,
-    /// Short description.
-    pub description: &'static str,
-}
+/// One row of the EKF parameter table (the registry's row type: these rows follow the
+/// control rows in the parameter registry).
+pub use crate::params::ParamDef as EkfParamSpec;
 
 /// Why an EKF parameter set was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
