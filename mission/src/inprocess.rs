@@ -28,12 +28,16 @@
 //! profile `--sensing` / `[scenario] sensing` (default `ideal`), overlaid by the scenario's
 //! `[plant.sensors]` keys ([`plant_config`]); in `ideal` the global switch
 //! `sensors.noise_enabled` follows `--noise` / `[scenario] noise`, the other profiles are
-//! noisy by definition. The flight control flies on the exact state sensor, so a profile
-//! without it (`mocap`, `gps`, `rtk`) is refused ([`RunError::NoStateSensor`]) until the
-//! estimator runs in the loop.
+//! noisy by definition. With the exact state sensor (`ideal`) the flight control flies on
+//! it, exactly as before. A profile without it (`mocap`, `gps`, `rtk`) flies the EKF:
+//! each tick's readings become the frame SITL would send (`sim_bridge::link::frame`),
+//! rounded as the wire rounds it (`SensorFrame::quantised`), fed to the autopilot's
+//! navigation front-end, whose estimate the controller flies; the trace gains the estimate
+//! and `metrics.json` the estimation errors.
 //! If the plant faults (singular state) or its state goes non-finite, the run stops there
 //! ([`RunOutput::stopped_at_s`]) and windows it does not cover get `null` settle times.
 
+use autopilot::estimation::navigation::Navigation;
 use autopilot::params::ParamRegistry;
 use autopilot::profile::SetpointProfile;
 use autopilot::scheduler::{ControlInput, FlightControl};
@@ -44,7 +48,52 @@ use sim_bridge::sensors::{SensingProfile, SensorSuite};
 
 use crate::metrics::{self, MetricOptions, Metrics, RunLabel};
 use crate::scenario::{Controller, Model, Scenario};
-use crate::trace::TraceRow;
+use crate::trace::{EstimateRow, TraceRow};
+
+/// The local origin of a run: the simulator's configured home (its GPS fixes are placed
+/// about it, so the autopilot's geodetic → local conversion must use the same).
+pub fn home_origin(cfg: &PlantConfig) -> hil_wire::GeoOrigin {
+    let h = &cfg.sensors.home;
+    hil_wire::GeoOrigin {
+        lat_deg: h.latitude_deg,
+        lon_deg: h.longitude_deg,
+        alt_amsl_m: h.altitude_msl_m,
+    }
+}
+
+/// The EKF's view for the trace, beside the true velocity.
+pub fn estimate_row(nav: &Navigation, true_velocity_m_s: [f64; 3]) -> EstimateRow {
+    let ekf = nav.ekf();
+    let nan3 = [f64::NAN; 3];
+    let e = ekf.estimate();
+    let r = ekf.report();
+    if !e.valid {
+        return EstimateRow {
+            true_velocity_m_s,
+            position_m: nan3,
+            velocity_m_s: nan3,
+            euler_rad: nan3,
+            gyro_bias_rad_s: nan3,
+            accel_bias_m_s2: nan3,
+            baro_bias_m: f64::NAN,
+            pos_horiz_std_m: f64::NAN,
+            pos_vert_std_m: f64::NAN,
+            flags: r.flags,
+        };
+    }
+    EstimateRow {
+        true_velocity_m_s,
+        position_m: e.position_m,
+        velocity_m_s: e.velocity_m_s,
+        euler_rad: e.euler_rad,
+        gyro_bias_rad_s: e.gyro_bias_rad_s,
+        accel_bias_m_s2: e.accel_bias_m_s2,
+        baro_bias_m: e.baro_bias_m,
+        pos_horiz_std_m: r.pos_horiz_accuracy_m,
+        pos_vert_std_m: r.pos_vert_accuracy_m,
+        flags: r.flags,
+    }
+}
 
 /// What the command line (or a test) overrides.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -182,6 +231,9 @@ pub struct Runner {
     last_state: VehicleState,
     stopped_at_s: Option<f64>,
     params: Vec<(String, f64)>,
+    /// The navigation front-end, for a profile without the exact state: the sensors'
+    /// frames (quantised as the wire would) go through it, as in SITL.
+    nav: Option<Navigation>,
 }
 
 /// The autopilot parameter registry for a run: defaults, then `[params]`, then the
@@ -308,12 +360,6 @@ impl Runner {
             sensing,
             substeps: n_sub,
         } = plant_config(scn, opt, rate_hz)?;
-        if cfg.sensors.state.rate_hz <= 0.0 {
-            return Err(RunError::NoStateSensor {
-                origin: scn.origin.clone(),
-                sensing,
-            });
-        }
         let noise = cfg.sensors.noise_enabled;
 
         let control = FlightControl::new(&reg.control_config()).map_err(|e| RunError::Param {
@@ -328,6 +374,34 @@ impl Runner {
                 reason: e.to_string(),
             })?;
         let sensors = cfg.sensor_suite();
+        // Without the exact state the EKF flies the vehicle. The scenario starts it at its
+        // `[initial]` state as a vehicle that aligned on the ground before: the filter starts
+        // there with a converged filter's uncertainties and zero IMU biases (the simulated
+        // turn-on biases are not told to it).
+        let nav = if cfg.sensors.state.rate_hz > 0.0 {
+            None
+        } else {
+            let mut n = Navigation::new(&reg.ekf_params(), home_origin(&cfg)).map_err(|e| {
+                RunError::Param {
+                    origin: scn.origin.clone(),
+                    name: "EKF2_*".into(),
+                    reason: e.to_string(),
+                }
+            })?;
+            let t0 = plant.truth();
+            let v = &t0.vehicle;
+            n.set_in_air(!scn.plant.initial.on_ground);
+            n.initialise_at(
+                t0.time_s,
+                &VehicleState {
+                    position_m: v.position_m,
+                    velocity_m_s: v.velocity_m_s,
+                    euler_rad: v.euler_rad,
+                    body_rate_rad_s: v.body_rate_rad_s,
+                },
+            );
+            Some(n)
+        };
 
         // Ticks at t_k = k / rate for t_k < duration.
         let ticks = (duration_s * rate_hz - 1e-9).ceil().max(0.0) as u64;
@@ -354,7 +428,19 @@ impl Runner {
                 .iter()
                 .map(|(_, def, v)| (def.name.to_string(), v))
                 .collect(),
+            nav,
         })
+    }
+
+    /// The plant's true state now (before the next [`Runner::step`]): for an observer that
+    /// samples its own sensors from the same flight (e.g. an estimator run open-loop).
+    pub fn truth(&self) -> &sim_bridge::truth::Truth {
+        self.plant.truth()
+    }
+
+    /// The navigation front-end, when the run flies an estimate.
+    pub fn navigation(&self) -> Option<&Navigation> {
+        self.nav.as_ref()
     }
 
     /// The resolved choices.
@@ -381,7 +467,22 @@ impl Runner {
         let truth = self.plant.truth();
         let t = truth.time_s;
         let readings = self.sensors.sample(truth);
-        if let Some(s) = readings.state {
+        let mut estimate = None;
+        if let Some(nav) = &mut self.nav {
+            // The frame SITL would carry, rounded as the wire rounds it (`mission run` ≈
+            // `mission fly`); a frame the wire could not carry is not delivered.
+            let frame = sim_bridge::link::frame::sensor_frame(
+                (t * 1e6).round() as u64,
+                self.tick == 0,
+                &readings,
+            );
+            if let Ok(q) = frame.quantised() {
+                if let Some(s) = nav.on_frame(&q) {
+                    self.last_state = s;
+                }
+            }
+            estimate = Some(estimate_row(nav, truth.vehicle.velocity_m_s));
+        } else if let Some(s) = readings.state {
             self.last_state = VehicleState {
                 position_m: s.position_m,
                 velocity_m_s: s.velocity_m_s,
@@ -424,6 +525,7 @@ impl Runner {
             tension_n: truth.cable.tension_n,
             taut: truth.cable.taut,
             saturated: out.saturated,
+            estimate,
         };
 
         for _ in 0..self.spec.substeps {

@@ -96,6 +96,97 @@ pub struct Metrics {
     pub rate_hz: f64,
     /// One entry per scenario window, in file order.
     pub windows: Vec<WindowMetrics>,
+    /// Estimation errors over the run, when an estimator flew it (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub estimation: Option<EstimationMetrics>,
+}
+
+/// Estimation errors (estimate − truth) over every tick the filter ran.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EstimationMetrics {
+    /// Ticks evaluated.
+    pub samples: usize,
+    /// Horizontal position error RMS, m.
+    pub horizontal_position_rms_m: f64,
+    /// Vertical position error RMS, m.
+    pub vertical_position_rms_m: f64,
+    /// Velocity error RMS (3-D), m/s.
+    pub velocity_rms_m_s: f64,
+    /// Tilt error RMS (angle between the estimated and true vertical in the body), deg.
+    pub tilt_rms_deg: f64,
+    /// Yaw error RMS, deg.
+    pub yaw_rms_deg: f64,
+    /// Largest horizontal position error, m.
+    pub horizontal_position_max_m: f64,
+}
+
+/// The tilt error between two attitudes [φ, θ, ψ]: the angle between their body-frame
+/// verticals (third row of R = Rz·Ry·Rx: [−sin θ, cos θ sin φ, cos θ cos φ]), rad — a
+/// heading error does not enter it.
+pub fn tilt_error_rad(est: [f64; 3], truth: [f64; 3]) -> f64 {
+    let up = |e: [f64; 3]| {
+        let (sf, cf) = e[0].sin_cos();
+        let (st, ct) = e[1].sin_cos();
+        [-st, ct * sf, ct * cf]
+    };
+    let (a, b) = (up(est), up(truth));
+    (a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+        .clamp(-1.0, 1.0)
+        .acos()
+}
+
+/// An angle wrapped into (−π, π].
+fn wrap_angle(a: f64) -> f64 {
+    let d = a.rem_euclid(std::f64::consts::TAU);
+    if d > std::f64::consts::PI {
+        d - std::f64::consts::TAU
+    } else {
+        d
+    }
+}
+
+/// Estimation errors of the rows with a finite estimate (None when there are none).
+pub fn estimation_metrics(rows: &[TraceRow]) -> Option<EstimationMetrics> {
+    let mut n = 0usize;
+    let (mut h2, mut v2, mut vel2, mut t2, mut y2, mut hmax) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0f64);
+    for r in rows {
+        let Some(e) = &r.estimate else { continue };
+        let finite = e
+            .position_m
+            .iter()
+            .chain(&e.velocity_m_s)
+            .chain(&e.euler_rad)
+            .all(|v| v.is_finite());
+        if !finite {
+            continue;
+        }
+        let h = (e.position_m[0] - r.position_m[0]).hypot(e.position_m[1] - r.position_m[1]);
+        let dz = e.position_m[2] - r.position_m[2];
+        let dv: f64 = (0..3)
+            .map(|i| (e.velocity_m_s[i] - e.true_velocity_m_s[i]).powi(2))
+            .sum();
+        let tilt = tilt_error_rad(e.euler_rad, r.euler_rad);
+        let yaw = wrap_angle(e.euler_rad[2] - r.euler_rad[2]);
+        n += 1;
+        h2 += h * h;
+        v2 += dz * dz;
+        vel2 += dv;
+        t2 += tilt * tilt;
+        y2 += yaw * yaw;
+        hmax = hmax.max(h);
+    }
+    (n > 0).then(|| {
+        let k = n as f64;
+        EstimationMetrics {
+            samples: n,
+            horizontal_position_rms_m: (h2 / k).sqrt(),
+            vertical_position_rms_m: (v2 / k).sqrt(),
+            velocity_rms_m_s: (vel2 / k).sqrt(),
+            tilt_rms_deg: (t2 / k).sqrt().to_degrees(),
+            yaw_rms_deg: (y2 / k).sqrt().to_degrees(),
+            horizontal_position_max_m: hmax,
+        }
+    })
 }
 
 /// What [`compute`] needs besides the trace.
@@ -269,6 +360,7 @@ pub fn compute(
             .iter()
             .map(|w| window_metrics(rows, w, opt))
             .collect(),
+        estimation: estimation_metrics(rows),
     }
 }
 

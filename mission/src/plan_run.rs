@@ -50,6 +50,10 @@ use crate::trace::TraceRow;
 /// Simulated time at which the ground station arms and starts the mission, s.
 pub const ARM_AT_S: f64 = 0.5;
 
+/// Longest the ground station waits for an EKF-flown vehicle to pass its pre-flight checks,
+/// s (alignment, `EKF2_REQ_GPS_H`, convergence).
+pub const ARM_WAIT_MAX_S: f64 = 60.0;
+
 /// Landed after the last item and still armed this long: the ground station disarms, s.
 pub const DISARM_AFTER_S: f64 = 5.0;
 
@@ -200,6 +204,17 @@ pub fn run(scn: &Scenario, opt: &RunOptions) -> Result<RunOutput, RunError> {
 
 /// Flies `scn`'s plan in-process and says how it ended.
 pub fn run_plan(scn: &Scenario, opt: &RunOptions) -> Result<PlanRun, RunError> {
+    run_plan_observed(scn, opt, &mut |_| {})
+}
+
+/// [`run_plan`], calling `observer` with the plant's true state at the start of every tick
+/// (before the vehicle's frame is made): for an observer that samples its own sensors from
+/// the same flight, e.g. an estimator run open-loop on it.
+pub fn run_plan_observed(
+    scn: &Scenario,
+    opt: &RunOptions,
+    observer: &mut dyn FnMut(&sim_bridge::truth::Truth),
+) -> Result<PlanRun, RunError> {
     let origin = scn.origin.clone();
     let sp = scn.plan.as_ref().ok_or_else(|| RunError::Plan {
         origin: origin.clone(),
@@ -218,12 +233,7 @@ pub fn run_plan(scn: &Scenario, opt: &RunOptions) -> Result<PlanRun, RunError> {
         sensing,
         substeps: n_sub,
     } = crate::inprocess::plant_config(scn, opt, rate_hz)?;
-    if cfg.sensors.state.rate_hz <= 0.0 {
-        return Err(RunError::NoStateSensor {
-            origin: origin.clone(),
-            sensing,
-        });
-    }
+    let estimated = cfg.sensors.state.rate_hz <= 0.0;
     let noise = cfg.sensors.noise_enabled;
     let mut plant =
         Plant::new(&cfg, model.kind(), &scn.plant.initial).map_err(|e| RunError::Plant {
@@ -235,7 +245,9 @@ pub fn run_plan(scn: &Scenario, opt: &RunOptions) -> Result<PlanRun, RunError> {
         .iter()
         .map(|(_, def, v)| (def.name.to_string(), v))
         .collect();
-    let vehicle = Vehicle::new(reg, &VehicleConfig::default()).map_err(|e| RunError::Param {
+    let mut vcfg = VehicleConfig::default();
+    vcfg.gcs.origin = crate::inprocess::home_origin(&cfg);
+    let vehicle = Vehicle::new(reg, &vcfg).map_err(|e| RunError::Param {
         origin: origin.clone(),
         name: "(control configuration)".into(),
         reason: e.to_string(),
@@ -266,6 +278,7 @@ pub fn run_plan(scn: &Scenario, opt: &RunOptions) -> Result<PlanRun, RunError> {
     let mut trace = Vec::with_capacity(ticks as usize);
     let mut target = scn.plant.initial.position_m;
     let mut armed_sent = false;
+    let mut next_arm_s = ARM_AT_S;
     let mut flown = false;
     let mut landed_since: Option<f64> = None;
     let mut disarm_sent = false;
@@ -275,10 +288,22 @@ pub fn run_plan(scn: &Scenario, opt: &RunOptions) -> Result<PlanRun, RunError> {
 
     for k in 0..ticks {
         let truth = plant.truth();
+        observer(truth);
         let t = truth.time_s;
         let readings = sensors.sample(truth);
-        // The frame SITL would send, at full f64 precision (the vehicle's clock is `t`).
-        let frame = sensor_frame((t * 1e6).round() as u64, k == 0, &readings);
+        // The frame SITL would send: at full f64 precision with the exact state (`ideal`,
+        // the figures of record), rounded as the wire rounds it when the EKF flies (so
+        // `mission run` ≈ `mission fly`). The vehicle's clock is `t`.
+        let raw = sensor_frame((t * 1e6).round() as u64, k == 0, &readings);
+        let frame = if estimated {
+            raw.quantised().unwrap_or(hil_wire::SensorFrame {
+                time_usec: raw.time_usec,
+                reset: raw.reset,
+                ..hil_wire::SensorFrame::default()
+            })
+        } else {
+            raw
+        };
         let decision = shell.vehicle.on_sensor_frame(t, &frame);
         shell.poll(shell.vehicle.clock_s());
         if k % heartbeat_every == 0 {
@@ -326,6 +351,9 @@ pub fn run_plan(scn: &Scenario, opt: &RunOptions) -> Result<PlanRun, RunError> {
             tension_n: truth.cable.tension_n,
             taut: truth.cable.taut,
             saturated: out.is_some_and(|o| o.saturated),
+            estimate: estimated.then(|| {
+                crate::inprocess::estimate_row(shell.vehicle.navigation(), truth.vehicle.velocity_m_s)
+            }),
         };
         let z = truth.vehicle.position_m[2];
         trace.push(row);
@@ -339,13 +367,20 @@ pub fn run_plan(scn: &Scenario, opt: &RunOptions) -> Result<PlanRun, RunError> {
             break;
         }
 
-        // The ground station: arm and start, then watch for the landing.
-        if !armed_sent && t >= ARM_AT_S {
-            armed_sent = true;
+        // The ground station: arm and start, then watch for the landing. With the EKF it
+        // asks again every second until the pre-flight checks pass (as a pilot waiting for
+        // "ready to arm"), up to ARM_WAIT_MAX_S.
+        if !armed_sent && t >= next_arm_s {
             let arm = shell.command(
                 mav_cmd::COMPONENT_ARM_DISARM,
                 [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
             );
+            let retry = estimated && arm != Some(mav_result::ACCEPTED) && t < ARM_AT_S + ARM_WAIT_MAX_S;
+            armed_sent = !retry;
+            next_arm_s = t + 1.0;
+            if retry {
+                continue;
+            }
             if arm != Some(mav_result::ACCEPTED) {
                 return Err(RunError::Plan {
                     origin,

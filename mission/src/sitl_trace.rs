@@ -349,6 +349,7 @@ pub fn build_trace(
             tension_n: r.tension_n,
             taut: r.taut,
             saturated,
+            estimate: None,
         });
     }
     out

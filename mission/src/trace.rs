@@ -53,7 +53,45 @@ pub struct TraceRow {
     pub taut: bool,
     /// True when the mixer saturated this tick.
     pub saturated: bool,
+    /// What the estimator reported, for runs that fly an estimate (None: the exact state
+    /// was flown).
+    pub estimate: Option<EstimateRow>,
 }
+
+/// The estimator's view at a tick, beside the truth of the row.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct EstimateRow {
+    /// True velocity, inertial, m/s (for the velocity error; not otherwise in the row).
+    pub true_velocity_m_s: [f64; 3],
+    /// Estimated position, inertial, m (NaN before the filter runs).
+    pub position_m: [f64; 3],
+    /// Estimated velocity, inertial, m/s.
+    pub velocity_m_s: [f64; 3],
+    /// Estimated attitude [φ, θ, ψ], rad.
+    pub euler_rad: [f64; 3],
+    /// Estimated gyro bias, body, rad/s.
+    pub gyro_bias_rad_s: [f64; 3],
+    /// Estimated accelerometer bias, body, m/s².
+    pub accel_bias_m_s2: [f64; 3],
+    /// Estimated baro bias, m.
+    pub baro_bias_m: f64,
+    /// Horizontal position accuracy (1σ), m.
+    pub pos_horiz_std_m: f64,
+    /// Vertical position accuracy (1σ), m.
+    pub pos_vert_std_m: f64,
+    /// ESTIMATOR_STATUS flags.
+    pub flags: u16,
+}
+
+/// The columns appended to [`HEADER`] when a run flies an estimate.
+pub const ESTIMATE_HEADER: &str = "vx_m_s,vy_m_s,vz_m_s,\
+est_x_m,est_y_m,est_z_m,est_vx_m_s,est_vy_m_s,est_vz_m_s,est_roll_rad,est_pitch_rad,est_yaw_rad,\
+est_gyro_bias_x_rad_s,est_gyro_bias_y_rad_s,est_gyro_bias_z_rad_s,\
+est_accel_bias_x_m_s2,est_accel_bias_y_m_s2,est_accel_bias_z_m_s2,est_baro_bias_m,\
+est_pos_h_std_m,est_pos_v_std_m,est_flags";
+
+/// Number of columns in [`ESTIMATE_HEADER`].
+pub const ESTIMATE_COLUMNS: usize = 22;
 
 /// The CSV header, in the column order [`write_row`] uses.
 pub const HEADER: &str = "time_s,x_m,y_m,z_m,x_sp_m,y_sp_m,z_sp_m,\
@@ -99,14 +137,54 @@ pub fn write_row<W: Write>(w: &mut W, r: &TraceRow) -> io::Result<()> {
         }
     }
     put(w, r.tension_n)?;
-    writeln!(w, ",{},{}", u8::from(r.taut), u8::from(r.saturated))
+    write!(w, ",{},{}", u8::from(r.taut), u8::from(r.saturated))?;
+    writeln!(w)
 }
 
-/// Writes the header and every row to `w` (wrap files in a `BufWriter`).
+/// The estimate columns of a row (empty fields when it has none).
+fn write_estimate<W: Write>(w: &mut W, e: Option<&EstimateRow>) -> io::Result<()> {
+    let Some(e) = e else {
+        return w.write_all(&[b','; ESTIMATE_COLUMNS]);
+    };
+    let groups: [&[f64]; 6] = [
+        &e.true_velocity_m_s,
+        &e.position_m,
+        &e.velocity_m_s,
+        &e.euler_rad,
+        &e.gyro_bias_rad_s,
+        &e.accel_bias_m_s2,
+    ];
+    for g in groups {
+        for &v in g {
+            put(w, v)?;
+        }
+    }
+    put(w, e.baro_bias_m)?;
+    put(w, e.pos_horiz_std_m)?;
+    put(w, e.pos_vert_std_m)?;
+    write!(w, ",{}", e.flags)
+}
+
+/// Writes the header and every row to `w` (wrap files in a `BufWriter`). A run that flew an
+/// estimate (any row with one) gets the [`ESTIMATE_HEADER`] columns appended; the others'
+/// files are unchanged.
 pub fn write_csv<W: Write>(w: &mut W, rows: &[TraceRow]) -> io::Result<()> {
-    writeln!(w, "{HEADER}")?;
+    let with_estimate = rows.iter().any(|r| r.estimate.is_some());
+    if with_estimate {
+        writeln!(w, "{HEADER},{ESTIMATE_HEADER}")?;
+    } else {
+        writeln!(w, "{HEADER}")?;
+    }
+    let mut line = Vec::with_capacity(1024);
     for r in rows {
-        write_row(w, r)?;
+        line.clear();
+        write_row(&mut line, r)?;
+        if with_estimate {
+            line.pop(); // the newline
+            write_estimate(&mut line, r.estimate.as_ref())?;
+            line.push(b'\n');
+        }
+        w.write_all(&line)?;
     }
     w.flush()
 }

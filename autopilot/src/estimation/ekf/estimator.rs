@@ -328,6 +328,9 @@ impl Ekf {
         self.height_aligned = true;
         self.last_horizontal_aid_s = Some(time_s);
         self.last_height_aid_s = Some(time_s);
+        // A vehicle aligned before: its receiver checks passed then (`EKF2_REQ_GPS_H` is a
+        // start-up wait, not an in-flight one).
+        self.gps_checks_since_s = Some(f64::NEG_INFINITY);
         true
     }
 
