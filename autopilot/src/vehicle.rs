@@ -58,7 +58,6 @@ use crate::commander::{
 };
 use crate::control::pbc::SwingEstimate;
 use crate::estimation::navigation::{Navigation, StateSource};
-use crate::types::StateSource as ControlStateSource;
 use crate::gcs::identity::sensor;
 use crate::gcs::messages::{Destination, GcsInbound, GcsOutbound, InboundFrame};
 use crate::gcs::params_service::ParamHost;
@@ -70,7 +69,9 @@ use crate::params::flight::PositionLossAction;
 use crate::params::{ParamChange, ParamRegistry};
 use crate::profile::SetpointProfile;
 use crate::scheduler::{ControlInput, ControlOutput, FlightControl, FlightControlError};
-use crate::types::{ImuSample, PositionSetpoint, SwingMeasurement, VehicleState};
+use crate::types::{
+    ImuSample, PositionSetpoint, StateSource as ControlStateSource, SwingMeasurement, VehicleState,
+};
 use hil_wire::SensorFrame;
 
 /// A setpoint source outside commander and navigator (tests, scenario runs).
@@ -271,8 +272,6 @@ impl Vehicle {
             snapshot: VehicleSnapshot::at_rest(),
             counters: VehicleCounters::default(),
             hil_frames_lost: 0,
-    }
-
             nav,
             sensors_seen: 0,
             last_imu_s: None,
@@ -329,6 +328,8 @@ impl Vehicle {
     /// The latest swing measurement (None until one arrived).
     pub fn swing_measured(&self) -> Option<&SwingMeasurement> {
         self.swing_measured.as_ref()
+    }
+
     /// The navigation front-end (where the state comes from; the EKF and its health).
     pub fn navigation(&self) -> &Navigation {
         &self.nav
