@@ -6,7 +6,13 @@
 //! recorded as in `mission run`. Criterion reports ticks/s ("elements"); the real-time
 //! factor is ticks/s ÷ control rate and is printed at the end.
 //!
-//! Run: `cargo bench -p mission --bench closed_loop`.
+//! (c) side by side in one run, interleaved rounds: 250 Hz Case 1 with `ideal` sensing (the
+//! exact state) vs `gps` (raw IMU/baro/mag/GNSS → quantised HIL frames → navigation
+//! front-end → EKF → the controller flies the estimate) and `mocap`; issue 9's target is
+//! gps ≥ 0.5× ideal. Printed as ratio and absolute real-time factors.
+//!
+//! Run: `cargo bench -p mission --bench closed_loop` (criterion filter, e.g. `-- ekf`,
+//! limits the criterion part; the headline figures always print).
 
 use std::time::{Duration, Instant};
 
@@ -14,22 +20,31 @@ use criterion::{BatchSize, Criterion, Throughput};
 
 use mission::inprocess::{RunOptions, Runner};
 use mission::scenario::{Controller, Model, Scenario};
+use sim_bridge::sensors::SensingProfile;
 
 const SIM_SECONDS: f64 = 5.0;
 
 fn options(rate_hz: f64) -> RunOptions {
+    sensing_options(rate_hz, SensingProfile::Ideal)
+}
+
+fn sensing_options(rate_hz: f64, sensing: SensingProfile) -> RunOptions {
     RunOptions {
         controller: Some(Controller::Adrc),
         model: Some(Model::Full),
         rate_hz: Some(rate_hz),
         noise: Some(false),
-        sensing: None,
+        sensing: Some(sensing),
         duration_s: Some(SIM_SECONDS),
     }
 }
 
 fn fly(scn: &Scenario, rate_hz: f64) -> usize {
-    let mut r = Runner::new(scn, &options(rate_hz)).expect("runner");
+    fly_sensing(scn, rate_hz, SensingProfile::Ideal)
+}
+
+fn fly_sensing(scn: &Scenario, rate_hz: f64, sensing: SensingProfile) -> usize {
+    let mut r = Runner::new(scn, &sensing_options(rate_hz, sensing)).expect("runner");
     let mut trace = Vec::with_capacity(r.spec().ticks as usize);
     r.run_into(&mut trace);
     trace.len()
@@ -125,8 +140,22 @@ fn main() {
             )
         });
     }
+    g.throughput(Throughput::Elements((SIM_SECONDS * 250.0) as u64));
+    g.bench_function("250Hz_ctrl_4_substeps_ekf_gps", |b| {
+        b.iter_batched(
+            || Runner::new(&scn, &sensing_options(250.0, SensingProfile::Gps)).expect("runner"),
+            |mut r| {
+                let mut trace = Vec::with_capacity(r.spec().ticks as usize);
+                r.run_into(&mut trace);
+                trace
+            },
+            BatchSize::LargeInput,
+        )
+    });
     g.finish();
     c.final_summary();
+
+    ekf_side_by_side(&scn);
 
     components(&scn);
 
@@ -144,6 +173,37 @@ fn main() {
             "closed loop, full model, {rate} Hz control: {:.0}× real time ({:.0} ticks/s)",
             SIM_SECONDS / best,
             SIM_SECONDS * rate / best
+        );
+    }
+}
+
+/// Issue 9's speed figure: the 250 Hz closed loop with the EKF (`gps`, and `mocap`) against
+/// the same loop on the exact state (`ideal`), in interleaved rounds (a load change hits all
+/// alike), best of 7 per configuration.
+fn ekf_side_by_side(scn: &Scenario) {
+    let profiles = [
+        SensingProfile::Ideal,
+        SensingProfile::Gps,
+        SensingProfile::Mocap,
+    ];
+    let mut best = [f64::INFINITY; 3];
+    for _ in 0..7 {
+        for (b, &p) in best.iter_mut().zip(&profiles) {
+            let t0 = Instant::now();
+            let n = fly_sensing(scn, 250.0, p);
+            let dt = t0.elapsed().as_secs_f64();
+            assert_eq!(n as f64, SIM_SECONDS * 250.0);
+            *b = b.min(dt);
+        }
+    }
+    let rt = |dt: f64| SIM_SECONDS / dt;
+    for (p, b) in profiles.iter().zip(best) {
+        println!(
+            "side by side, case1 ADRC 250 Hz, sensing {:<5}: {:>6.0}× real time ({:.1} µs per tick), {:.2}× ideal",
+            p.name(),
+            rt(b),
+            b / (SIM_SECONDS * 250.0) * 1e6,
+            best[0] / b
         );
     }
 }

@@ -41,7 +41,7 @@ use autopilot::estimation::navigation::Navigation;
 use autopilot::params::ParamRegistry;
 use autopilot::profile::SetpointProfile;
 use autopilot::scheduler::{ControlInput, FlightControl};
-use autopilot::types::{ImuSample, PositionSetpoint, SwingMeasurement, VehicleState};
+use autopilot::types::{ImuSample, PositionSetpoint, StateSource, SwingMeasurement, VehicleState};
 use sim_bridge::params::PlantConfig;
 use sim_bridge::plant::Plant;
 use sim_bridge::sensors::{SensingProfile, SensorSuite};
@@ -152,13 +152,6 @@ pub enum RunError {
     /// A plan flight could not be set up or started (upload or arming refused).
     #[error("{origin}: plan flight: {reason}")]
     Plan { origin: String, reason: String },
-    /// The in-process flight control flies on the exact state sensor (`sensors.state`),
-    /// which this sensing profile switches off; flying on an estimate needs the estimator.
-    #[error("{origin}: sensing profile `{sensing}` has no exact state sensor (`sensors.state.rate_hz` = 0): the in-process flight control flies on the exact state until the estimator is in the loop; use `--sensing ideal` (or set `[plant.sensors.state] rate_hz`)")]
-    NoStateSensor {
-        origin: String,
-        sensing: SensingProfile,
-    },
 }
 
 /// The resolved choices of a run.
@@ -362,11 +355,12 @@ impl Runner {
         } = plant_config(scn, opt, rate_hz)?;
         let noise = cfg.sensors.noise_enabled;
 
-        let control = FlightControl::new(&reg.control_config()).map_err(|e| RunError::Param {
-            origin: scn.origin.clone(),
-            name: "(control configuration)".into(),
-            reason: e.to_string(),
-        })?;
+        let mut control =
+            FlightControl::new(&reg.control_config()).map_err(|e| RunError::Param {
+                origin: scn.origin.clone(),
+                name: "(control configuration)".into(),
+                reason: e.to_string(),
+            })?;
 
         let plant =
             Plant::new(&cfg, model.kind(), &scn.plant.initial).map_err(|e| RunError::Plant {
@@ -400,6 +394,9 @@ impl Runner {
                     body_rate_rad_s: v.body_rate_rad_s,
                 },
             );
+            // The controllers fly an estimate: under ESO_MODE auto the reduced-order ESO on
+            // the EKF velocity and the estimate's bandwidths (as the vehicle does).
+            control.set_state_source(StateSource::Estimate);
             Some(n)
         };
 

@@ -352,7 +352,10 @@ pub fn run_plan_observed(
             taut: truth.cable.taut,
             saturated: out.is_some_and(|o| o.saturated),
             estimate: estimated.then(|| {
-                crate::inprocess::estimate_row(shell.vehicle.navigation(), truth.vehicle.velocity_m_s)
+                crate::inprocess::estimate_row(
+                    shell.vehicle.navigation(),
+                    truth.vehicle.velocity_m_s,
+                )
             }),
         };
         let z = truth.vehicle.position_m[2];
@@ -375,7 +378,8 @@ pub fn run_plan_observed(
                 mav_cmd::COMPONENT_ARM_DISARM,
                 [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
             );
-            let retry = estimated && arm != Some(mav_result::ACCEPTED) && t < ARM_AT_S + ARM_WAIT_MAX_S;
+            let retry =
+                estimated && arm != Some(mav_result::ACCEPTED) && t < ARM_AT_S + ARM_WAIT_MAX_S;
             armed_sent = !retry;
             next_arm_s = t + 1.0;
             if retry {

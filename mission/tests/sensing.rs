@@ -2,7 +2,7 @@
 //! `mission run` (RunOptions) and on the SITL launcher (StackSpec → `sim_bridge --sensing`),
 //! the legacy noise switch, and the defaults (case1/case2 `ideal`, SITL's default).
 
-use mission::inprocess::{self, plant_config, RunError, RunOptions, Runner};
+use mission::inprocess::{self, plant_config, RunOptions};
 use mission::scenario::Scenario;
 use mission::sitl::{StackSpec, DEFAULT_SITL_SENSING};
 use sim_bridge::sensors::{GpsFixType, SensingProfile};
@@ -104,7 +104,7 @@ position_m = [0.0, 0.0, 2.0]
 }
 
 #[test]
-fn in_process_runs_refuse_a_profile_without_the_exact_state_until_the_estimator_lands() {
+fn in_process_runs_fly_the_ekf_on_a_profile_without_the_exact_state() {
     let scn = scenario("case1");
     for sensing in [
         SensingProfile::Mocap,
@@ -113,17 +113,22 @@ fn in_process_runs_refuse_a_profile_without_the_exact_state_until_the_estimator_
     ] {
         let opt = RunOptions {
             sensing: Some(sensing),
+            duration_s: Some(2.0),
             ..Default::default()
         };
-        let e = Runner::new(&scn, &opt).unwrap_err();
-        assert!(matches!(e, RunError::NoStateSensor { .. }), "{e}");
-        let msg = e.to_string();
+        let o = inprocess::run(&scn, &opt).unwrap();
+        assert_eq!(o.spec.sensing, sensing);
+        assert!(o.spec.noise);
+        // Every row carries the estimate beside the truth; metrics.json gets the errors.
+        assert!(o.trace.iter().all(|r| r.estimate.is_some()), "{sensing:?}");
+        let e = o.metrics.estimation.expect("estimation metrics");
+        assert_eq!(e.samples, o.trace.len());
         assert!(
-            msg.contains(sensing.name()) && msg.contains("sensors.state"),
-            "{msg}"
+            e.horizontal_position_rms_m.is_finite() && e.horizontal_position_rms_m < 1.0,
+            "{sensing:?}: {e:?}"
         );
     }
-    // `ideal` flies and says so in the run's spec
+    // `ideal` flies the exact state and says so in the run's spec; no estimate columns
     let opt = RunOptions {
         duration_s: Some(0.1),
         ..Default::default()
@@ -131,6 +136,8 @@ fn in_process_runs_refuse_a_profile_without_the_exact_state_until_the_estimator_
     let o = inprocess::run(&scn, &opt).unwrap();
     assert_eq!(o.spec.sensing, SensingProfile::Ideal);
     assert!(!o.spec.noise);
+    assert!(o.trace.iter().all(|r| r.estimate.is_none()));
+    assert!(o.metrics.estimation.is_none());
 }
 
 #[test]

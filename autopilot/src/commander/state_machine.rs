@@ -380,7 +380,11 @@ impl Commander {
             self.say(severity::NOTICE, "Simulator link restored");
         }
 
-        if valid && self.home.is_none() {
+        // Home follows the estimate while disarmed (as PX4's commander keeps updating it on
+        // the ground) and is fixed at arming: an estimate that converges on the ground
+        // (EKF height settling on baro and GNSS) does not leave the vehicle "not landed"
+        // against a home taken from the first rough fix.
+        if valid && (self.home.is_none() || !self.armed) {
             self.home = Some(inputs.state.position_m);
         }
         if valid {

@@ -15,5 +15,5 @@ pub mod cdkf;
 pub mod ekf;
 pub mod eso;
 pub mod eso_reduced;
-pub mod swing_estimator;
 pub mod navigation;
+pub mod swing_estimator;

@@ -33,6 +33,10 @@ pub enum Expr {
     Col(&'static str, f64),
     /// The cable's angle from vertical in degrees, from `theta_l_rad` and `phi_l_rad`.
     SwingFromVertical,
+    /// An estimation error: (first column − second column) × scale (estimate − truth).
+    Diff(&'static str, &'static str, f64),
+    /// An angle's estimation error wrapped into (−180°, 180°], degrees (estimate − truth).
+    AngleDiff(&'static str, &'static str),
 }
 
 impl Expr {
@@ -41,6 +45,7 @@ impl Expr {
         match self {
             Expr::Col(c, _) => vec![c],
             Expr::SwingFromVertical => vec!["theta_l_rad", "phi_l_rad"],
+            Expr::Diff(a, b, _) | Expr::AngleDiff(a, b) => vec![a, b],
         }
     }
 
@@ -54,6 +59,27 @@ impl Expr {
                     th.iter()
                         .zip(ph)
                         .map(|(t, p)| (t.cos() * p.cos()).clamp(-1.0, 1.0).acos() * RAD2DEG)
+                        .collect(),
+                )
+            }
+            Expr::Diff(a, b, k) => {
+                let (a, b) = (lookup(run, a)?, lookup(run, b)?);
+                Some(a.iter().zip(b).map(|(a, b)| (a - b) * k).collect())
+            }
+            Expr::AngleDiff(a, b) => {
+                let (a, b) = (lookup(run, a)?, lookup(run, b)?);
+                let wrap = |d: f64| {
+                    let d = d.rem_euclid(std::f64::consts::TAU);
+                    if d > std::f64::consts::PI {
+                        d - std::f64::consts::TAU
+                    } else {
+                        d
+                    }
+                };
+                Some(
+                    a.iter()
+                        .zip(b)
+                        .map(|(a, b)| wrap(a - b) * RAD2DEG)
                         .collect(),
                 )
             }
@@ -222,6 +248,111 @@ pub const PLOTS: &[PlotDef] = &[
     },
 ];
 
+const fn error(name: &'static str, estimate: &'static str, truth: &'static str) -> Line {
+    Line {
+        name,
+        expr: Expr::Diff(estimate, truth, 1.0),
+        dashed: false,
+        shared: false,
+    }
+}
+
+const fn angle_error(name: &'static str, estimate: &'static str, truth: &'static str) -> Line {
+    Line {
+        name,
+        expr: Expr::AngleDiff(estimate, truth),
+        dashed: false,
+        shared: false,
+    }
+}
+
+/// The plots of a run that flew an estimate (its trace has the `est_*` columns of
+/// `crate::trace::ESTIMATE_HEADER`), drawn after [`PLOTS`]: estimate vs truth, and the
+/// estimation error (estimate − truth) of position, velocity and attitude.
+pub const ESTIMATE_PLOTS: &[PlotDef] = &[
+    PlotDef {
+        id: "est_position",
+        title: "Position: EKF estimate (dashed) vs truth",
+        y_label: "position (m)",
+        lines: &[
+            col("x", "x_m", false),
+            col("x estimate", "est_x_m", true),
+            col("y", "y_m", false),
+            col("y estimate", "est_y_m", true),
+            col("z", "z_m", false),
+            col("z estimate", "est_z_m", true),
+        ],
+        per_run: true,
+    },
+    PlotDef {
+        id: "est_attitude",
+        title: "Attitude: EKF estimate (dashed) vs truth",
+        y_label: "angle (deg)",
+        lines: &[
+            deg("roll φ", "roll_rad", false),
+            deg("roll estimate", "est_roll_rad", true),
+            deg("pitch θ", "pitch_rad", false),
+            deg("pitch estimate", "est_pitch_rad", true),
+            deg("yaw ψ", "yaw_rad", false),
+            deg("yaw estimate", "est_yaw_rad", true),
+        ],
+        per_run: true,
+    },
+    PlotDef {
+        id: "est_error_position",
+        title: "Position estimation error (estimate − truth)",
+        y_label: "error (m)",
+        lines: &[
+            error("x error", "est_x_m", "x_m"),
+            error("y error", "est_y_m", "y_m"),
+            error("z error", "est_z_m", "z_m"),
+        ],
+        per_run: true,
+    },
+    PlotDef {
+        id: "est_error_velocity",
+        title: "Velocity estimation error (estimate − truth)",
+        y_label: "error (m/s)",
+        lines: &[
+            error("vx error", "est_vx_m_s", "vx_m_s"),
+            error("vy error", "est_vy_m_s", "vy_m_s"),
+            error("vz error", "est_vz_m_s", "vz_m_s"),
+        ],
+        per_run: true,
+    },
+    PlotDef {
+        id: "est_error_attitude",
+        title: "Attitude estimation error (estimate − truth)",
+        y_label: "error (deg)",
+        lines: &[
+            angle_error("roll error", "est_roll_rad", "roll_rad"),
+            angle_error("pitch error", "est_pitch_rad", "pitch_rad"),
+            angle_error("yaw error", "est_yaw_rad", "yaw_rad"),
+        ],
+        per_run: true,
+    },
+];
+
+fn is_estimate_plot(def: &PlotDef) -> bool {
+    ESTIMATE_PLOTS.iter().any(|p| p.id == def.id)
+}
+
+/// True when some run's trace carries the estimate columns.
+fn any_estimate(runs: &[RunData]) -> bool {
+    runs.iter().any(|r| r.trace.column("est_x_m").is_some())
+}
+
+/// The plot definitions drawn for `runs`: [`PLOTS`], then [`ESTIMATE_PLOTS`] when a run
+/// flew an estimate.
+fn plot_defs(runs: &[RunData]) -> impl Iterator<Item = &'static PlotDef> {
+    let est: &'static [PlotDef] = if any_estimate(runs) {
+        ESTIMATE_PLOTS
+    } else {
+        &[]
+    };
+    PLOTS.iter().chain(est)
+}
+
 /// One rendered plot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Figure {
@@ -361,9 +492,13 @@ fn figure(
 pub fn render_all(runs: &[RunData]) -> Result<Vec<Figure>, ReportError> {
     let indexed: Vec<(usize, &RunData)> = runs.iter().enumerate().collect();
     let mut figs = Vec::new();
-    for def in PLOTS {
+    for def in plot_defs(runs) {
         if def.per_run {
-            for &(ri, run) in &indexed {
+            // Per-run plots of the estimate only for the runs that have it.
+            for &(ri, run) in indexed
+                .iter()
+                .filter(|(_, r)| !is_estimate_plot(def) || r.trace.column("est_x_m").is_some())
+            {
                 let mut notes = Vec::new();
                 let series = build_series(def, &[(ri, run)], false, &mut notes);
                 let title = if runs.len() > 1 {

@@ -352,6 +352,7 @@ pub fn fly(spec: &RunSpec) -> NoisyRun {
             tension_n: truth.cable.tension_n,
             taut: truth.cable.taut,
             saturated: out.saturated,
+            estimate: None,
         });
         estimate_m.push(state.position_m);
         for _ in 0..substeps {
