@@ -380,11 +380,7 @@ impl Commander {
             self.say(severity::NOTICE, "Simulator link restored");
         }
 
-        // Home follows the estimate while disarmed (as PX4's commander keeps updating it on
-        // the ground) and is fixed at arming: an estimate that converges on the ground
-        // (EKF height settling on baro and GNSS) does not leave the vehicle "not landed"
-        // against a home taken from the first rough fix.
-        if valid && (self.home.is_none() || !self.armed) {
+        if valid && self.home.is_none() {
             self.home = Some(inputs.state.position_m);
         }
         if valid {
@@ -392,6 +388,14 @@ impl Commander {
             self.landed = self
                 .land
                 .update(now, h, inputs.state.velocity_m_s, &self.params);
+            // Disarmed and landed, home follows the estimate (as PX4's commander keeps
+            // updating it on the ground; fixed from arming on): an EKF height that settles
+            // on baro and GNSS while the vehicle waits does not leave it "not landed"
+            // against a home taken from the first rough fix. A jump (a vehicle in the air)
+            // is seen by the land detector first, so it is not followed.
+            if self.landed && !self.armed {
+                self.home = Some(inputs.state.position_m);
+            }
         }
 
         if self.armed {
