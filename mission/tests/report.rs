@@ -358,3 +358,54 @@ fn labels_are_html_escaped() {
     assert!(html.contains("&lt;b&gt;&amp;run&lt;/b&gt;") && !html.contains("<b>&run</b>"));
     assert!(html.contains("&lt;i&gt;"));
 }
+
+#[test]
+fn a_run_that_flew_an_estimate_gets_its_columns_and_the_estimation_plots() {
+    // Given a run whose estimate is the truth offset by 0.2 m in x and 1° in yaw
+    let mut rows = synthetic_rows(0.8, 20.0);
+    for r in &mut rows {
+        let mut p = r.position_m;
+        p[0] += 0.2;
+        let mut e = r.euler_rad;
+        e[2] += 1f64.to_radians();
+        r.estimate = Some(trace::EstimateRow {
+            position_m: p,
+            euler_rad: e,
+            flags: 1,
+            ..Default::default()
+        });
+    }
+    let mut csv = Vec::new();
+    trace::write_csv(&mut csv, &rows).unwrap();
+    let csv = String::from_utf8(csv).unwrap();
+    // Then the trace keeps the truth's columns and appends the estimate's, every line alike
+    let header = csv.lines().next().unwrap();
+    assert!(header.starts_with(trace::HEADER) && header.ends_with(trace::ESTIMATE_HEADER));
+    let columns = header.split(',').count();
+    assert!(csv.lines().all(|l| l.split(',').count() == columns));
+    // And the report draws estimate vs truth and the errors (x error 0.2 m, yaw error 1°)
+    let run = RunData::from_texts("ekf", &csv, "{\"windows\": []}", None).unwrap();
+    let x_err: Vec<f64> = run
+        .trace
+        .column("est_x_m")
+        .unwrap()
+        .iter()
+        .zip(run.trace.column("x_m").unwrap())
+        .map(|(e, t)| e - t)
+        .collect();
+    assert!(x_err.iter().all(|d| (d - 0.2).abs() < 1e-9));
+    let html = report::render_html(std::slice::from_ref(&run)).unwrap();
+    for id in [
+        "est_position_0",
+        "est_attitude_0",
+        "est_error_position_0",
+        "est_error_velocity_0",
+        "est_error_attitude_0",
+    ] {
+        assert!(html.contains(&format!("id=\"plot-{id}\"")), "{id}");
+    }
+    // A run without an estimate has none of them
+    let plain =
+        RunData::from_texts("ideal", "time_s,x_m,x_sp_m\n0,0,1\n1,1,1\n", "{}", None).unwrap();
+    assert!(!report::render_html(&[plain]).unwrap().contains("plot-est_"));
+}
