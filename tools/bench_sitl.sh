@@ -6,8 +6,16 @@
 # interval between stepped frames, p50/p99/max, logged at its exit).
 #
 # Usage: tools/bench_sitl.sh [-n RUNS] [--duration S] [--realtime] [--cpu auto|none|N]
-#                            [--no-build]
-#   -n RUNS       lockstep runs (default 5); each prints its real-time factor, then the median
+#                            [--sensing P1,P2,...] [--bin-dir DIR] [--no-build]
+#   -n RUNS       lockstep runs (default 5) per sensing profile; each prints its real-time
+#                 factor, then the median
+#   --sensing L   sensing profiles to compare side by side (default ideal; e.g. ideal,gps):
+#                 the runs interleave the profiles (run 1 of each, then run 2, …) so that a
+#                 change in the machine's load hits them alike; each profile's median and
+#                 its ratio to the first profile's are printed. With a profile other than
+#                 ideal the autopilot's EKF flies on the raw sensors (started at the
+#                 scenario's airborne initial state, as in-process)
+#   --bin-dir DIR the binaries' directory (default target/release; implies --no-build)
 #   --duration S  simulated seconds per run (default 60)
 #   --realtime    then one run of S seconds at --speed 1 (takes S seconds of wall clock)
 #   --cpu X       passed to both binaries (default auto: in lockstep both pin themselves to
@@ -28,6 +36,8 @@ duration=60
 realtime=0
 cpu=auto
 build=1
+sensing=ideal
+bin_dir=target/release
 while [ $# -gt 0 ]; do
   case "$1" in
     -n) runs="$2"; shift 2 ;;
@@ -35,7 +45,9 @@ while [ $# -gt 0 ]; do
     --realtime) realtime=1; shift ;;
     --cpu) cpu="$2"; shift 2 ;;
     --no-build) build=0; shift ;;
-    -h|--help) sed -n '2,21p' "$0"; exit 0 ;;
+    --sensing) sensing="$2"; shift 2 ;;
+    --bin-dir) bin_dir="$2"; build=0; shift 2 ;;
+    -h|--help) sed -n '2,31p' "$0"; exit 0 ;;
     *) echo "unknown argument: $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -43,8 +55,9 @@ done
 if [ "$build" = 1 ]; then
   cargo build --release -p sim_bridge -p autopilot --bins
 fi
-sim=target/release/sim_bridge
-ap=target/release/autopilot
+sim=$bin_dir/sim_bridge
+ap=$bin_dir/autopilot
+IFS=, read -r -a profiles <<<"$sensing"
 scenario=mission/scenarios/case1.toml
 tmp=$(mktemp -d -t bench_sitl.XXXXXX)
 sim_pid=""
@@ -57,11 +70,13 @@ cleanup() {
 }
 trap cleanup EXIT
 
-# One flight. $1 = speed, $2 = tag; leaves the logs in $tmp/sim.$2 and $tmp/ap.$2.
+# One flight. $1 = speed, $2 = tag, $3 = sensing profile; leaves the logs in $tmp/sim.$2
+# and $tmp/ap.$2.
 fly() {
-  local speed=$1 tag=$2
+  local speed=$1 tag=$2 profile=${3:-ideal}
   local port=$((20000 + RANDOM % 20000))
   timeout $((duration * 2 + 60)) "$sim" --scenario "$scenario" --duration "$duration" \
+    --sensing "$profile" \
     --speed "$speed" --bind "127.0.0.1:$port" --cpu "$cpu" >"$tmp/sim.$tag" 2>&1 &
   sim_pid=$!
   sleep 0.2
@@ -86,23 +101,36 @@ fly() {
 field() { grep -o "$1=[0-9.]*" | tail -1 | cut -d= -f2; }
 
 echo "== $(nproc) CPUs; load before: $(uptime | sed 's/.*load average/load average/')"
-echo "== lockstep (--speed 0), Case 1, ${duration} s simulated, --cpu $cpu, $runs runs"
-rtfs=()
+echo "== lockstep (--speed 0), Case 1, ${duration} s simulated, --cpu $cpu, $runs runs of ${profiles[*]}"
+declare -A rtfs
 for i in $(seq 1 "$runs"); do
-  fly 0 "$i"
-  line=$(grep 'counters:' "$tmp/sim.$i" | tail -1)
-  rtf=$(echo "$line" | field real_time_factor)
-  wall=$(echo "$line" | field wall_s)
-  frames=$(echo "$line" | field frames_sent)
-  resent=$(echo "$line" | field resent)
-  us=$(awk -v w="$wall" -v f="$frames" 'BEGIN { printf "%.1f", (f > 0 ? w * 1e6 / f : 0) }')
-  pin=$(grep -o 'pinned to CPU [0-9]*' "$tmp/sim.$i" | head -1 | sed 's/pinned to //' || true)
-  ap_pin=$(grep -o 'pinned to CPU [0-9]*' "$tmp/ap.$i" | head -1 | sed 's/pinned to //' || true)
-  echo "run $i: real_time_factor=$rtf wall_s=$wall frames=$frames resent=$resent (${us} µs per exchange; sim on ${pin:-any CPU}, autopilot on ${ap_pin:-any CPU})"
-  rtfs+=("$rtf")
+  for p in "${profiles[@]}"; do
+    tag="$p.$i"
+    fly 0 "$tag" "$p"
+    line=$(grep 'counters:' "$tmp/sim.$tag" | tail -1)
+    rtf=$(echo "$line" | field real_time_factor)
+    wall=$(echo "$line" | field wall_s)
+    frames=$(echo "$line" | field frames_sent)
+    resent=$(echo "$line" | field resent)
+    us=$(awk -v w="$wall" -v f="$frames" 'BEGIN { printf "%.1f", (f > 0 ? w * 1e6 / f : 0) }')
+    pin=$(grep -o 'pinned to CPU [0-9]*' "$tmp/sim.$tag" | head -1 | sed 's/pinned to //' || true)
+    ap_pin=$(grep -o 'pinned to CPU [0-9]*' "$tmp/ap.$tag" | head -1 | sed 's/pinned to //' || true)
+    echo "run $i $p: real_time_factor=$rtf wall_s=$wall frames=$frames resent=$resent (${us} µs per exchange; sim on ${pin:-any CPU}, autopilot on ${ap_pin:-any CPU})"
+    rtfs[$p]="${rtfs[$p]:-} $rtf"
+  done
 done
-median=$(printf '%s\n' "${rtfs[@]}" | sort -g | awk '{ a[NR] = $1 } END { if (NR % 2) print a[(NR + 1) / 2]; else printf "%.1f\n", (a[NR / 2] + a[NR / 2 + 1]) / 2 }')
-echo "median real_time_factor=$median (target ≥ 250, at least 200)"
+median_of() { printf '%s\n' $1 | sort -g | awk '{ a[NR] = $1 } END { if (NR % 2) print a[(NR + 1) / 2]; else printf "%.1f\n", (a[NR / 2] + a[NR / 2 + 1]) / 2 }'; }
+base=""
+for p in "${profiles[@]}"; do
+  m=$(median_of "${rtfs[$p]}")
+  if [ -z "$base" ]; then
+    base=$m
+    echo "median $p: real_time_factor=$m (target ≥ 250, at least 200)"
+  else
+    ratio=$(awk -v a="$m" -v b="$base" 'BEGIN { printf "%.2f", (b > 0 ? a / b : 0) }')
+    echo "median $p: real_time_factor=$m = ${ratio} × ${profiles[0]}"
+  fi
+done
 
 if [ "$realtime" = 1 ]; then
   echo "== real time (--speed 1), Case 1, ${duration} s"

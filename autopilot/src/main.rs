@@ -63,6 +63,7 @@ use autopilot::link::signing_store;
 use autopilot::navigator::GeoOrigin;
 use autopilot::params::ParamRegistry;
 use autopilot::profile::SetpointProfile;
+use autopilot::types::VehicleState;
 use autopilot::ulog::{LogConfig, Recorder};
 use autopilot::vehicle::{ExternalSource, Vehicle, VehicleConfig};
 use clap::{Parser, ValueEnum};
@@ -193,6 +194,64 @@ struct ScenarioPart {
     profile: Option<SetpointProfile>,
     params: Vec<(String, f64)>,
     controller: Option<ControllerArg>,
+    /// An airborne start's `[initial]` state (None: on the ground, or not given).
+    airborne_start: Option<VehicleState>,
+}
+
+/// `[initial]` of an airborne scenario (`on_ground` false) as the state the estimator
+/// starts at: the vehicle aligned on the ground before the scenario puts it in the air, as
+/// the in-process runner starts it (`mission::inprocess`). Position m, velocity m/s
+/// (inertial, paper frame), yaw ψ from `yaw_deg`, level, no rotation. The simulator reads
+/// the same table strictly; here a wrong type is an error too.
+fn read_initial(origin: &str, table: &toml::Table) -> Result<Option<VehicleState>, String> {
+    let Some(t) = table.get("initial") else {
+        return Ok(None);
+    };
+    let t = t
+        .as_table()
+        .ok_or_else(|| format!("{origin}: [initial] must be a table"))?;
+    let num = |key: &str, v: &toml::Value| -> Result<f64, String> {
+        match v {
+            toml::Value::Integer(i) => Ok(*i as f64),
+            toml::Value::Float(f) if f.is_finite() => Ok(*f),
+            other => Err(format!(
+                "{origin}: initial.{key}: expected a finite number, got {other}"
+            )),
+        }
+    };
+    let vec3 = |key: &str| -> Result<[f64; 3], String> {
+        match t.get(key) {
+            None => Ok([0.0; 3]),
+            Some(toml::Value::Array(a)) if a.len() == 3 => {
+                Ok([num(key, &a[0])?, num(key, &a[1])?, num(key, &a[2])?])
+            }
+            Some(other) => Err(format!(
+                "{origin}: initial.{key}: expected 3 numbers, got {other}"
+            )),
+        }
+    };
+    let on_ground = match t.get("on_ground") {
+        None => false,
+        Some(toml::Value::Boolean(b)) => *b,
+        Some(other) => {
+            return Err(format!(
+                "{origin}: initial.on_ground: expected true or false, got {other}"
+            ))
+        }
+    };
+    if on_ground {
+        return Ok(None);
+    }
+    let yaw_deg = match t.get("yaw_deg") {
+        None => 0.0,
+        Some(v) => num("yaw_deg", v)?,
+    };
+    Ok(Some(VehicleState {
+        position_m: vec3("position_m")?,
+        velocity_m_s: vec3("velocity_m_s")?,
+        euler_rad: [0.0, 0.0, yaw_deg.to_radians()],
+        body_rate_rad_s: [0.0; 3],
+    }))
 }
 
 /// Reads the autopilot's share of a scenario file: `[setpoint]`, `[params]` and
@@ -249,10 +308,12 @@ fn read_scenario(path: &Path) -> Result<ScenarioPart, String> {
         ))
         }
     };
+    let airborne_start = read_initial(&origin.to_string(), &table)?;
     Ok(ScenarioPart {
         profile,
         params,
         controller,
+        airborne_start,
     })
 }
 
@@ -406,7 +467,10 @@ fn build(cli: &Cli) -> Result<Setup, String> {
         external,
         ..VehicleConfig::default()
     };
-    let vehicle = Vehicle::new(reg, &cfg).map_err(|e| e.to_string())?;
+    let mut vehicle = Vehicle::new(reg, &cfg).map_err(|e| e.to_string())?;
+    // An airborne scenario start: without exact odometry the EKF starts at the scenario's
+    // initial state (no effect in the `ideal` profile).
+    vehicle.set_start_estimate(part.as_ref().and_then(|p| p.airborne_start));
 
     let remotes = parse_addrs("--gcs-udp", &cli.gcs_udp)?;
     let binds = match &cli.gcs_bind {

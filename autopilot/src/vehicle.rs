@@ -127,6 +127,7 @@ struct Ctx<'a> {
     flight: &'a mut FlightControl,
     navigator: &'a mut Navigator,
     nav: &'a mut Navigation,
+    last_gps: &'a Option<hil_wire::Gps>,
 }
 
 impl ParamHost for Ctx<'_> {
@@ -149,12 +150,43 @@ impl ParamHost for Ctx<'_> {
     }
 }
 
+impl Ctx<'_> {
+    /// An arm refused for want of a state estimate while the EKF flies the vehicle: the
+    /// STATUSTEXT names the failing estimator check in PX4's words (`gcs::preflight`).
+    fn preflight_wording(&self, cmd: &Command, outcome: CommandOutcome) -> CommandOutcome {
+        let CommandOutcome::Ack {
+            result,
+            text: Some(t),
+        } = &outcome
+        else {
+            return outcome;
+        };
+        let arming =
+            cmd.command == crate::commander::mav_cmd::COMPONENT_ARM_DISARM && cmd.params[0] == 1.0;
+        if !arming
+            || *result == crate::commander::mav_result::ACCEPTED
+            || self.nav.source() == StateSource::Exact
+            || !t.as_str().contains("no valid state estimate")
+        {
+            return outcome;
+        }
+        match crate::gcs::preflight::estimator_failure(self.nav.ekf(), self.last_gps.as_ref()) {
+            Some(why) => CommandOutcome::Ack {
+                result: *result,
+                text: Some(StatusText::new(severity::CRITICAL, why)),
+            },
+            None => outcome,
+        }
+    }
+}
+
 impl VehicleContext for Ctx<'_> {
     fn handle_command(&mut self, now_s: f64, cmd: &Command) -> CommandOutcome {
         // An upload may have completed since the last step.
         self.commander
             .set_mission_count(self.mission.store().count());
-        self.commander.handle_command(now_s, cmd)
+        let outcome = self.commander.handle_command(now_s, cmd);
+        self.preflight_wording(cmd, outcome)
     }
     fn handle_mission(&mut self, now_s: f64, peer: PeerId, msg: &MissionMsg) -> MissionReplies {
         self.mission.on_message(now_s, peer, msg)
@@ -216,6 +248,11 @@ pub struct Vehicle {
     last_imu_s: Option<f64>,
     /// Position-loss failsafe state.
     pos_loss: PositionLoss,
+    /// Where the EKF starts at every simulator (re)start (an airborne scenario start; see
+    /// [`Vehicle::set_start_estimate`]).
+    start_estimate: Option<VehicleState>,
+    /// The newest GNSS fix received (GPS_RAW_INT, the pre-flight GPS checks).
+    last_gps: Option<hil_wire::Gps>,
 }
 
 /// The position-loss failsafe's memory (see [`Vehicle::on_sensor_frame`]).
@@ -227,7 +264,34 @@ struct PositionLoss {
     announced_dead_reckoning: bool,
     /// The failsafe fired for the current outage.
     fired: bool,
+    /// The landing flown for an external source (its profile knows no failsafe), once the
+    /// failsafe fired with `COM_POS_FS_ACT` = land.
+    landing: Option<ExternalLanding>,
 }
+
+/// A failsafe landing in place of an external source's profile: hold the horizontal
+/// position where the failsafe fired (dead-reckoned), lower the height reference at
+/// `NAV_LAND_SPD`, and stop the motors once down (near the ground, still, for 1 s).
+#[derive(Debug, Clone, Copy)]
+struct ExternalLanding {
+    /// Horizontal position and yaw held, paper frame.
+    hold_xy_m: [f64; 2],
+    yaw_rad: f64,
+    /// The height reference now, m.
+    z_ref_m: f64,
+    /// Simulation time of the last reference update, s.
+    last_t: f64,
+    /// Since when the vehicle is down and still, s.
+    down_since_s: Option<f64>,
+}
+
+/// Height above the ground (z = 0, the landing surface of the scenarios) under which a
+/// still vehicle counts as landed, m.
+const LANDED_HEIGHT_M: f64 = 0.3;
+/// Vertical speed under which it counts as still, m/s.
+const LANDED_SPEED_M_S: f64 = 0.2;
+/// How long it must stay down and still before the motors stop, s.
+const LANDED_HOLD_S: f64 = 1.0;
 
 impl Vehicle {
     /// A disarmed vehicle on `registry`'s parameters (e.g. loaded from the parameter file).
@@ -276,6 +340,8 @@ impl Vehicle {
             sensors_seen: 0,
             last_imu_s: None,
             pos_loss: PositionLoss::default(),
+            start_estimate: None,
+            last_gps: None,
         })
     }
 
@@ -339,6 +405,14 @@ impl Vehicle {
     /// the ground before it; see [`Navigation::initialise_at`]). No effect on exact odometry.
     pub fn initialise_estimate(&mut self, time_s: f64, state: &VehicleState) -> bool {
         self.nav.initialise_at(time_s, state)
+    }
+
+    /// Start the EKF at `state` on every simulator (re)start frame (`reset`), instead of
+    /// aligning on the ground: a scenario that starts the vehicle in the air (the shell
+    /// reads its `[initial]`), as the in-process runner does with
+    /// [`Vehicle::initialise_estimate`]. No effect on exact odometry.
+    pub fn set_start_estimate(&mut self, state: Option<VehicleState>) {
+        self.start_estimate = state;
     }
 
     /// Counters so far.
@@ -432,6 +506,7 @@ impl Vehicle {
         self.counters.restarts += 1;
         self.nav.restart();
         self.last_imu_s = None;
+        self.last_gps = None;
         self.pos_loss = PositionLoss::default();
     }
 
@@ -446,7 +521,25 @@ impl Vehicle {
         // a constant position (on the ground, no aiding).
         let in_air = self.external_active() || self.cmd_out.as_ref().is_some_and(|c| !c.landed);
         self.nav.set_in_air(in_air);
-        let state = self.nav.on_frame(frame);
+        let state = match self
+            .start_estimate
+            .filter(|_| frame.reset && time_s.is_finite())
+        {
+            Some(start) => {
+                // A fresh filter at the start state, then this frame without its reset flag
+                // (the front-end would restart the filter again on it).
+                if self.nav.counters().frames > 0 {
+                    self.nav.restart();
+                }
+                // Airborne from the first frame (the land detector has no view yet).
+                self.nav.set_in_air(true);
+                self.nav.initialise_at(time_s, &start);
+                let mut f = *frame;
+                f.reset = false;
+                self.nav.on_frame(&f)
+            }
+            None => self.nav.on_frame(frame),
+        };
         self.note_sensors(frame);
         let swing = frame.swing.map(SwingMeasurement::from);
         self.imu = frame.imu.map(ImuSample::from);
@@ -565,9 +658,15 @@ impl Vehicle {
                             severity::NOTICE,
                             "Position estimate regained",
                         ));
+                        // Said once per outage.
+                        self.pos_loss.fired = false;
+                        self.pos_loss.invalid_since_s = None;
                     }
                     if !st.control.dead_reckoning {
-                        self.pos_loss = PositionLoss::default();
+                        self.pos_loss = PositionLoss {
+                            landing: self.pos_loss.landing,
+                            ..PositionLoss::default()
+                        };
                     }
                     return true;
                 }
@@ -604,8 +703,9 @@ impl Vehicle {
         if frame.baro.is_some() {
             self.sensors_seen |= sensor::ABSOLUTE_PRESSURE;
         }
-        if frame.gps.is_some() {
+        if let Some(g) = frame.gps {
             self.sensors_seen |= sensor::GPS;
+            self.last_gps = Some(g);
         }
         if frame
             .odometry
@@ -673,6 +773,13 @@ impl Vehicle {
             return None;
         }
         let st = self.state?;
+        // A failsafe landing, once begun, goes on to the ground (regaining the position does
+        // not climb back into the profile).
+        let landing_due =
+            self.pos_loss.fired && self.registry.position_failsafe().1 == PositionLossAction::Land;
+        if self.external_active && (self.pos_loss.landing.is_some() || landing_due) {
+            return self.external_landing(t, &st);
+        }
         let sp = match self.external {
             ExternalSource::None => return None,
             ExternalSource::Profile(p) => p.sample(t),
@@ -684,6 +791,45 @@ impl Vehicle {
         };
         self.external_active = true;
         Some(sp)
+    }
+
+    /// The failsafe landing of an external source (see [`ExternalLanding`]); None once
+    /// landed (the external source is stopped, the motors go off).
+    fn external_landing(&mut self, t: f64, st: &VehicleState) -> Option<PositionSetpoint> {
+        let speed = self.registry.navigator_params().land_speed_m_s;
+        let l = self.pos_loss.landing.get_or_insert(ExternalLanding {
+            hold_xy_m: [st.position_m[0], st.position_m[1]],
+            yaw_rad: st.euler_rad[2],
+            z_ref_m: st.position_m[2],
+            last_t: t,
+            down_since_s: None,
+        });
+        let dt = (t - l.last_t).clamp(0.0, 0.1);
+        l.last_t = t;
+        // The reference goes on below the ground until touchdown (it presses the vehicle
+        // down), at most 1 m below.
+        l.z_ref_m = (l.z_ref_m - speed * dt).max(-1.0);
+        let down =
+            st.position_m[2] < LANDED_HEIGHT_M && st.velocity_m_s[2].abs() < LANDED_SPEED_M_S;
+        l.down_since_s = if down {
+            l.down_since_s.or(Some(t))
+        } else {
+            None
+        };
+        if l.down_since_s.is_some_and(|s| t - s >= LANDED_HOLD_S) {
+            self.external_stopped = true;
+            self.gcs.push_status(StatusText::new(
+                severity::INFO,
+                "Landed (position-loss failsafe): motors off",
+            ));
+            return None;
+        }
+        Some(PositionSetpoint {
+            position_m: [l.hold_xy_m[0], l.hold_xy_m[1], l.z_ref_m],
+            velocity_m_s: [0.0, 0.0, -speed],
+            yaw_rad: l.yaw_rad,
+            ..PositionSetpoint::default()
+        })
     }
 
     fn fly(
@@ -797,6 +943,7 @@ impl Vehicle {
             flight: &mut self.flight,
             navigator: &mut self.navigator,
             nav: &mut self.nav,
+            last_gps: &self.last_gps,
         };
         self.gcs.on_message(now_s, frame, &mut ctx)
     }
@@ -815,6 +962,7 @@ impl Vehicle {
         let bits = self.sensor_bits();
         let s = &mut self.snapshot;
         s.sensor_bits = bits;
+        s.gps_fix = self.last_gps;
         s.time_s = now_s;
         s.unix_time_us = self.unix_time_us;
         s.state = self.state.unwrap_or_default();

@@ -488,6 +488,10 @@ pub(crate) fn mission_targets(plan: &Plan, origin: &GeoOrigin) -> Vec<Option<[f6
         .collect()
 }
 
+/// Simulated time a plan flight waits for the pre-arm checks (the EKF's alignment and
+/// convergence on the ground takes a few seconds; PX4 SITL's "Ready for takeoff" about 10 s).
+const T_READY_SIM_S: f64 = 60.0;
+
 /// Flies `target` and writes the outputs.
 pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> {
     let scn = target.scenario();
@@ -533,17 +537,20 @@ pub fn fly(target: &FlyTarget, opt: &FlyOptions) -> Result<FlyOutput, FlyError> 
         FlyTarget::Scenario { path, .. } => (path.clone(), false),
         FlyTarget::Plan { scenario_path, .. } => (scenario_path.clone(), true),
     };
+    let sensing = opt
+        .sensing
+        .or(scn.meta.sensing)
+        .unwrap_or(crate::sitl::DEFAULT_SITL_SENSING);
+    // The autopilot's home is the simulator's (its EKF places the GNSS fixes about it).
+    let geo_home = crate::sitl::sim_home(scn, sensing).map_err(FlyError::Param)?;
     let spec = StackSpec {
         bin_dir: opt.bin_dir.clone(),
         speed: opt.speed,
         sim_addr: SocketAddr::from(([127, 0, 0, 1], sim_port)),
         sim_scenario: Some(scenario_path.clone()),
         model: Some(model),
-        sensing: Some(
-            opt.sensing
-                .or(scn.meta.sensing)
-                .unwrap_or(crate::sitl::DEFAULT_SITL_SENSING),
-        ),
+        sensing: Some(sensing),
+        home: Some(geo_home),
         sim_duration_s: (!is_plan).then_some(scn.meta.duration_s),
         sim_trace: Some(sim_trace.clone()),
         sim_truth_udp: opt.view.as_ref().map(|v| v.truth_addr()),
@@ -791,6 +798,31 @@ fn run_flight(
                 }
                 Ok(())
             };
+            // Ready to arm (the pre-arm checks: with raw sensors the EKF aligns and converges
+            // on the ground first, as PX4's preflight checks wait for EKF2), bounded on the
+            // simulation clock.
+            let t_ready = client.view().sim_time_s + T_READY_SIM_S;
+            loop {
+                check_stack(stack, opt, wall0)?;
+                let v = client.view();
+                if v.prearm_ok == Some(true) {
+                    break;
+                }
+                if v.sim_time_s >= t_ready {
+                    let why = v
+                        .status_texts
+                        .iter()
+                        .rev()
+                        .find(|t| t.contains("Preflight") || t.contains("Arming denied"))
+                        .cloned()
+                        .unwrap_or_else(|| "no pre-arm failure reported".into());
+                    return Err(FlyError::Timeout(format!(
+                        "not ready to arm after {T_READY_SIM_S} s of simulated time ({why})"
+                    )));
+                }
+                progress.show(v.sim_time_s, None, None, "waiting for the pre-arm checks");
+                std::thread::sleep(Duration::from_millis(5));
+            }
             start(client_params.notes)?;
             let mut starts = 1;
             let mut started_at = Instant::now();
@@ -881,7 +913,10 @@ impl ViewFeed {
                 let start = scenario.plant.initial.position_m;
                 (
                     ViewSetpoint::Live(Some(start)),
-                    Some(mission_targets(plan, &GeoOrigin::default())),
+                    Some(mission_targets(
+                        plan,
+                        &crate::inprocess::home_origin(&scenario.plant.config),
+                    )),
                     start,
                 )
             }
@@ -1001,7 +1036,9 @@ fn write_outputs(
             scenario.windows.clone(),
         ),
         FlyTarget::Plan { plan, .. } => {
-            let origin = GeoOrigin::default();
+            // The simulator's home (the profiles do not move it): the local frame of the
+            // trace.
+            let origin = crate::inprocess::home_origin(&scn.plant.config);
             let t_end = sim.last().map_or(0.0, |r| r.time_s);
             let mut w = Vec::new();
             if t_end > 0.0 {

@@ -208,6 +208,9 @@ pub struct VehicleView {
     pub armed: bool,
     /// `MAV_LANDED_STATE` of the last EXTENDED_SYS_STATE.
     pub landed_state: Option<u8>,
+    /// The pre-arm checks pass (SYS_STATUS health bit `MAV_SYS_STATUS_PREARM_CHECK`, what
+    /// QGroundControl and MAVSDK call "ready to arm"); None before a SYS_STATUS.
+    pub prearm_ok: Option<bool>,
     /// Newest simulated time seen in telemetry, s.
     pub sim_time_s: f64,
     /// MISSION_CURRENT: (seq, total, mission_state).
@@ -468,6 +471,12 @@ fn on_message(
             if (2..=4).contains(&ls) {
                 st.view.has_flown = true;
             }
+            None
+        }
+        MavMessage::SYS_STATUS(s) if from_target => {
+            // MAV_SYS_STATUS_PREARM_CHECK.
+            const PREARM_CHECK: u32 = 0x1000_0000;
+            st.view.prearm_ok = Some(s.onboard_control_sensors_health.bits() & PREARM_CHECK != 0);
             None
         }
         MavMessage::ATTITUDE(a) => {

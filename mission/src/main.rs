@@ -23,7 +23,8 @@
 //!
 //! `--sensing` picks the sensing profile the simulator measures with (default: the
 //! scenario's `[scenario] sensing`, else `ideal` for `run` and
-//! `mission::sitl::DEFAULT_SITL_SENSING` for `sitl` and `fly`); `--noise` is the legacy
+//! `gps` (`mission::sitl::DEFAULT_SITL_SENSING`) for `sitl` and `fly`; the simulator's
+//! `[sensors.home]` is given to the autopilot as its `--home`); `--noise` is the legacy
 //! switch of the `ideal` profile (the other profiles are noisy by definition).
 //!
 //! `mission fly <scenario | plan file> [--controller] [--model] [--sensing] [--speed N] [--out DIR]
@@ -120,8 +121,8 @@ enum Command {
         /// Plant model (default: the scenario's).
         #[arg(long, value_enum)]
         model: Option<Model>,
-        /// Sensing profile (default: the scenario's `[scenario] sensing`, else
-        /// `mission::sitl::DEFAULT_SITL_SENSING`).
+        /// Sensing profile (default: the scenario's `[scenario] sensing`, else `gps`, the
+        /// EKF on raw sensors as in PX4 SITL).
         #[arg(long, value_enum, value_name = "PROFILE")]
         sensing: Option<SensingProfile>,
         /// The simulator's HIL UDP port on 127.0.0.1.
@@ -371,8 +372,8 @@ struct FlyArgs {
     /// Plant model (default: the scenario's).
     #[arg(long, value_enum)]
     model: Option<Model>,
-    /// Sensing profile (default: the scenario's `[scenario] sensing`, else
-    /// `mission::sitl::DEFAULT_SITL_SENSING`).
+    /// Sensing profile (default: the scenario's `[scenario] sensing`, else `gps`, the EKF
+    /// on raw sensors as in PX4 SITL).
     #[arg(long, value_enum, value_name = "PROFILE")]
     sensing: Option<SensingProfile>,
     /// Simulation speed: 0 = lockstep as fast as possible (default), N = N × real time.
@@ -701,6 +702,16 @@ fn sitl(a: SitlArgs) -> ExitCode {
         .sensing
         .or(scn.meta.sensing)
         .unwrap_or(DEFAULT_SITL_SENSING);
+    // The autopilot's home is the simulator's (its EKF places the GNSS fixes about it).
+    let home = match mission::sitl::sim_home(&scn, sensing)
+        .and_then(|h| mission::sitl::check_user_home(&a.autopilot_args, &h).map(|()| h))
+    {
+        Ok(h) => h,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
     if let Some(d) = &a.log_dir {
         if let Err(e) = std::fs::create_dir_all(d) {
             eprintln!("error: {}: {e}", d.display());
@@ -758,6 +769,7 @@ fn sitl(a: SitlArgs) -> ExitCode {
         // scenario's profile itself.
         autopilot_scenario: airborne.then(|| path.clone()),
         controller: Some(controller),
+        home: Some(home),
         params: if airborne {
             Vec::new()
         } else {

@@ -35,9 +35,68 @@ use crate::scenario::{Controller, Model};
 use sim_bridge::sensors::SensingProfile;
 
 /// The sensing profile of `mission sitl` and `mission fly` when neither `--sensing` nor the
-/// scenario's `[scenario] sensing` names one. `ideal` until the autopilot's estimator flies
-/// on the raw sensors (issue 9); then `SensingProfile::Gps`, as PX4 SITL users expect.
-pub const DEFAULT_SITL_SENSING: SensingProfile = SensingProfile::Ideal;
+/// scenario's `[scenario] sensing` names one: `gps` (raw IMU, magnetometer, barometer and a
+/// consumer GNSS receiver; the autopilot's EKF estimates the state), what PX4 SITL users
+/// get. `mission run` keeps `ideal` for the paper's cases.
+pub const DEFAULT_SITL_SENSING: SensingProfile = SensingProfile::Gps;
+
+/// The simulator's home (`[sensors.home]` of the scenario's plant under `sensing`), the
+/// origin its GNSS, barometer and magnetic field are computed about. The autopilot must use
+/// the same one (`--home`, [`StackSpec::home`]): its EKF turns the GNSS fixes into local
+/// metres about its own home, so a different home would be a position offset.
+pub fn sim_home(
+    scn: &crate::scenario::Scenario,
+    sensing: SensingProfile,
+) -> Result<hil_wire::GeoOrigin, String> {
+    let cfg = scn
+        .plant
+        .config_for(sensing, Some(scn.meta.noise))
+        .map_err(|e| e.to_string())?;
+    Ok(crate::inprocess::home_origin(&cfg))
+}
+
+/// `--home LAT,LON,ALT` for the autopilot (full precision: the text round-trips).
+pub fn home_arg(home: &hil_wire::GeoOrigin) -> String {
+    format!("{},{},{}", home.lat_deg, home.lon_deg, home.alt_amsl_m)
+}
+
+/// A `--home` the caller gave among the autopilot's arguments, if any.
+fn user_home(args: &[String]) -> Option<&str> {
+    args.iter().enumerate().find_map(|(i, a)| {
+        if a == "--home" {
+            args.get(i + 1).map(String::as_str)
+        } else {
+            a.strip_prefix("--home=")
+        }
+    })
+}
+
+/// Refuses a `--home` among the extra autopilot arguments that is not the simulator's
+/// home (a mismatch would offset every GNSS fix in the autopilot's estimate; the home is
+/// set in the scenario's `[plant.sensors.home]`). The same home is accepted (and kept).
+pub fn check_user_home(args: &[String], home: &hil_wire::GeoOrigin) -> Result<(), String> {
+    let Some(text) = user_home(args) else {
+        return Ok(());
+    };
+    let parts: Vec<Option<f64>> = text.split(',').map(|v| v.trim().parse().ok()).collect();
+    let same = match parts.as_slice() {
+        [Some(lat), Some(lon), Some(alt)] => {
+            (lat - home.lat_deg).abs() < 1e-7
+                && (lon - home.lon_deg).abs() < 1e-7
+                && (alt - home.alt_amsl_m).abs() < 1e-3
+        }
+        _ => false,
+    };
+    if same {
+        Ok(())
+    } else {
+        Err(format!(
+            "autopilot --home {text} differs from the simulator's home {} (the scenario's \
+             [plant.sensors.home]); set the home there, the autopilot is given the same one",
+            home_arg(home)
+        ))
+    }
+}
 
 /// The two binaries' file names.
 pub const SIM_BIN: &str = "sim_bridge";
@@ -151,6 +210,10 @@ pub struct StackSpec {
     pub controller: Option<Controller>,
     /// `autopilot --param NAME=VALUE`, in order.
     pub params: Vec<(String, f64)>,
+    /// `autopilot --home`: the simulator's home ([`sim_home`]; None = the autopilot's
+    /// default, which is the simulator's default too). Not added when the further
+    /// arguments carry their own `--home` (checked by [`check_user_home`]).
+    pub home: Option<hil_wire::GeoOrigin>,
     /// Further autopilot arguments (ground-station ports, …).
     pub autopilot_args: Vec<String>,
     /// Directory for `sim_bridge.log` and `autopilot.log` (None = inherit our stdout/stderr).
@@ -179,6 +242,7 @@ impl Default for StackSpec {
             autopilot_scenario: None,
             controller: None,
             params: Vec::new(),
+            home: None,
             autopilot_args: Vec::new(),
             log_dir: None,
             work_dir: None,
@@ -242,6 +306,12 @@ impl StackSpec {
         for (k, v) in &self.params {
             a.push("--param".into());
             a.push(format!("{k}={v}"));
+        }
+        if let Some(h) = &self.home {
+            if user_home(&self.autopilot_args).is_none() {
+                a.push("--home".into());
+                a.push(home_arg(h));
+            }
         }
         a.extend(self.autopilot_args.iter().cloned());
         a
@@ -595,6 +665,47 @@ mod tests {
         let (_, b) = signing_passphrase(&dir).expect("read");
         assert_eq!(a, b, "reused");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn the_simulators_home_is_given_to_the_autopilot_and_a_different_one_refused() {
+        // Given a scenario whose plant moves the home, When the stack's command line is
+        // built for the gps default, Then the autopilot gets exactly the simulator's home.
+        let text = format!(
+            "{}\n[plant.sensors.home]\nlatitude_deg = -33.5\nlongitude_deg = 151.25\n\
+             altitude_msl_m = 12.5\n",
+            include_str!("../scenarios/ground.toml")
+        );
+        let scn = crate::scenario::Scenario::from_toml_str(&text, "t.toml").expect("scenario");
+        let home = sim_home(&scn, DEFAULT_SITL_SENSING).expect("home");
+        assert_eq!(
+            (home.lat_deg, home.lon_deg, home.alt_amsl_m),
+            (-33.5, 151.25, 12.5)
+        );
+        let spec = StackSpec {
+            home: Some(home),
+            ..StackSpec::default()
+        };
+        let a = spec.autopilot_args().join(" ");
+        assert!(a.ends_with("--home -33.5,151.25,12.5"), "{a}");
+        // The same home given by the user is accepted (and not doubled); another is refused.
+        let same = vec!["--home".to_string(), "-33.5,151.25,12.5".to_string()];
+        assert!(check_user_home(&same, &home).is_ok());
+        let spec = StackSpec {
+            home: Some(home),
+            autopilot_args: same,
+            ..StackSpec::default()
+        };
+        assert_eq!(
+            spec.autopilot_args()
+                .iter()
+                .filter(|a| *a == "--home")
+                .count(),
+            1
+        );
+        let other = vec!["--home=47.0,8.0,400".to_string()];
+        let e = check_user_home(&other, &home).unwrap_err();
+        assert!(e.contains("[plant.sensors.home]"), "{e}");
     }
 
     #[test]

@@ -49,6 +49,11 @@ TCP_PORT = 5760 + PORT_OFFSET
 GCS_URL = f"udpin:127.0.0.1:{GCS_PORT}"
 #: Wall-clock budget for the stack to come up (cold start on a loaded 2-core CI machine).
 STARTUP_TIMEOUT_S = 45.0
+#: Simulated time the vehicle may take to pass its pre-arm checks once up (with the default
+#: `gps` sensing the EKF aligns and converges on the ground first, as PX4's "Ready for
+#: takeoff" waits for EKF2), and the wall-clock cap on that wait (a slowed simulation).
+READY_SIM_S = 60.0
+READY_WALL_CAP_S = 240.0
 SPEED = os.environ.get("SLUNG_SITL_SPEED", "1")
 
 
@@ -154,6 +159,7 @@ class Stack:
             try:
                 v.wait("LOCAL_POSITION_NED", max(1.0, deadline - time.monotonic()),
                        what="LOCAL_POSITION_NED (simulator link up)")
+                self._wait_armable(v)
                 # Two heartbeats' worth: is ours the only vehicle sending to this port?
                 v.drain(2.2)
                 if len(v.udp_senders()) > 1:
@@ -166,6 +172,25 @@ class Stack:
                 v.close()
         raise RuntimeError(f"stack not ready within {STARTUP_TIMEOUT_S:.0f} s: {last_err}\n"
                            f"{self.tails()}")
+
+    def _wait_armable(self, v) -> None:
+        """Until SYS_STATUS reports the pre-arm check passing (what MAVSDK's is_armable and
+        QGroundControl's "Ready to fly" read), within READY_SIM_S of simulated time."""
+        prearm = sm.mavlink.MAV_SYS_STATUS_PREARM_CHECK
+        t0 = v.local_position.time_boot_ms * 1e-3 if v.local_position else 0.0
+        wall_end = time.monotonic() + READY_WALL_CAP_S
+        while True:
+            if self.dead():
+                raise RuntimeError(f"stack died while getting ready: {self.dead()}\n"
+                                   f"{self.tails()}")
+            st = v.recv("SYS_STATUS", 1.0)
+            if st is not None and st.onboard_control_sensors_health & prearm:
+                return
+            sim = v.local_position.time_boot_ms * 1e-3 if v.local_position else 0.0
+            if sim - t0 > READY_SIM_S or time.monotonic() > wall_end:
+                texts = v.statustext_since(0.0)[-5:] if hasattr(v, "statustext_since") else []
+                raise RuntimeError(f"vehicle not ready to arm after {sim - t0:.0f} s simulated "
+                                   f"(last texts {texts})\n{self.tails()}")
 
     def stop(self) -> None:
         for sig, grace in ((signal.SIGINT, 8.0), (signal.SIGTERM, 4.0), (signal.SIGKILL, 4.0)):

@@ -89,7 +89,13 @@ pub mod sensor {
     pub const PREARM_CHECK: u32 = 0x1000_0000;
 }
 
-const SENSORS: u32 = sensor::GYRO | sensor::ACCEL | sensor::MAG | sensor::GPS | sensor::AHRS;
+/// The `ideal` profile's set (the exact state flown, no estimator): the IMU (HIL_SENSOR
+/// carries it), the attitude solution (AHRS) and — as the global position source — GPS: the
+/// simulator's exact state is a geo-referenced navigation solution standing in for GNSS +
+/// INS (the paper's "state measured"), and GPS is the bit clients read for a global
+/// position (MAVSDK's `is_global_position_ok`, QGroundControl's GPS indicator). No
+/// magnetometer or barometer: the profile has none.
+const SENSORS: u32 = sensor::GYRO | sensor::ACCEL | sensor::GPS | sensor::AHRS;
 const CONTROLLERS: u32 = sensor::ANGULAR_RATE_CONTROL
     | sensor::ATTITUDE_STABILIZATION
     | sensor::YAW_POSITION
@@ -127,7 +133,7 @@ pub fn autopilot_version(system_id: u8) -> GcsOutbound {
 /// estimator flies it) the sensor part is exactly those bits — present only for sensors
 /// that delivered data, healthy only while fresh and fused — so a client's health checks
 /// (MAVSDK reads GPS for "global position OK") see the truth. Without it (the exact state
-/// is flown) the legacy set is claimed as before.
+/// is flown, `ideal`) the `SENSORS` set, see there.
 pub fn sys_status(s: &VehicleSnapshot, battery: &Battery, comm_errors: u32) -> GcsOutbound {
     if let Some(b) = s.sensor_bits {
         let present = b.present

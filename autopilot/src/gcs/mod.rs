@@ -35,6 +35,7 @@ pub mod identity;
 pub mod messages;
 pub mod params_service;
 pub mod persist;
+pub mod preflight;
 pub mod router;
 pub mod saver;
 pub mod streams;

@@ -452,6 +452,16 @@ impl GcsServices {
                 None => return,
             },
             msg_id::AUTOPILOT_VERSION => identity::autopilot_version(self.system_id),
+            // The estimate's messages only while there is one (see
+            // `TelemetryBuilder::estimate_reportable`).
+            msg_id::ATTITUDE
+            | msg_id::ATTITUDE_QUATERNION
+            | msg_id::LOCAL_POSITION_NED
+            | msg_id::GLOBAL_POSITION_INT
+                if !TelemetryBuilder::estimate_reportable(s) =>
+            {
+                return
+            }
             msg_id::ATTITUDE => t.attitude(s),
             msg_id::ATTITUDE_QUATERNION => t.attitude_quaternion(s),
             msg_id::LOCAL_POSITION_NED => t.local_position(s),

@@ -110,6 +110,9 @@ pub struct VehicleSnapshot {
     /// SYS_STATUS sensor bits of the sensors that exist (None: no sensor information
     /// beyond the state, the IMU-and-exact-state bits of the `ideal` profile).
     pub sensor_bits: Option<SensorBits>,
+    /// The newest GNSS fix from the simulator's receiver (GPS_RAW_INT reports it), if the
+    /// sensing profile has one.
+    pub gps_fix: Option<hil_wire::Gps>,
 }
 
 /// `MAV_SYS_STATUS_SENSOR` sets for the sensors, as the vehicle sees them.
@@ -143,6 +146,32 @@ impl VehicleSnapshot {
             ..Self::default()
         }
     }
+}
+
+/// GPS_RAW_INT of one receiver fix (paper-frame velocity → NED; unknown accuracies and
+/// satellite count as MAVLink's "unknown" values).
+fn gps_raw_from_fix(g: &hil_wire::Gps) -> GcsOutbound {
+    let ground = g.velocity_m_s[0].hypot(g.velocity_m_s[1]);
+    let cog = if ground > 0.2 {
+        let ned = frames::ned_from_paper(g.velocity_m_s);
+        (sat_u16(ned[1].atan2(ned[0]).to_degrees().rem_euclid(360.0) * 100.0)) % 36000
+    } else {
+        u16::MAX
+    };
+    // Accuracy in cm; UINT16_MAX means unknown, so a known one stops just below it.
+    let cm = |m: Option<f64>| m.map_or(u16::MAX, |m| sat_u16(m * 100.0).min(u16::MAX - 1));
+    GcsOutbound::GpsRawInt(GpsRawInt {
+        time_usec: g.time_usec,
+        fix_type: g.fix_type,
+        lat_e7: sat_i32(g.lat_deg * 1e7),
+        lon_e7: sat_i32(g.lon_deg * 1e7),
+        alt_mm: sat_i32(g.alt_amsl_m * 1e3),
+        eph: cm(g.eph_m),
+        epv: cm(g.epv_m),
+        vel_cm_s: sat_u16(ground * 100.0),
+        cog_cdeg: cog,
+        satellites: g.satellites_visible.unwrap_or(u8::MAX),
+    })
 }
 
 /// Time since boot in ms (sim clock), saturating.
@@ -277,8 +306,32 @@ impl TelemetryBuilder {
         })
     }
 
-    /// GPS_RAW_INT: the state's position as a 3D fix (no fix without a valid estimate).
+    /// Is the estimate there to report? The exact state (`ideal`) always is once the
+    /// simulator link is up; an estimator's once it runs (PX4 sends LOCAL_POSITION_NED,
+    /// GLOBAL_POSITION_INT and ATTITUDE only from a running estimator, never zeros that
+    /// look like a position).
+    pub fn estimate_reportable(s: &VehicleSnapshot) -> bool {
+        s.sensor_bits.is_none() || (s.estimator.is_some() && s.state_valid)
+    }
+
+    /// GPS_RAW_INT: the receiver's newest fix as the simulator sent it (fix type, satellites
+    /// and accuracies included: a dropout is reported as one), when the sensing profile has
+    /// a GNSS receiver; no GPS (fix type 0) when an estimator flies without one; in the
+    /// `ideal` profile the state's position as a 3D fix (no fix without a valid state).
     pub fn gps_raw(&self, s: &VehicleSnapshot) -> GcsOutbound {
+        if let Some(g) = &s.gps_fix {
+            return gps_raw_from_fix(g);
+        }
+        if s.sensor_bits.is_some() {
+            return GcsOutbound::GpsRawInt(GpsRawInt {
+                time_usec: boot_us(s.time_s),
+                fix_type: 0,
+                eph: u16::MAX,
+                epv: u16::MAX,
+                cog_cdeg: u16::MAX,
+                ..GpsRawInt::default()
+            });
+        }
         let p = s.state.position_m;
         let (lat_e7, lon_e7) = self.origin.to_global_e7(p[0], p[1]);
         let v = s.state.velocity_m_s;
