@@ -120,15 +120,21 @@ for i in $(seq 1 "$runs"); do
   done
 done
 median_of() { printf '%s\n' $1 | sort -g | awk '{ a[NR] = $1 } END { if (NR % 2) print a[(NR + 1) / 2]; else printf "%.1f\n", (a[NR / 2] + a[NR / 2 + 1]) / 2 }'; }
+# The median, and the best run (the least disturbed by other jobs on a shared machine).
+best_of() { printf '%s\n' $1 | sort -g | tail -1; }
 base=""
+base_best=""
 for p in "${profiles[@]}"; do
   m=$(median_of "${rtfs[$p]}")
+  b=$(best_of "${rtfs[$p]}")
   if [ -z "$base" ]; then
     base=$m
-    echo "median $p: real_time_factor=$m (target ≥ 250, at least 200)"
+    base_best=$b
+    echo "median $p: real_time_factor=$m, best $b (target ≥ 250, at least 200)"
   else
     ratio=$(awk -v a="$m" -v b="$base" 'BEGIN { printf "%.2f", (b > 0 ? a / b : 0) }')
-    echo "median $p: real_time_factor=$m = ${ratio} × ${profiles[0]}"
+    ratio_best=$(awk -v a="$b" -v b="$base_best" 'BEGIN { printf "%.2f", (b > 0 ? a / b : 0) }')
+    echo "median $p: real_time_factor=$m = ${ratio} × ${profiles[0]}; best $b = ${ratio_best} × ${profiles[0]}'s best"
   fi
 done
 

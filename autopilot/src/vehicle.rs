@@ -591,6 +591,7 @@ impl Vehicle {
             mission_count: self.mission.store().count(),
             nav: self.nav_status,
             battery_remaining: Some(self.gcs.battery().remaining_pct() / 100.0),
+            thrust_fraction: self.thrust_fraction(),
         };
         let co = self.commander.step(now, &inputs);
         for s in co.status.iter() {
@@ -689,6 +690,17 @@ impl Vehicle {
                 action == PositionLossAction::Hold
             }
         }
+    }
+
+    /// While the EKF flies: the last commanded collective thrust over the hover thrust
+    /// (0 with the motors off), for the land detector's ground-contact rule.
+    fn thrust_fraction(&self) -> Option<f64> {
+        if self.nav.source() != StateSource::Estimate {
+            return None;
+        }
+        let hover = self.registry.control_config().vehicle.hover_thrust_n();
+        let thrust = self.last_output().map_or(0.0, |o| o.thrust_n);
+        (hover > 0.0 && thrust.is_finite()).then(|| thrust / hover)
     }
 
     /// Record which sensor groups this frame carries.
@@ -897,6 +909,7 @@ impl Vehicle {
             mission_count: self.mission.store().count(),
             nav: self.nav_status,
             battery_remaining: Some(self.gcs.battery().remaining_pct() / 100.0),
+            thrust_fraction: self.thrust_fraction(),
         };
         let co = self.commander.step(now, &inputs);
         for s in co.status.iter() {

@@ -717,6 +717,7 @@ fn full_flight_upload_arm_mission_return_land_and_auto_disarm() {
             mission_count: proto.store().count(),
             nav: nav_status,
             battery_remaining: None,
+            thrust_fraction: None,
         };
         let co = com.step(t, &ci);
         texts.extend(co.status.iter().map(|s| s.as_str().to_string()));

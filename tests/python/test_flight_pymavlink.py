@@ -55,7 +55,12 @@ def test_arm_takeoff_fly_land_disarm(vehicle):
     vehicle.arm(timeout=30.0)
     vehicle.set_mode("TAKEOFF")
     # Then it climbs to the takeoff altitude and holds there (PX4: AUTO.LOITER).
-    vehicle.wait_until(lambda: vehicle.height() >= 0.85 * alt
+    # (Heights from the start point: with the default `gps` sensing the estimate's z on the
+    # ground is not exactly the local origin's; the takeoff altitude is above home.)
+    def climbed() -> float:
+        return vehicle.height() + lp0.z
+
+    vehicle.wait_until(lambda: climbed() >= 0.85 * alt
                        and vehicle.landed_state == mavlink.MAV_LANDED_STATE_IN_AIR,
                        60.0, f"height {0.85 * alt:.2f} m in the air")
     vehicle.wait_mode("LOITER", 30.0)
@@ -74,12 +79,12 @@ def test_arm_takeoff_fly_land_disarm(vehicle):
 
     # Then it gets there and stops,
     vehicle.wait_until(at_waypoint, 60.0, f"hover {WAYPOINT_NORTH_M} m north")
-    assert vehicle.height() == pytest.approx(alt, abs=0.5)
+    assert climbed() == pytest.approx(alt, abs=0.5)
     # When the outer loop is switched to PBC in flight (CTRL_OUTER 0 -> 1), Then either it
     # is taken bumplessly or refused with the old value echoed and a STATUSTEXT (the two
     # documented behaviours); then back to ADRC. Bumpless: the largest distance from the
     # waypoint in the 5 s after the switch is no more than in the 3 s before it (ADRC's
-    # lightly damped hover, ζ = k_d / (2 √k_p) ≈ 0.35, still swings there) plus 0.2 m.
+    # lightly damped hover, ζ = k_d / (2 √k_p) ≈ 0.35, still swings there) plus 0.5 m.
     def worst_deviation(seconds: float) -> float:
         worst = 0.0
         t_end = time.monotonic() + seconds
@@ -95,7 +100,9 @@ def test_arm_takeoff_fly_land_disarm(vehicle):
     echo = vehicle.param_set("CTRL_OUTER", 1)
     if echo.value == 1:
         after = worst_deviation(5.0)
-        assert after <= before + 0.2 and after < 1.0, \
+        # (On the default `gps` sensing the hover itself wanders with the GNSS error, σ ≈
+        # 0.5 m horizontally: the margin is that of the noisy hover, not of a bump.)
+        assert after <= before + 0.5 and after < 1.5, \
             f"switching to PBC moved the hover: {before:.2f} m before, {after:.2f} m after"
         assert vehicle.param_set("CTRL_OUTER", 0).value == 0
     else:
@@ -108,7 +115,13 @@ def test_arm_takeoff_fly_land_disarm(vehicle):
     lp = vehicle.wait("LOCAL_POSITION_NED", 3.0)
     assert math.hypot(lp.x - lp0.x - WAYPOINT_NORTH_M, lp.y - lp0.y) < 1.0, \
         f"landed at ({lp.x - lp0.x:.2f}, {lp.y - lp0.y:.2f}) m from the start"
-    assert abs(lp.z - lp0.z) < 0.3, "not on the ground"
+    # On the ground where it started, as far as the estimate can tell: with the default
+    # `gps` sensing its height wanders with the GNSS/baro errors over a flight, so the bound
+    # adds three times the EKF's own vertical accuracy (ESTIMATOR_STATUS); exact state: 0.3 m.
+    est = vehicle.recv("ESTIMATOR_STATUS", 3.0)
+    tol = 0.3 + (3.0 * est.pos_vert_accuracy if est is not None else 0.0)
+    assert abs(lp.z - lp0.z) < tol, \
+        f"not on the ground: {lp.z - lp0.z:.2f} m from the start (bound {tol:.2f} m)"
 
 
 def test_fly_mission_tool(vehicle, tool):

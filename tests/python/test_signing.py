@@ -98,6 +98,20 @@ def armed_now(stack: SignedStack, seconds: float = 2.5) -> bool:
         return v.armed
 
 
+def ready_to_arm(v, timeout: float = 90.0) -> None:
+    """Until SYS_STATUS says the pre-arm checks pass (landed and settled again after an
+    earlier arming: with the default `gps` sensing the estimate's land detector needs a
+    moment after a disarm), as a ground station shows "Ready to fly" before arming."""
+    prearm = mavutil.mavlink.MAV_SYS_STATUS_PREARM_CHECK
+    deadline = time.monotonic() + timeout
+    while True:
+        st = v.recv("SYS_STATUS", 1.0)
+        if st is not None and st.onboard_control_sensors_health & prearm:
+            return
+        assert time.monotonic() < deadline, \
+            f"not ready to arm within {timeout:.0f} s: {v.statustext_since(0.0)[-5:]}"
+
+
 def ack_for(v, command: int, timeout: float):
     return v.recv("COMMAND_ACK", timeout, cond=lambda m: m.command == command)
 
@@ -132,6 +146,7 @@ def test_an_unsigned_arm_is_refused_with_a_statustext(signed_stack):
 
 def test_a_signed_arm_is_accepted(signed_stack):
     with connect(signed_stack, signed_stack.key()) as v:
+        ready_to_arm(v)
         ack = v.command_long(ARM, [1])
         v.require_accepted(ack, "signed arm")
         v.wait_armed(True, 5.0)
@@ -141,6 +156,7 @@ def test_a_signed_arm_is_accepted(signed_stack):
 
 def test_a_replayed_signed_frame_is_refused(signed_stack):
     with connect(signed_stack, signed_stack.key()) as v:
+        ready_to_arm(v)
         # Given the bytes of a signed arm command, sent once: armed
         msg = v.conn.mav.command_long_encode(1, 1, ARM, 0, 1, 0, 0, 0, 0, 0, 0)
         raw = bytes(msg.pack(v.conn.mav))
@@ -177,6 +193,7 @@ def test_a_key_change_while_armed_is_refused(signed_stack):
     key = signed_stack.key()
     new_key = hashlib.sha256(b"another passphrase").digest()
     with connect(signed_stack, key) as v:
+        ready_to_arm(v)
         v.require_accepted(v.command_long(ARM, [1]), "signed arm")
         v.wait_armed(True, 5.0)
         t0 = time.monotonic()
@@ -197,6 +214,7 @@ def test_a_key_change_while_armed_is_refused(signed_stack):
         v.drain(1.5)
     assert key_file_record(signed_stack)[0] == key
     with connect(signed_stack, key) as v:
+        ready_to_arm(v)
         v.require_accepted(v.command_long(ARM, [1]), "signed arm after the refused change")
         v.wait_armed(True, 5.0)
         v.require_accepted(v.command_long(ARM, [0]), "signed disarm")

@@ -83,10 +83,13 @@ def flight(stack):
         except sm.MavTimeout:
             alt = 2.5
         start_value = v.param_read(GAIN).value
+        # Heights from the start point (the estimate's z on the ground is not exactly the
+        # local origin's with the default `gps` sensing; the takeoff altitude is above home).
+        z0 = v.wait("LOCAL_POSITION_NED", 3.0).z
         v.arm(timeout=30.0)
         t_armed = time.monotonic()
         v.set_mode("TAKEOFF")
-        v.wait_until(lambda: v.height() >= 0.85 * alt
+        v.wait_until(lambda: v.height() + z0 >= 0.85 * alt
                      and v.landed_state == mavlink.MAV_LANDED_STATE_IN_AIR,
                      60.0, f"height {0.85 * alt:.2f} m in the air")
         # In the air: a PARAM_SET that is taken, and one that is refused with a STATUSTEXT

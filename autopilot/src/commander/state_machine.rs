@@ -107,6 +107,9 @@ pub struct CommanderInputs {
     pub nav: NavStatus,
     /// Remaining battery charge, 0..1 (`None`: unknown, no battery failsafe).
     pub battery_remaining: Option<f64>,
+    /// On an estimated state: the commanded collective thrust / hover thrust, for the land
+    /// detector's ground-contact rule (`None`: the exact state, height rule only).
+    pub thrust_fraction: Option<f64>,
 }
 
 /// What the commander decides each step.
@@ -385,9 +388,13 @@ impl Commander {
         }
         if valid {
             let h = inputs.state.position_m[2] - self.home_z();
-            self.landed = self
-                .land
-                .update(now, h, inputs.state.velocity_m_s, &self.params);
+            self.landed = self.land.update(
+                now,
+                h,
+                inputs.state.velocity_m_s,
+                inputs.thrust_fraction,
+                &self.params,
+            );
             // Disarmed and landed, home follows the estimate (as PX4's commander keeps
             // updating it on the ground; fixed from arming on): an EKF height that settles
             // on baro and GNSS while the vehicle waits does not leave it "not landed"

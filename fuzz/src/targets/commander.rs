@@ -201,6 +201,7 @@ pub fn handler(budget: &Budget, progress: &Progress) -> Report {
                             mission_count: *mission,
                             nav: Default::default(),
                             battery_remaining: *battery,
+                            thrust_fraction: None,
                         };
                         let o = c.step(now, &inputs);
                         if o.home_m.is_some_and(|h| !h.iter().all(|v| v.is_finite())) {
