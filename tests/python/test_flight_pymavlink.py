@@ -116,10 +116,15 @@ def test_arm_takeoff_fly_land_disarm(vehicle):
     assert math.hypot(lp.x - lp0.x - WAYPOINT_NORTH_M, lp.y - lp0.y) < 1.0, \
         f"landed at ({lp.x - lp0.x:.2f}, {lp.y - lp0.y:.2f}) m from the start"
     # On the ground where it started, as far as the estimate can tell: with the default
-    # `gps` sensing its height wanders with the GNSS/baro errors over a flight, so the bound
-    # adds three times the EKF's own vertical accuracy (ESTIMATOR_STATUS); exact state: 0.3 m.
-    est = vehicle.recv("ESTIMATOR_STATUS", 3.0)
-    tol = 0.3 + (3.0 * est.pos_vert_accuracy if est is not None else 0.0)
+    # `gps` sensing its height follows the receiver's slowly wandering vertical error (a
+    # Gauss-Markov error, σ ≈ 0.8 m) over a flight, so the bound adds twice the receiver's
+    # vertical accuracy (GPS_RAW_INT.epv, cm; the EKF's own ESTIMATOR_STATUS figure treats
+    # the error as white and is smaller); exact state (no receiver): 0.3 m. That it is down
+    # is checked above (ON_GROUND, disarmed).
+    gps = vehicle.recv("GPS_RAW_INT", 3.0)
+    epv = gps.epv / 100.0 if gps is not None and gps.fix_type >= 3 and gps.epv < 65535 \
+        and vehicle.recv("ESTIMATOR_STATUS", 3.0) is not None else 0.0
+    tol = 0.3 + 2.0 * epv
     assert abs(lp.z - lp0.z) < tol, \
         f"not on the ground: {lp.z - lp0.z:.2f} m from the start (bound {tol:.2f} m)"
 
