@@ -60,18 +60,24 @@ use crate::commander::{
     landed_state, mav_state, Commander, CommanderInputs, CommanderOutputs, FlightMode,
 };
 use crate::control::pbc::SwingEstimate;
+use crate::estimation::navigation::{Navigation, StateSource};
+use crate::gcs::identity::sensor;
 use crate::gcs::messages::{Destination, GcsInbound, GcsOutbound, InboundFrame};
 use crate::gcs::params_service::ParamHost;
 use crate::gcs::telemetry::SetpointSnapshot;
+use crate::gcs::SensorBits;
 use crate::gcs::{GcsConfig, GcsServices, VehicleContext, VehicleSnapshot};
 use crate::mission::{
     Geofence, MissionMsg, MissionProtocol, MissionProtocolParams, MissionReplies, PeerId,
 };
 use crate::navigator::{mission_state, NavInputs, NavStatus, Navigator};
+use crate::params::flight::PositionLossAction;
 use crate::params::{ParamChange, ParamRegistry};
 use crate::profile::SetpointProfile;
 use crate::scheduler::{ControlInput, ControlOutput, FlightControl, FlightControlError};
-use crate::types::{ImuSample, PositionSetpoint, SwingMeasurement, VehicleState};
+use crate::types::{
+    ImuSample, PositionSetpoint, StateSource as ControlStateSource, SwingMeasurement, VehicleState,
+};
 use hil_wire::SensorFrame;
 
 /// A setpoint source outside commander and navigator (tests, scenario runs).
@@ -126,6 +132,8 @@ struct Ctx<'a> {
     mission: &'a mut MissionProtocol,
     flight: &'a mut FlightControl,
     navigator: &'a mut Navigator,
+    nav: &'a mut Navigation,
+    last_gps: &'a Option<hil_wire::Gps>,
 }
 
 impl ParamHost for Ctx<'_> {
@@ -139,9 +147,42 @@ impl ParamHost for Ctx<'_> {
         self.flight
             .apply_registry(self.registry)
             .map_err(|e| StatusText::fmt(severity::WARNING, format_args!("Param refused: {e}")))?;
+        self.nav
+            .set_params(&self.registry.ekf_params())
+            .map_err(|e| StatusText::fmt(severity::WARNING, format_args!("Param refused: {e}")))?;
         self.commander.set_params(self.registry.commander_params());
         self.navigator.set_params(self.registry.navigator_params());
         Ok(())
+    }
+}
+
+impl Ctx<'_> {
+    /// An arm refused for want of a state estimate while the EKF flies the vehicle: the
+    /// STATUSTEXT names the failing estimator check in PX4's words (`gcs::preflight`).
+    fn preflight_wording(&self, cmd: &Command, outcome: CommandOutcome) -> CommandOutcome {
+        let CommandOutcome::Ack {
+            result,
+            text: Some(t),
+        } = &outcome
+        else {
+            return outcome;
+        };
+        let arming =
+            cmd.command == crate::commander::mav_cmd::COMPONENT_ARM_DISARM && cmd.params[0] == 1.0;
+        if !arming
+            || *result == crate::commander::mav_result::ACCEPTED
+            || self.nav.source() == StateSource::Exact
+            || !t.as_str().contains("no valid state estimate")
+        {
+            return outcome;
+        }
+        match crate::gcs::preflight::estimator_failure(self.nav.ekf(), self.last_gps.as_ref()) {
+            Some(why) => CommandOutcome::Ack {
+                result: *result,
+                text: Some(StatusText::new(severity::CRITICAL, why)),
+            },
+            None => outcome,
+        }
     }
 }
 
@@ -158,7 +199,8 @@ impl VehicleContext for Ctx<'_> {
         // An upload may have completed since the last step.
         self.commander
             .set_mission_count(self.mission.store().count());
-        self.commander.handle_command(now_s, cmd)
+        let outcome = self.commander.handle_command(now_s, cmd);
+        self.preflight_wording(cmd, outcome)
     }
     fn handle_mission(&mut self, now_s: f64, peer: PeerId, msg: &MissionMsg) -> MissionReplies {
         self.mission.on_message(now_s, peer, msg)
@@ -217,13 +259,74 @@ pub struct Vehicle {
     fence_generation: Option<u32>,
     /// The rally store generation (and home) the navigator's rally points come from.
     rally_generation: Option<(u32, [u64; 3])>,
+    /// The navigation front-end: exact state passed through, or the EKF.
+    nav: Navigation,
+    /// `MAV_SYS_STATUS_SENSOR` bits of the sensor groups seen so far.
+    sensors_seen: u32,
+    /// Simulation time of the last IMU sample, s.
+    last_imu_s: Option<f64>,
+    /// Position-loss failsafe state.
+    pos_loss: PositionLoss,
+    /// Where the EKF starts at every simulator (re)start (an airborne scenario start; see
+    /// [`Vehicle::set_start_estimate`]).
+    start_estimate: Option<VehicleState>,
+    /// The newest GNSS fix received (GPS_RAW_INT, the pre-flight GPS checks).
+    last_gps: Option<hil_wire::Gps>,
 }
+
+/// The position-loss failsafe's memory (see [`Vehicle::on_sensor_frame`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct PositionLoss {
+    /// Since when the horizontal position has been invalid while flying.
+    invalid_since_s: Option<f64>,
+    /// "Dead-reckoning" announced for the current outage.
+    announced_dead_reckoning: bool,
+    /// The failsafe fired for the current outage.
+    fired: bool,
+    /// The landing flown for an external source (its profile knows no failsafe), once the
+    /// failsafe fired with `COM_POS_FS_ACT` = land.
+    landing: Option<ExternalLanding>,
+}
+
+/// A failsafe landing in place of an external source's profile: hold the horizontal
+/// position where the failsafe fired (dead-reckoned), lower the height reference at
+/// `NAV_LAND_SPD`, and stop the motors once down (near the ground, still, for 1 s).
+#[derive(Debug, Clone, Copy)]
+struct ExternalLanding {
+    /// Horizontal position and yaw held, paper frame.
+    hold_xy_m: [f64; 2],
+    yaw_rad: f64,
+    /// The height reference now, m.
+    z_ref_m: f64,
+    /// Simulation time of the last reference update, s.
+    last_t: f64,
+    /// Since when the vehicle is down and still, s.
+    down_since_s: Option<f64>,
+}
+
+/// Height above the ground (z = 0, the landing surface of the scenarios) under which a
+/// still vehicle counts as landed, m.
+const LANDED_HEIGHT_M: f64 = 0.3;
+/// Vertical speed under which it counts as still, m/s.
+const LANDED_SPEED_M_S: f64 = 0.2;
+/// How long it must stay down and still before the motors stop, s.
+const LANDED_HOLD_S: f64 = 1.0;
 
 impl Vehicle {
     /// A disarmed vehicle on `registry`'s parameters (e.g. loaded from the parameter file).
     pub fn new(registry: ParamRegistry, cfg: &VehicleConfig) -> Result<Self, FlightControlError> {
         let flight = FlightControl::from_registry(&registry)?;
         let origin = cfg.gcs.origin;
+        let ekf_params = registry.ekf_params();
+        // The registry's rows keep every value in range, so this cannot fail; checked anyway
+        // (a typed error, never a panic).
+        ekf_params.validate_config()?;
+        let nav = Navigation::new(&ekf_params, origin).map_err(|_| {
+            FlightControlError::Config(crate::types::ConfigError::NonFinite {
+                field: "EKF2_*",
+                value: f64::NAN,
+            })
+        })?;
         Ok(Self {
             commander: Commander::new(registry.commander_params(), origin),
             navigator: Navigator::new(registry.navigator_params(), origin),
@@ -255,6 +358,12 @@ impl Vehicle {
             geofence: Geofence::empty(),
             fence_generation: None,
             rally_generation: None,
+            nav,
+            sensors_seen: 0,
+            last_imu_s: None,
+            pos_loss: PositionLoss::default(),
+            start_estimate: None,
+            last_gps: None,
         })
     }
 
@@ -307,6 +416,25 @@ impl Vehicle {
     /// The latest swing measurement (None until one arrived).
     pub fn swing_measured(&self) -> Option<&SwingMeasurement> {
         self.swing_measured.as_ref()
+    }
+
+    /// The navigation front-end (where the state comes from; the EKF and its health).
+    pub fn navigation(&self) -> &Navigation {
+        &self.nav
+    }
+
+    /// Start the EKF at a known state (an airborne scenario start: the vehicle aligned on
+    /// the ground before it; see [`Navigation::initialise_at`]). No effect on exact odometry.
+    pub fn initialise_estimate(&mut self, time_s: f64, state: &VehicleState) -> bool {
+        self.nav.initialise_at(time_s, state)
+    }
+
+    /// Start the EKF at `state` on every simulator (re)start frame (`reset`), instead of
+    /// aligning on the ground: a scenario that starts the vehicle in the air (the shell
+    /// reads its `[initial]`), as the in-process runner does with
+    /// [`Vehicle::initialise_estimate`]. No effect on exact odometry.
+    pub fn set_start_estimate(&mut self, state: Option<VehicleState>) {
+        self.start_estimate = state;
     }
 
     /// Counters so far.
@@ -398,6 +526,10 @@ impl Vehicle {
         self.motors_on = false;
         self.external_active = false;
         self.counters.restarts += 1;
+        self.nav.restart();
+        self.last_imu_s = None;
+        self.last_gps = None;
+        self.pos_loss = PositionLoss::default();
     }
 
     /// One new simulator frame `frame` at simulation time `time_s` (the shell passes
@@ -407,10 +539,30 @@ impl Vehicle {
     /// barometer, GPS, a pose without velocity) are carried for the estimator and not used
     /// yet.
     pub fn on_sensor_frame(&mut self, time_s: f64, frame: &SensorFrame) -> ActuatorDecision {
-        let state = frame
-            .odometry
-            .as_ref()
-            .and_then(VehicleState::from_odometry);
+        // The land detector's view of the previous step tells the EKF whether it may fuse
+        // a constant position (on the ground, no aiding).
+        let in_air = self.external_active() || self.cmd_out.as_ref().is_some_and(|c| !c.landed);
+        self.nav.set_in_air(in_air);
+        let state = match self
+            .start_estimate
+            .filter(|_| frame.reset && time_s.is_finite())
+        {
+            Some(start) => {
+                // A fresh filter at the start state, then this frame without its reset flag
+                // (the front-end would restart the filter again on it).
+                if self.nav.counters().frames > 0 {
+                    self.nav.restart();
+                }
+                // Airborne from the first frame (the land detector has no view yet).
+                self.nav.set_in_air(true);
+                self.nav.initialise_at(time_s, &start);
+                let mut f = *frame;
+                f.reset = false;
+                self.nav.on_frame(&f)
+            }
+            None => self.nav.on_frame(frame),
+        };
+        self.note_sensors(frame);
         let swing = frame.swing.map(SwingMeasurement::from);
         self.imu = frame.imu.map(ImuSample::from);
         if let Some(b) = &frame.battery {
@@ -433,6 +585,14 @@ impl Vehicle {
         self.last_sim_s = Some(t);
         self.now_s = (t + self.clock_offset_s).max(self.now_s);
         let now = self.now_s;
+        // The control core tunes its observers for where the state comes from (ESO_MODE
+        // auto: full ESO on exact odometry, reduced-order on the EKF). Set on every frame:
+        // a rebuilt control core (parameter change, restart) starts at `Exact`.
+        match self.nav.source() {
+            StateSource::Exact => self.flight.set_state_source(ControlStateSource::Exact),
+            StateSource::Estimate => self.flight.set_state_source(ControlStateSource::Estimate),
+            StateSource::None => {}
+        }
         if let Some(s) = state {
             self.state = Some(s);
         }
@@ -443,7 +603,10 @@ impl Vehicle {
         self.commander
             .note_hil_frame(now, core::mem::take(&mut self.hil_frames_lost));
         let st = self.state.unwrap_or_default();
-        let state_valid = self.state.is_some_and(|s| state_finite(&s));
+        // Flyable: a finite state exists (exact, or the EKF's, dead-reckoned or not).
+        // Valid (what the commander arms on and keeps flying on): see `estimate_valid`.
+        let flyable = self.state.is_some_and(|s| state_finite(&s));
+        let state_valid = flyable && self.estimate_valid(now);
 
         self.update_fence_and_rally(&st, state_valid);
         let inputs = CommanderInputs {
@@ -455,6 +618,7 @@ impl Vehicle {
             mission_count: self.mission.store().count(),
             nav: self.nav_status,
             battery_remaining: self.gcs.battery().remaining(),
+            thrust_fraction: self.thrust_fraction(),
         };
         let co = self.commander.step(now, &inputs);
         for s in co.status.iter() {
@@ -463,7 +627,7 @@ impl Vehicle {
         self.cmd_out = Some(co);
 
         // External source: offboard-like, bypasses the navigator.
-        if let Some(sp) = self.external_setpoint(t, state_valid) {
+        if let Some(sp) = self.external_setpoint(t, flyable) {
             return self.fly(t, &st, swing, &sp);
         }
 
@@ -481,7 +645,7 @@ impl Vehicle {
         if let Some(seq) = no.item_reached {
             self.gcs.item_reached(seq);
         }
-        if co.motors_enabled && no.active && state_valid {
+        if co.motors_enabled && no.active && flyable {
             self.fly(t, &st, swing, &no.setpoint)
         } else {
             self.motors_off()
@@ -540,11 +704,173 @@ impl Vehicle {
         self.commander.note_geofence(violation);
     }
 
+    /// Is the state good enough for the commander?
+    /// - exact odometry: always;
+    /// - the EKF on the ground, not flying: its readiness checks (aligned, converged,
+    ///   innovations consistent — PX4's pre-flight EKF checks), so arming is refused
+    ///   ("Arming denied: no valid state estimate") until the estimate is good;
+    /// - the EKF while flying: the horizontal solution valid (dead-reckoning at most
+    ///   `EKF2_NOAID_TOUT`); once invalid for `COM_POS_FS_DELAY`, the position-loss
+    ///   failsafe: `COM_POS_FS_ACT` = land reports the state invalid (the commander's
+    ///   estimate-loss landing, flown on the dead-reckoned estimate), = hold keeps it valid
+    ///   (the vehicle holds on dead-reckoning) with a warning.
+    fn estimate_valid(&mut self, now: f64) -> bool {
+        match self.nav.source() {
+            StateSource::Exact => true,
+            StateSource::None => false,
+            StateSource::Estimate => {
+                let ekf = self.nav.ekf();
+                if !self.motors_on {
+                    self.pos_loss = PositionLoss::default();
+                    return ekf.readiness().converged;
+                }
+                let st = ekf.status();
+                if st.control.dead_reckoning && !self.pos_loss.announced_dead_reckoning {
+                    self.pos_loss.announced_dead_reckoning = true;
+                    self.gcs.push_status(StatusText::new(
+                        severity::WARNING,
+                        "Position aiding lost: dead-reckoning",
+                    ));
+                }
+                if ekf.horizontal_valid() {
+                    if self.pos_loss.fired || self.pos_loss.invalid_since_s.is_some() {
+                        self.gcs.push_status(StatusText::new(
+                            severity::NOTICE,
+                            "Position estimate regained",
+                        ));
+                        // Said once per outage.
+                        self.pos_loss.fired = false;
+                        self.pos_loss.invalid_since_s = None;
+                    }
+                    if !st.control.dead_reckoning {
+                        self.pos_loss = PositionLoss {
+                            landing: self.pos_loss.landing,
+                            ..PositionLoss::default()
+                        };
+                    }
+                    return true;
+                }
+                let since = *self.pos_loss.invalid_since_s.get_or_insert(now);
+                let (delay, action) = self.registry.position_failsafe();
+                if now - since < delay {
+                    return true;
+                }
+                if !self.pos_loss.fired {
+                    self.pos_loss.fired = true;
+                    let text = match action {
+                        PositionLossAction::Land => "Position lost: failsafe, landing",
+                        PositionLossAction::Hold => {
+                            "Position lost: failsafe, holding on dead-reckoning"
+                        }
+                    };
+                    self.gcs
+                        .push_status(StatusText::new(severity::CRITICAL, text));
+                }
+                action == PositionLossAction::Hold
+            }
+        }
+    }
+
+    /// While the EKF flies: the last commanded collective thrust over the hover thrust
+    /// (0 with the motors off), for the land detector's ground-contact rule.
+    fn thrust_fraction(&self) -> Option<f64> {
+        if self.nav.source() != StateSource::Estimate {
+            return None;
+        }
+        let hover = self.registry.control_config().vehicle.hover_thrust_n();
+        let thrust = self.last_output().map_or(0.0, |o| o.thrust_n);
+        (hover > 0.0 && thrust.is_finite()).then(|| thrust / hover)
+    }
+
+    /// Record which sensor groups this frame carries.
+    fn note_sensors(&mut self, frame: &SensorFrame) {
+        if frame.imu.is_some() {
+            self.sensors_seen |= sensor::GYRO | sensor::ACCEL;
+            self.last_imu_s = Some(frame.time_usec as f64 * 1e-6);
+        }
+        if frame.mag.is_some() {
+            self.sensors_seen |= sensor::MAG;
+        }
+        if frame.baro.is_some() {
+            self.sensors_seen |= sensor::ABSOLUTE_PRESSURE;
+        }
+        if let Some(g) = frame.gps {
+            self.sensors_seen |= sensor::GPS;
+            self.last_gps = Some(g);
+        }
+        if frame
+            .odometry
+            .is_some_and(|o| o.source == hil_wire::OdometrySource::Mocap)
+        {
+            self.sensors_seen |= sensor::VISION_POSITION;
+        }
+    }
+
+    /// SYS_STATUS sensor bits while the EKF flies the vehicle (None for exact odometry).
+    fn sensor_bits(&self) -> Option<SensorBits> {
+        if self.nav.source() == StateSource::Exact {
+            return None;
+        }
+        let ekf = self.nav.ekf();
+        let present = self.sensors_seen | sensor::AHRS;
+        let p = ekf.params();
+        let mut enabled = present & (sensor::GYRO | sensor::ACCEL | sensor::AHRS);
+        if p.mag_init_enabled() {
+            enabled |= present & sensor::MAG;
+        }
+        if p.baro_enabled() {
+            enabled |= present & sensor::ABSOLUTE_PRESSURE;
+        }
+        if p.gps_bits() != 0 {
+            enabled |= present & sensor::GPS;
+        }
+        if p.ev_bits() != 0 {
+            enabled |= present & sensor::VISION_POSITION;
+        }
+        let mut health = 0;
+        let c = &ekf.status().control;
+        let imu_fresh = match (self.last_imu_s, self.last_sim_s) {
+            (Some(i), Some(t)) => t - i <= 0.1,
+            _ => false,
+        };
+        if imu_fresh && !ekf.status().faults.bad_imu {
+            health |= sensor::GYRO | sensor::ACCEL;
+        }
+        if c.mag_hdg {
+            health |= sensor::MAG;
+        }
+        if c.baro_hgt {
+            health |= sensor::ABSOLUTE_PRESSURE;
+        }
+        let ready = ekf.readiness();
+        if c.gps_pos && ekf.horizontal_valid() && ready.horizontal_position_ok {
+            health |= sensor::GPS;
+        }
+        if c.ev_pos && ekf.horizontal_valid() {
+            health |= sensor::VISION_POSITION;
+        }
+        if ready.attitude_ok {
+            health |= sensor::AHRS;
+        }
+        Some(SensorBits {
+            present,
+            enabled,
+            health: health & enabled,
+        })
+    }
+
     fn external_setpoint(&mut self, t: f64, state_valid: bool) -> Option<PositionSetpoint> {
         if self.external_stopped || !state_valid {
             return None;
         }
         let st = self.state?;
+        // A failsafe landing, once begun, goes on to the ground (regaining the position does
+        // not climb back into the profile).
+        let landing_due =
+            self.pos_loss.fired && self.registry.position_failsafe().1 == PositionLossAction::Land;
+        if self.external_active && (self.pos_loss.landing.is_some() || landing_due) {
+            return self.external_landing(t, &st);
+        }
         let sp = match self.external {
             ExternalSource::None => return None,
             ExternalSource::Profile(p) => p.sample(t),
@@ -556,6 +882,45 @@ impl Vehicle {
         };
         self.external_active = true;
         Some(sp)
+    }
+
+    /// The failsafe landing of an external source (see [`ExternalLanding`]); None once
+    /// landed (the external source is stopped, the motors go off).
+    fn external_landing(&mut self, t: f64, st: &VehicleState) -> Option<PositionSetpoint> {
+        let speed = self.registry.navigator_params().land_speed_m_s;
+        let l = self.pos_loss.landing.get_or_insert(ExternalLanding {
+            hold_xy_m: [st.position_m[0], st.position_m[1]],
+            yaw_rad: st.euler_rad[2],
+            z_ref_m: st.position_m[2],
+            last_t: t,
+            down_since_s: None,
+        });
+        let dt = (t - l.last_t).clamp(0.0, 0.1);
+        l.last_t = t;
+        // The reference goes on below the ground until touchdown (it presses the vehicle
+        // down), at most 1 m below.
+        l.z_ref_m = (l.z_ref_m - speed * dt).max(-1.0);
+        let down =
+            st.position_m[2] < LANDED_HEIGHT_M && st.velocity_m_s[2].abs() < LANDED_SPEED_M_S;
+        l.down_since_s = if down {
+            l.down_since_s.or(Some(t))
+        } else {
+            None
+        };
+        if l.down_since_s.is_some_and(|s| t - s >= LANDED_HOLD_S) {
+            self.external_stopped = true;
+            self.gcs.push_status(StatusText::new(
+                severity::INFO,
+                "Landed (position-loss failsafe): motors off",
+            ));
+            return None;
+        }
+        Some(PositionSetpoint {
+            position_m: [l.hold_xy_m[0], l.hold_xy_m[1], l.z_ref_m],
+            velocity_m_s: [0.0, 0.0, -speed],
+            yaw_rad: l.yaw_rad,
+            ..PositionSetpoint::default()
+        })
     }
 
     fn fly(
@@ -623,6 +988,7 @@ impl Vehicle {
             mission_count: self.mission.store().count(),
             nav: self.nav_status,
             battery_remaining: self.gcs.battery().remaining(),
+            thrust_fraction: self.thrust_fraction(),
         };
         let co = self.commander.step(now, &inputs);
         for s in co.status.iter() {
@@ -668,6 +1034,8 @@ impl Vehicle {
             mission: &mut self.mission,
             flight: &mut self.flight,
             navigator: &mut self.navigator,
+            nav: &mut self.nav,
+            last_gps: &self.last_gps,
         };
         self.gcs.on_message(now_s, frame, &mut ctx)
     }
@@ -684,13 +1052,17 @@ impl Vehicle {
     fn fill_snapshot(&mut self, now_s: f64) {
         let external = self.external_active();
         let full_thrust_n = 4.0 * self.registry.get(crate::params::ParamId::MixThrMax);
+        let bits = self.sensor_bits();
         let s = &mut self.snapshot;
+        s.sensor_bits = bits;
+        s.gps_fix = self.last_gps;
         s.time_s = now_s;
         s.unix_time_us = self.unix_time_us;
         s.state = self.state.unwrap_or_default();
         s.state_valid = self.state.is_some_and(|st| state_finite(&st));
         s.sim_link_alive = self.sim_alive;
         s.swing_measured = self.swing_measured;
+        s.estimator = (self.nav.source() == StateSource::Estimate).then(|| self.nav.ekf().report());
         match self.last_output.as_ref().filter(|_| self.motors_on) {
             Some(o) => {
                 s.swing_estimate = o.telemetry.swing;

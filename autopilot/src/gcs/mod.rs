@@ -35,6 +35,7 @@ pub mod identity;
 pub mod messages;
 pub mod params_service;
 pub mod persist;
+pub mod preflight;
 pub mod router;
 pub mod saver;
 pub mod streams;
@@ -45,7 +46,7 @@ pub use messages::{Destination, GcsInbound, GcsOutbound, InboundFrame};
 pub use params_service::{ParamHost, ParamsService};
 pub use router::{CoreContext, GcsServices, VehicleContext};
 pub use streams::{StreamRates, Streams};
-pub use telemetry::VehicleSnapshot;
+pub use telemetry::{SensorBits, VehicleSnapshot};
 
 use hil_wire::GeoOrigin;
 use serde::{Deserialize, Serialize};

@@ -59,6 +59,8 @@ pub struct StreamRates {
     pub position_target_local_ned: f64,
     /// ATTITUDE_TARGET (the attitude setpoint, while flying), Hz. Default 10.
     pub attitude_target: f64,
+    /// ESTIMATOR_STATUS, Hz (only while the EKF flies the vehicle). Default 1.
+    pub estimator_status: f64,
 }
 
 impl Default for StreamRates {
@@ -82,13 +84,14 @@ impl Default for StreamRates {
             debug_vect: 10.0,
             position_target_local_ned: 10.0,
             attitude_target: 10.0,
+            estimator_status: 1.0,
         }
     }
 }
 
 impl StreamRates {
     /// (message id, Hz) for every stream, AUTOPILOT_VERSION included (request only).
-    pub fn table(&self) -> [(u32, f64); 19] {
+    pub fn table(&self) -> [(u32, f64); 20] {
         [
             (msg_id::HEARTBEAT, self.heartbeat),
             (msg_id::SYS_STATUS, self.sys_status),
@@ -111,6 +114,7 @@ impl StreamRates {
                 self.position_target_local_ned,
             ),
             (msg_id::ATTITUDE_TARGET, self.attitude_target),
+            (msg_id::ESTIMATOR_STATUS, self.estimator_status),
             (msg_id::AUTOPILOT_VERSION, 0.0),
         ]
     }

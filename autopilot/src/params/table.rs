@@ -233,4 +233,9 @@ param_table! {
         "Geofence: largest height above home (0 disables)";
     GfPredict => "GF_PREDICT", Int, 1.0, 0.0, 1.0, "",
         "Geofence: 1 also checks where a stop begun now would end (acts before the breach), 0 only the position";
+    // --- position-loss failsafe (vehicle.rs; PX4's COM_POS_FS_DELAY) ---
+    ComPosFsDelay => "COM_POS_FS_DELAY", Float, 1.0, 0.0, 100.0, "s",
+        "Position invalid (dead-reckoning past EKF2_NOAID_TOUT) this long: position-loss failsafe";
+    ComPosFsAct => "COM_POS_FS_ACT", Int, 0.0, 0.0, 1.0, "",
+        "Position-loss failsafe: 0 land, 1 hold on the dead-reckoned estimate";
 }
