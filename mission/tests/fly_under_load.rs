@@ -5,7 +5,6 @@
 //!
 //! The binaries come from `$SLUNG_BIN_DIR`; without it the test prints why and skips.
 
-use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 
 use mission::inprocess::{self, RunOptions};
@@ -43,10 +42,8 @@ impl Drop for CpuHogs {
 
 #[test]
 fn a_lockstep_flight_over_mavlink_completes_beside_cpu_bound_processes() {
-    let Some(bins) = std::env::var_os("SLUNG_BIN_DIR").map(PathBuf::from) else {
-        eprintln!("SKIPPED: SLUNG_BIN_DIR is not set (the release sim_bridge and autopilot)");
-        return;
-    };
+    // The binaries from SLUNG_BIN_DIR, else found or built (never a silent skip).
+    let bins = mission::binaries::find_or_build().unwrap_or_else(|e| panic!("{e}"));
     let out = std::env::temp_dir().join(format!("mission-fly-load-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     // Given one busy loop per CPU

@@ -135,8 +135,9 @@ fn ardupilot_is_told_the_json_model_its_port_and_the_parameter_file() {
     }
 }
 
-/// `$SLUNG_BIN_DIR` (it must hold `sim_bridge`), or None with a printed reason.
-fn bin_dir(test: &str) -> Option<PathBuf> {
+/// `$SLUNG_BIN_DIR` (it must hold `sim_bridge`), else the binaries found or built by
+/// `mission::binaries` (a failure to find or build them fails the test, never skips it).
+fn bin_dir(_test: &str) -> Option<PathBuf> {
     match std::env::var_os("SLUNG_BIN_DIR") {
         Some(d) => {
             let d = PathBuf::from(d);
@@ -147,10 +148,7 @@ fn bin_dir(test: &str) -> Option<PathBuf> {
             );
             Some(d)
         }
-        None => {
-            eprintln!("SKIPPED {test}: SLUNG_BIN_DIR is not set (the directory of sim_bridge)");
-            None
-        }
+        None => Some(mission::binaries::find_or_build().unwrap_or_else(|e| panic!("{e}"))),
     }
 }
 
