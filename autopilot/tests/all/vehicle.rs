@@ -326,7 +326,8 @@ fn arming_without_a_state_is_refused_with_a_statustext() {
     let result = h.arm();
     // Then it is refused, temporarily, and told why
     assert_eq!(result, mav_result::TEMPORARILY_REJECTED);
-    assert!(h.has_text("no valid state estimate"), "{:?}", h.texts);
+    // (PX4's preflight wording, picked from the estimator's state: gcs/preflight.rs)
+    assert!(h.has_text("Preflight Fail"), "{:?}", h.texts);
     assert!(!h.v.armed());
 }
 
