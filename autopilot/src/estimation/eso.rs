@@ -101,7 +101,9 @@ pub struct Eso {
     fresh: bool,
 }
 
-fn clamp_or(value: f64, min: f64, max: f64, fallback: f64) -> f64 {
+/// `value` clamped into [min, max], or `fallback` if it is not finite (the observers'
+/// forgiving constructors; also used by the reduced-order ESO).
+pub(crate) fn clamp_or(value: f64, min: f64, max: f64, fallback: f64) -> f64 {
     if value.is_finite() {
         value.clamp(min, max)
     } else {

@@ -69,7 +69,8 @@
 //! measurement) propagates open loop; a non-finite measurement counts as missed.
 
 use crate::estimation::eso::{
-    EsoDiscretisation, OMEGA_MAX_RAD_S, OMEGA_MIN_RAD_S, SAMPLE_TIME_MAX_S, SAMPLE_TIME_MIN_S,
+    clamp_or, EsoDiscretisation, OMEGA_MAX_RAD_S, OMEGA_MIN_RAD_S, SAMPLE_TIME_MAX_S,
+    SAMPLE_TIME_MIN_S,
 };
 use crate::types::ConfigError;
 
@@ -106,14 +107,6 @@ pub struct ReducedEso {
     last_v: f64,
     /// An `update` happened since the last `predict`.
     fresh: bool,
-}
-
-fn clamp_or(value: f64, min: f64, max: f64, fallback: f64) -> f64 {
-    if value.is_finite() {
-        value.clamp(min, max)
-    } else {
-        fallback
-    }
 }
 
 impl ReducedEso {
