@@ -66,7 +66,7 @@ fn spoofed_heartbeats_get_no_more_than_they_asked_for() {
     }
     let mut received = vec![0usize; spoofed.len()];
     let mut honest_bytes = 0usize;
-    let mut honest_attitude = 0usize;
+    let mut honest_ids = std::collections::BTreeMap::<u32, usize>::new();
     let mut buf = [0u8; 65536];
     let start = Instant::now();
     let mut next_hb = start;
@@ -82,7 +82,9 @@ fn spoofed_heartbeats_get_no_more_than_they_asked_for() {
         }
         while let Ok((n, _)) = honest.recv_from(&mut buf) {
             honest_bytes += n;
-            honest_attitude += frames(&buf[..n]).iter().filter(|f| f.msg_id == 30).count();
+            for f in frames(&buf[..n]) {
+                *honest_ids.entry(f.msg_id).or_default() += 1;
+            }
         }
         std::thread::sleep(Duration::from_millis(10));
     }
@@ -94,7 +96,7 @@ fn spoofed_heartbeats_get_no_more_than_they_asked_for() {
     let worst = received.iter().copied().max().unwrap_or(0);
     eprintln!(
         "spoofed: {sent} bytes in, {total} bytes out (amplification {:.2}×, worst port {worst} bytes); \
-         honest peer: {honest_bytes} bytes, {honest_attitude} ATTITUDE in 6 s",
+         honest peer: {honest_bytes} bytes in 6 s, frames by message id {honest_ids:?}",
         total as f64 / sent as f64
     );
     assert!(
@@ -102,11 +104,13 @@ fn spoofed_heartbeats_get_no_more_than_they_asked_for() {
         "a spoofed port got {worst} bytes for a {}-byte HEARTBEAT (total {total} for {sent})",
         hb.len()
     );
-    // And the ground station that keeps talking gets its telemetry (ATTITUDE at 20 Hz on
-    // the vehicle clock, here the wall-clock fallback: ≥ 40 in the last 4-5 s)
+    // And the ground station that keeps talking gets its telemetry at the stream rates (the
+    // wall-clock fallback, no simulator: no estimate, so no ATTITUDE or position, as PX4;
+    // SYS_STATUS at 1 Hz and SERVO_OUTPUT_RAW at 5 Hz over the last 4-5 s)
+    let count = |id: u32| honest_ids.get(&id).copied().unwrap_or(0);
     assert!(
-        honest_attitude >= 40,
-        "honest peer: {honest_attitude} ATTITUDE, {honest_bytes} bytes"
+        count(1) >= 4 && count(36) >= 20,
+        "honest peer: {honest_bytes} bytes, frames by message id {honest_ids:?}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
