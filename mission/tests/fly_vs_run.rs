@@ -293,7 +293,10 @@ fn a_shipped_plan_flies_with_a_readable_tlog_bounded_metrics_and_a_full_report()
     let swing_pk = w["swing_peak_deg"].as_f64().expect("swing peak");
     assert!((0.0..25.0).contains(&swing_pk), "swing peak {swing_pk}°");
     let z_pk = w["z_peak_err_m"].as_f64().expect("z peak");
-    assert!(z_pk <= 15.5, "z error {z_pk} m");
+    // The peak is where the landing's setpoint steps to the ground: the 15 m flight height
+    // plus the estimate's vertical error (`mission fly` defaults to `gps`: the receiver's
+    // vertical Gauss–Markov error σ 0.8 m, sim_bridge/config/sensing/gps.toml; 3σ).
+    assert!(z_pk <= 15.0 + 3.0 * 0.8, "z error {z_pk} m");
     let pitch = w["pitch_peak_deg"].as_f64().expect("pitch peak");
     assert!(pitch < 35.0, "pitch {pitch}°");
     let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();

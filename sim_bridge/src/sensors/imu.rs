@@ -176,6 +176,9 @@ pub(crate) struct Imu {
     accel_bias: Bias,
     gyro_bias: Bias,
     last_sample_s: Option<f64>,
+    /// Time and true vehicle velocity (inertial, m/s) at the previous sample, for the
+    /// interval-mean acceleration.
+    last_velocity: Option<(f64, [f64; 3])>,
 }
 
 impl Imu {
@@ -207,11 +210,13 @@ impl Imu {
             accel_bias: Bias::new(accel, ta),
             gyro_bias: Bias::new(gyro, tg),
             last_sample_s: None,
+            last_velocity: None,
         }
     }
 
     pub(crate) fn reset_schedule(&mut self) {
         self.schedule.reset();
+        self.last_velocity = None;
     }
 
     pub(crate) fn bias(&self) -> ImuBias {
@@ -230,7 +235,21 @@ impl Imu {
             return None;
         }
         let v = &truth.vehicle;
-        let a = v.acceleration_m_s2;
+        // The mean acceleration over the sample interval, Δv/T (what an IMU's integrated
+        // delta-velocity reports), not the acceleration at the sample instant: the plant's
+        // impulses — a ground touchdown that stops the vehicle within one physics step, a
+        // cable snap — change the velocity with no finite acceleration at any instant, so a
+        // point sample misses them and an INS integrating it keeps "moving" after touchdown
+        // (the EKF's height ran 0.6 m into the ground on landing). For smooth motion the two
+        // differ by O(T²·jerk). The first sample (no interval yet) takes the point value.
+        let a = match self.last_velocity {
+            Some((t0, v0)) if t > t0 => {
+                let span = t - t0;
+                [0, 1, 2].map(|i| (v.velocity_m_s[i] - v0[i]) / span)
+            }
+            _ => v.acceleration_m_s2,
+        };
+        self.last_velocity = Some((t, v.velocity_m_s));
         // a − g⃗ with g⃗ = [0, 0, −g], then into the body frame.
         let inertial = [a[0], a[1], a[2] + self.gravity_m_s2];
         let mut s = ImuSample {
