@@ -1,6 +1,6 @@
 //! Sensing-profile plumbing of the mission runner: `[scenario] sensing`, `--sensing` on
 //! `mission run` (RunOptions) and on the SITL launcher (StackSpec → `sim_bridge --sensing`),
-//! the legacy noise switch, and the defaults (case1/case2 `ideal`, SITL's default).
+//! the legacy noise switch, and the defaults (case1/case2 `ideal`, SITL's default `gps`).
 
 use mission::inprocess::{self, plant_config, RunOptions};
 use mission::scenario::Scenario;
@@ -16,8 +16,8 @@ fn paper_cases_say_ideal_and_the_ground_scenario_takes_the_sitl_default() {
     assert_eq!(scenario("case1").meta.sensing, Some(SensingProfile::Ideal));
     assert_eq!(scenario("case2").meta.sensing, Some(SensingProfile::Ideal));
     assert_eq!(scenario("ground").meta.sensing, None);
-    // The SITL default stays `ideal` until the estimator is in the loop (issue 9).
-    assert_eq!(DEFAULT_SITL_SENSING, SensingProfile::Ideal);
+    // With the EKF in the loop (issue 9) SITL defaults to raw sensors, as PX4/ArduPilot SITL.
+    assert_eq!(DEFAULT_SITL_SENSING, SensingProfile::Gps);
 }
 
 #[test]
