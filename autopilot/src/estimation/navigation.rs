@@ -238,13 +238,13 @@ impl Navigation {
                 self.ekf.push_mocap(t, &s);
             }
         }
-        if self.ekf.is_running() {
-            self.source = StateSource::Estimate;
-            Some(self.ekf.estimate().vehicle_state())
+        let state = self.ekf.vehicle_state();
+        self.source = if state.is_some() {
+            StateSource::Estimate
         } else {
-            self.source = StateSource::None;
-            None
-        }
+            StateSource::None
+        };
+        state
     }
 }
 

@@ -88,6 +88,28 @@ impl<T: Copy + Default> Ring<T> {
         self.len = 0;
     }
 
+    /// The `k`-th entry from the oldest.
+    pub fn get(&self, k: usize) -> Option<&T> {
+        (k < self.len).then(|| &self.slots[(self.head + k) % self.slots.len()])
+    }
+
+    /// Remove the `n` oldest entries (all of them if fewer).
+    pub fn drop_front(&mut self, n: usize) {
+        let n = n.min(self.len);
+        self.head = (self.head + n) % self.slots.len();
+        self.len -= n;
+    }
+
+    /// The entries, oldest first, mutable.
+    pub fn iter_mut(&mut self) -> impl Iterator<Item = &mut T> + '_ {
+        let (head, len) = (self.head, self.len);
+        let (a, b) = self.slots.split_at_mut(head);
+        // Oldest first: slots[head..] then the wrapped part slots[..head].
+        let wrapped = len.saturating_sub(b.len());
+        let first = len.min(b.len());
+        b[..first].iter_mut().chain(a[..wrapped].iter_mut())
+    }
+
     /// The entries, oldest first.
     pub fn iter(&self) -> impl Iterator<Item = &T> + '_ {
         let cap = self.slots.len();
@@ -118,6 +140,21 @@ mod tests {
         assert_eq!(r.iter().copied().collect::<Vec<_>>(), vec![2, 3, 4]);
         assert_eq!(r.front(), Some(&2));
         assert_eq!(r.back(), Some(&4));
+        assert_eq!(r.get(1), Some(&3));
+        for v in r.iter_mut() {
+            *v += 10;
+        }
+        assert_eq!(r.iter().copied().collect::<Vec<_>>(), vec![12, 13, 14]);
+        r.drop_front(1);
+        assert_eq!(r.front(), Some(&13));
+        r.push(15);
+        r.push(16);
+        assert_eq!(r.iter().copied().collect::<Vec<_>>(), vec![14, 15, 16]);
+        assert_eq!(r.pop_front(), Some(14));
+        r.clear();
+        r.push(2);
+        r.push(3);
+        r.push(4);
         assert_eq!(r.pop_front(), Some(2));
         assert_eq!(r.len(), 2);
         r.clear();

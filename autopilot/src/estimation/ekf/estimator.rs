@@ -36,6 +36,7 @@
 
 use super::align::{Alignment, CoarseAlignment};
 use super::delay::{Ring, Timed};
+use super::downsample::ImuDownSampler;
 use super::filter::{FilterCore, StateLimits};
 use super::fusion::{self, FusionStatus, GainMask, GroupOutcome};
 use super::health::{estimator_flags, EkfStatus, EstimatorReport, SourceStats};
@@ -177,6 +178,13 @@ pub struct Ekf {
     core: Option<FilterCore>,
     align: Alignment,
     imu: Ring<ImuStep>,
+    /// Leading entries of `imu` already accumulated in `down` (dropped once it completes).
+    imu_pending: usize,
+    down: ImuDownSampler,
+    /// Mean filter-update interval, s.
+    filter_dt_avg_s: f64,
+    /// `FilterCore::resets` the output last followed.
+    output_resets: u64,
     gps_q: Ring<Timed<GpsSample>>,
     baro_q: Ring<Timed<BaroSample>>,
     mag_q: Ring<Timed<MagSample>>,
@@ -233,11 +241,15 @@ impl Ekf {
             core: None,
             align: Alignment::default(),
             imu: Ring::with_capacity(imu_cap),
+            imu_pending: 0,
+            down: ImuDownSampler::default(),
+            filter_dt_avg_s: 0.0,
+            output_resets: 0,
             gps_q: Ring::with_capacity(16),
             baro_q: Ring::with_capacity(96),
             mag_q: Ring::with_capacity(96),
             ev_q: Ring::with_capacity(128),
-            output: OutputState::default(),
+            output: OutputState::new(NominalState::default(), 0.0, imu_cap),
             last_imu: None,
             last_imu_time_s: None,
             dt_avg_s: 0.0,
@@ -343,11 +355,10 @@ impl Ekf {
             limits(&self.params),
         ));
         self.imu.clear();
-        self.output = OutputState {
-            x,
-            time_s,
-            ..OutputState::default()
-        };
+        self.imu_pending = 0;
+        self.down.clear();
+        self.output_resets = 0;
+        self.output.restart(x, time_s);
         if let Some(s) = &self.last_imu {
             self.output.body_rate_rad_s = math::sub(s.sample.gyro_rad_s, x.gyro_bias_rad_s);
             self.output.specific_force_m_s2 = math::sub(s.sample.accel_m_s2, x.accel_bias_m_s2);
@@ -512,17 +523,44 @@ impl Ekf {
         if let Some(oldest) = self.imu.push(step) {
             // Buffer full (an IMU far faster than sized for): consume the oldest now.
             self.status.imu.buffer_overruns += 1;
-            self.predict_one(&oldest);
+            if self.imu_pending > 0 {
+                self.imu_pending -= 1;
+            } else if let Some(group) = self.down.push(&oldest) {
+                self.predict_one(&group);
+            }
         }
         self.output.advance(&step);
         self.advance_horizon(imu.time_s);
         true
     }
 
+    /// The state the controllers fly, at the newest IMU sample (None before alignment): the
+    /// cheap part of [`Ekf::estimate`], without the standard deviations.
+    pub fn vehicle_state(&self) -> Option<VehicleState> {
+        self.core.as_ref()?;
+        let x = &self.output.x;
+        Some(VehicleState {
+            position_m: x.position_m,
+            velocity_m_s: x.velocity_m_s,
+            euler_rad: x.euler_rad(),
+            body_rate_rad_s: self.output.body_rate_rad_s,
+        })
+    }
+
     fn predict_one(&mut self, step: &ImuStep) -> bool {
         let Some(core) = &mut self.core else {
             return false;
         };
+        if let Some(last) = Some(core.time_s).filter(|t| t.is_finite()) {
+            let dt = step.sample.time_s - last;
+            if dt > 0.0 {
+                self.filter_dt_avg_s = if self.filter_dt_avg_s > 0.0 {
+                    0.8 * self.filter_dt_avg_s + 0.2 * dt
+                } else {
+                    dt
+                };
+            }
+        }
         if core.predict(step) {
             return true;
         }
@@ -535,38 +573,66 @@ impl Ekf {
         false
     }
 
-    /// Predict through every buffered sample older than now − d, fusing what comes due.
+    /// Accumulate every buffered IMU interval older than now − d into filter-update
+    /// intervals (`downsample`); predict the core through each completed one, fuse what
+    /// comes due, and let the output predictor follow.
     fn advance_horizon(&mut self, now: f64) {
         let horizon = self.horizon_s();
         self.status.horizon_s = horizon;
         let half = 0.5 * self.dt_avg_s;
-        let mut changed = false;
-        while let Some(front) = self.imu.front().copied() {
-            if front.sample.time_s > now - horizon + half {
+        while let Some(next) = self.imu.get(self.imu_pending).copied() {
+            if next.sample.time_s > now - horizon + half {
                 break;
             }
-            self.imu.pop_front();
-            changed |= !self.predict_one(&front);
-            changed |= self.fuse_due();
-            changed |= self.constant_position();
-        }
-        if changed {
-            self.refresh_output();
+            self.imu_pending += 1;
+            let Some(group) = self.down.push(&next) else {
+                continue;
+            };
+            self.imu.drop_front(self.imu_pending);
+            self.imu_pending = 0;
+            let predicted = self.predict_one(&group);
+            self.levelling(&group);
+            self.fuse_due();
+            self.constant_position();
+            self.follow_core(!predicted);
         }
         self.update_health();
     }
 
-    fn refresh_output(&mut self) {
-        if let Some(core) = &self.core {
+    /// The output predictor after a change of the core: rebuilt exactly after a reset (or
+    /// when `force`d), else pulled toward the core (at filter updates only).
+    fn follow_core(&mut self, force: bool) {
+        let Some(core) = &self.core else {
+            return;
+        };
+        if force || core.resets() != self.output_resets {
+            self.output_resets = core.resets();
             self.output.rebuild(core, &self.imu, self.last_imu.as_ref());
+        } else {
+            self.output.correct(core);
         }
     }
 
+    /// After a fusion between filter updates: only a reset needs the output now (a
+    /// correction is taken up at the next filter update).
     fn fuse_due_and_refresh(&mut self) {
-        if self.fuse_due() {
-            self.refresh_output();
+        self.fuse_due();
+        if let Some(core) = &self.core {
+            if core.resets() != self.output_resets {
+                self.output_resets = core.resets();
+                self.output.rebuild(core, &self.imu, self.last_imu.as_ref());
+            }
         }
         self.update_health();
+    }
+
+    /// Half the mean filter-update interval: the tolerance of "due" and "late".
+    fn half_update_s(&self) -> f64 {
+        0.5 * if self.filter_dt_avg_s > 0.0 {
+            self.filter_dt_avg_s
+        } else {
+            self.dt_avg_s
+        }
     }
 
     /// Fuse every queued measurement whose time of validity the core has reached.
@@ -574,7 +640,7 @@ impl Ekf {
         let Some(t) = self.core.as_ref().map(|c| c.time_s) else {
             return false;
         };
-        let due = t + 0.5 * self.dt_avg_s;
+        let due = t + self.half_update_s();
         let mut changed = false;
         while self.baro_q.front().is_some_and(|m| m.valid_time_s <= due) {
             if let Some(m) = self.baro_q.pop_front() {
@@ -603,7 +669,7 @@ impl Ekf {
     fn horizon_clock(&self) -> (f64, f64) {
         (
             self.core.as_ref().map_or(f64::NEG_INFINITY, |c| c.time_s),
-            0.5 * self.dt_avg_s,
+            self.half_update_s(),
         )
     }
 
@@ -716,7 +782,7 @@ impl Ekf {
         } else {
             if bits & gps_ctrl::HPOS != 0 {
                 let o = core.fuse_masked(
-                    &fusion::gps::horizontal(&core.x, s, &n),
+                    &fusion::gps::horizontal(&core.state_at(t), s, &n),
                     prm.gps_p_gate,
                     &mask,
                 );
@@ -728,7 +794,7 @@ impl Ekf {
             }
             if bits & gps_ctrl::VEL != 0 {
                 let o = core.fuse_masked(
-                    &fusion::gps::velocity(&core.x, s, &n),
+                    &fusion::gps::velocity(&core.state_at(t), s, &n),
                     prm.gps_v_gate,
                     &mask,
                 );
@@ -751,7 +817,7 @@ impl Ekf {
                 changed = true;
             } else {
                 let o = core.fuse_masked(
-                    &fusion::gps::altitude(&core.x, s, &n),
+                    &fusion::gps::altitude(&core.state_at(t), s, &n),
                     prm.gps_p_gate,
                     &mask,
                 );
@@ -822,7 +888,7 @@ impl Ekf {
             self.last_height_aid_s = Some(t);
             return true;
         }
-        let obs = fusion::baro::height(&core.x, s.height_m, var);
+        let obs = fusion::baro::height(&core.state_at(t), s.height_m, var);
         let o = core.fuse_masked(&obs, prm.baro_gate, &mask);
         self.status.faults.reject_baro = o.status == FusionStatus::Rejected;
         if o.status == FusionStatus::Accepted {
@@ -885,7 +951,7 @@ impl Ekf {
         self.mag_sin_inclination = Some(sin_avg);
         let tan_avg = sin_avg / (1.0 - sin_avg * sin_avg).sqrt();
         let Some(heading) =
-            fusion::mag::heading(&core.x, s.field_body, prm.mag_decl_rad(), tan_avg)
+            fusion::mag::heading(&core.state_at(t), s.field_body, prm.mag_decl_rad(), tan_avg)
         else {
             self.status.sources.mag.rejected_quality += 1;
             return false;
@@ -905,7 +971,7 @@ impl Ekf {
         if !prm.mag_heading_enabled() {
             return false;
         }
-        let (obs, mask) = fusion::mag::yaw(&core.x, &heading, var);
+        let (obs, mask) = fusion::mag::yaw(&core.state_at(t), &heading, var);
         let o = core.fuse_masked(&obs, prm.hdg_gate, &mask);
         self.status.faults.reject_mag = o.status == FusionStatus::Rejected;
         record(st, t, &o)
@@ -973,8 +1039,7 @@ impl Ekf {
             if (yaw && !self.status.control.yaw_align) || rejected_long {
                 let measured_yaw = math::yaw_of(&math::quat_to_rotation(q_m));
                 if tilt {
-                    core.x.attitude = q_m;
-                    core.p.reset_block(idx::ATT..idx::ATT + 3, avar);
+                    core.reset_attitude(q_m, avar);
                 } else {
                     core.reset_yaw(measured_yaw, avar);
                 }
@@ -984,7 +1049,7 @@ impl Ekf {
                 st.rejecting_since_s = None;
                 changed = true;
             } else {
-                let (obs, n, mask) = fusion::mocap::attitude(&core.x, s, avar, tilt, yaw);
+                let (obs, n, mask) = fusion::mocap::attitude(&core.state_at(t), s, avar, tilt, yaw);
                 let o = core.fuse_masked(&obs[..n], prm.eva_gate, &mask);
                 self.status.faults.reject_ev_att = o.status == FusionStatus::Rejected;
                 changed |= record(st, t, &o);
@@ -1001,7 +1066,7 @@ impl Ekf {
                 self.last_horizontal_aid_s = Some(t);
                 changed = true;
             } else {
-                let obs = fusion::mocap::horizontal(&core.x, s, pvar);
+                let obs = fusion::mocap::horizontal(&core.state_at(t), s, pvar);
                 let o = core.fuse_masked(&obs, prm.evp_gate, &mask);
                 self.status.faults.reject_ev_pos = o.status == FusionStatus::Rejected;
                 if o.status == FusionStatus::Accepted {
@@ -1021,7 +1086,7 @@ impl Ekf {
                 self.last_height_aid_s = Some(t);
                 changed = true;
             } else {
-                let obs = fusion::mocap::vertical(&core.x, s, pvar);
+                let obs = fusion::mocap::vertical(&core.state_at(t), s, pvar);
                 let o = core.fuse_masked(&obs, prm.evp_gate, &mask);
                 self.status.faults.reject_ev_pos |= o.status == FusionStatus::Rejected;
                 if o.status == FusionStatus::Accepted {
@@ -1059,6 +1124,27 @@ impl Ekf {
         self.const_pos_next_s = t + 1.0 / fusion::const_pos::RATE_HZ;
         let o = core.fuse_masked(&fusion::const_pos::horizontal(&core.x, held), 5.0, &mask);
         record(&mut self.status.sources.const_pos, t, &o)
+    }
+
+    /// On the ground and still: fuse the mean specific force of the filter interval `step`
+    /// as gravity (`fusion::gravity`).
+    fn levelling(&mut self, step: &ImuStep) -> bool {
+        if self.status.control.in_air {
+            return false;
+        }
+        let mask = self.aiding_mask();
+        let Some(core) = &mut self.core else {
+            return false;
+        };
+        let f = core.specific_force_m_s2();
+        let w = math::sub(step.gyro_rad_s, core.x.gyro_bias_rad_s);
+        if !fusion::gravity::still(f, w, GRAVITY_M_S2) {
+            return false;
+        }
+        let t = core.time_s;
+        let obs = fusion::gravity::observations(&core.x, f, GRAVITY_M_S2);
+        let o = core.fuse_masked(&obs, fusion::gravity::GATE_SD, &mask);
+        record(&mut self.status.sources.gravity, t, &o)
     }
 
     // ------------------------------------------------------------------ health

@@ -19,7 +19,7 @@
 
 use super::fusion::{FusionStatus, GainMask, GroupOutcome, Scalar};
 use super::math::{self, Vec3};
-use super::predict::{self, ImuStep, ProcessNoise, Workspace};
+use super::predict::{self, ImuStep, ProcessNoise};
 use super::state::{idx, Covariance, ErrorVector, Matrix, NominalState, N};
 
 /// Time constant of the decay of the horizontal-acceleration peak hold, s.
@@ -47,12 +47,17 @@ pub struct FilterCore {
     pub time_s: f64,
     noise: ProcessNoise,
     limits: StateLimits,
-    work: Workspace,
     spare: Box<Matrix>,
+    /// State resets so far (a jump the output predictor must follow at once).
+    resets: u64,
     /// Recent peak of |horizontal inertial acceleration|, m/s².
     horizontal_accel_m_s2: f64,
     /// Bias-corrected specific force of the last step, body, m/s².
     specific_force_m_s2: Vec3,
+    /// Bias-corrected mean rate of the last step, body, rad/s.
+    rate_rad_s: Vec3,
+    /// Inertial acceleration of the last step, m/s².
+    acceleration_m_s2: Vec3,
 }
 
 impl FilterCore {
@@ -70,10 +75,12 @@ impl FilterCore {
             time_s,
             noise,
             limits,
-            work: Workspace::default(),
             spare: Box::new([[0.0; N]; N]),
+            resets: 0,
             horizontal_accel_m_s2: 0.0,
             specific_force_m_s2: [0.0, 0.0, predict::GRAVITY_M_S2],
+            rate_rad_s: [0.0; 3],
+            acceleration_m_s2: [0.0; 3],
         }
     }
 
@@ -87,19 +94,19 @@ impl FilterCore {
     /// finite.
     pub fn predict(&mut self, step: &ImuStep) -> bool {
         let (x_next, r_half) = predict::propagate_nominal(&self.x, step);
-        predict::propagate_covariance(
-            self.p.matrix(),
-            &self.x,
+        if !x_next.is_finite() {
+            return false;
+        }
+        let x_before = self.x;
+        if !predict::propagate_covariance(
+            self.p.matrix_mut(),
+            &x_before,
             step,
             &r_half,
             &self.noise,
-            &mut self.work,
-        );
-        let diag_finite = (0..N).all(|i| self.work.out[i][i].is_finite());
-        if !x_next.is_finite() || !diag_finite {
+        ) {
             return false;
         }
-        std::mem::swap(self.p.matrix_mut(), &mut *self.work.out);
         self.p.constrain();
         let dt = step.dt_s.max(1e-9);
         let dv = math::sub(x_next.velocity_m_s, self.x.velocity_m_s);
@@ -108,6 +115,8 @@ impl FilterCore {
         let decayed = self.horizontal_accel_m_s2 * (-dt / ACCEL_PEAK_TAU_S).exp();
         self.horizontal_accel_m_s2 = a.max(decayed);
         self.specific_force_m_s2 = math::sub(step.accel_m_s2, self.x.accel_bias_m_s2);
+        self.rate_rad_s = math::sub(step.gyro_rad_s, self.x.gyro_bias_rad_s);
+        self.acceleration_m_s2 = math::scale(dv, 1.0 / dt);
         self.x = x_next;
         self.clamp_velocity();
         self.time_s = step.sample.time_s;
@@ -130,6 +139,31 @@ impl FilterCore {
     /// Bias-corrected specific force of the last prediction step, body, m/s².
     pub fn specific_force_m_s2(&self) -> Vec3 {
         self.specific_force_m_s2
+    }
+
+    /// The nominal state carried from the core's time to `t_s` (a measurement's time of
+    /// validity, within a filter-update interval of it) at the last step's rate and
+    /// acceleration, for computing innovations: the core steps at ≈ 100 Hz
+    /// (`downsample`), so a measurement is fused up to half an interval (≈ 6 ms) from its
+    /// time of validity — at 1 m/s a 6 mm position error, as large as a motion-capture σ,
+    /// without this. The Jacobians stay those at the core's time (the offset's effect on
+    /// them is second order).
+    pub fn state_at(&self, t_s: f64) -> NominalState {
+        let dt = t_s - self.time_s;
+        if !dt.is_finite() || dt == 0.0 || dt.abs() > 0.05 {
+            return self.x;
+        }
+        let mut x = self.x;
+        let a = self.acceleration_m_s2;
+        for k in 0..3 {
+            x.position_m[k] += (self.x.velocity_m_s[k] + 0.5 * a[k] * dt) * dt;
+            x.velocity_m_s[k] += a[k] * dt;
+        }
+        x.attitude = math::quat_mul(
+            x.attitude,
+            math::quat_from_rotation_vector(math::scale(self.rate_rad_s, dt)),
+        );
+        x
     }
 
     /// Innovation variance S = H·P·Hᵀ + R of one observation.
@@ -202,9 +236,13 @@ impl FilterCore {
             for r in 0..N {
                 dx[r] += k_gain[r] * y;
             }
+            // Symmetric: the upper triangle, mirrored.
             for r in 0..N {
-                for c in 0..N {
-                    p[r][c] += -k_gain[r] * h[c] - h[r] * k_gain[c] + s * k_gain[r] * k_gain[c];
+                for c in r..N {
+                    let v =
+                        p[r][c] - k_gain[r] * h[c] - h[r] * k_gain[c] + s * k_gain[r] * k_gain[c];
+                    p[r][c] = v;
+                    p[c][r] = v;
                 }
             }
             if (0..N).any(|i| p[i][i].is_nan() || p[i][i] <= 0.0) {
@@ -213,7 +251,6 @@ impl FilterCore {
                 return out;
             }
         }
-        self.p.symmetrise();
         if !self.p.is_positive_definite() || !dx.iter().all(|v| v.is_finite()) {
             *self.p.matrix_mut() = *self.spare;
             out.status = FusionStatus::Numerical;
@@ -237,6 +274,7 @@ impl FilterCore {
 
     /// Reset the horizontal position to `xy` with variance `var` per axis.
     pub fn reset_horizontal_position(&mut self, xy: [f64; 2], var: f64) {
+        self.resets += 1;
         self.x.position_m[0] = xy[0];
         self.x.position_m[1] = xy[1];
         self.p.reset_block(idx::POS..idx::POS + 2, var);
@@ -245,6 +283,7 @@ impl FilterCore {
     /// Reset the height to `z` with variance `var`; the baro bias keeps the baro reading
     /// consistent (b_b moves with the opposite sign).
     pub fn reset_height(&mut self, z: f64, var: f64) {
+        self.resets += 1;
         let dz = z - self.x.position_m[2];
         self.x.position_m[2] = z;
         self.x.baro_bias_m -= dz;
@@ -253,6 +292,7 @@ impl FilterCore {
 
     /// Reset the velocity to `v` with variance `var` per axis.
     pub fn reset_velocity(&mut self, v: Vec3, var: f64) {
+        self.resets += 1;
         self.x.velocity_m_s = v;
         self.clamp_velocity();
         self.p.reset_block(idx::VEL..idx::VEL + 3, var);
@@ -267,12 +307,25 @@ impl FilterCore {
     /// Rotate the attitude about the inertial vertical so that its yaw becomes `yaw_rad`
     /// (roll and pitch unchanged), with yaw variance `var`. Returns the yaw change.
     pub fn reset_yaw(&mut self, yaw_rad: f64, var: f64) -> f64 {
+        self.resets += 1;
         let dyaw = math::wrap_pi(yaw_rad - math::yaw_of(&self.x.rotation()));
         self.x.attitude =
             math::quat_normalise(math::quat_mul(math::quat_about_z(dyaw), self.x.attitude));
         let r = self.x.rotation();
         self.p.reset_yaw(&r, var);
         dyaw
+    }
+
+    /// Reset the attitude to `q` (roll, pitch and yaw) with variance `var` per axis.
+    pub fn reset_attitude(&mut self, q: math::Quat, var: f64) {
+        self.resets += 1;
+        self.x.attitude = math::quat_normalise(q);
+        self.p.reset_block(idx::ATT..idx::ATT + 3, var);
+    }
+
+    /// State resets so far (position, height, velocity, yaw, attitude).
+    pub fn resets(&self) -> u64 {
+        self.resets
     }
 
     /// Replace the covariance (numerical recovery, initialisation).

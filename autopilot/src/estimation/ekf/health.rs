@@ -100,6 +100,8 @@ pub struct SourceSet {
     pub ev_att: SourceStats,
     /// Constant-position ("fake") fusion while on the ground without aiding.
     pub const_pos: SourceStats,
+    /// Gravity (levelling) fusion while on the ground and still.
+    pub gravity: SourceStats,
 }
 
 /// What the filter is doing (EKF2 `control_status` subset).

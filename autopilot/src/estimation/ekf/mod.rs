@@ -8,13 +8,15 @@
 //! - [`params`]: the typed configuration ([`EkfParams`], PX4 `EKF2_*` names, table rows);
 //! - [`math`]: vectors, rotations, quaternions;
 //! - [`state`]: nominal state, 16-dimensional error state, covariance upkeep;
-//! - [`predict`]: strapdown integration and the covariance prediction per IMU sample;
+//! - [`predict`]: strapdown integration and the covariance prediction per filter update;
 //! - [`fusion`]: measurement models (GNSS, baro, magnetic heading, mocap, constant
 //!   position);
 //! - [`filter`]: the core at the delayed horizon — gating, Joseph-form sequential fusion,
 //!   resets;
 //! - [`delay`]: the IMU and measurement rings of the delayed horizon;
-//! - [`output`]: the state carried from the horizon to now;
+//! - [`downsample`]: IMU intervals combined to the filter update rate (≈ 100 Hz, coning
+//!   and sculling kept);
+//! - [`output`]: the output predictor, the state at the IMU rate tracking the delayed core;
 //! - [`align`]: the still ground alignment;
 //! - [`health`]: statistics, flags, ESTIMATOR_STATUS;
 //! - [`estimator`]: [`Ekf`], which joins them.
@@ -24,6 +26,7 @@
 
 pub mod align;
 pub mod delay;
+pub mod downsample;
 pub mod estimator;
 pub mod filter;
 pub mod fusion;

@@ -21,8 +21,10 @@
 //! - δb⁺ = δb + n_b, var = σ_b²·dt (random walks of both IMU biases and the baro bias)
 //!
 //! σ are spectral densities (`EKF2_ACC_NOISE` etc., see `params`). P⁺ = F·P·Fᵀ + Q is
-//! evaluated block-sparse: F differs from I only in 5 of its 3×3 blocks, so F·M needs the
-//! p, v and θ rows only (~700 multiply–adds instead of 4096 for a dense product), twice.
+//! evaluated block-sparse and in place ([`propagate_covariance`]): F differs from I only in
+//! 5 of its 3×3 blocks (the p, v and θ rows), so only those 9 rows of P change — their
+//! upper triangle is computed and mirrored. With the filter update at ≈ 100 Hz
+//! (`downsample`), dt is the combined interval.
 
 use super::math::{self, Mat3, Vec3};
 use super::state::{idx, Matrix, NominalState, N};
@@ -175,82 +177,101 @@ impl Transition {
         }
     }
 
-    /// out = F·m (rows of F applied to the rows of m).
-    fn apply_left(&self, m: &Matrix, out: &mut Matrix) {
-        *out = *m;
-        let (p, v, a, bg, ba) = (
-            idx::POS,
-            idx::VEL,
-            idx::ATT,
-            idx::GYRO_BIAS,
-            idx::ACCEL_BIAS,
-        );
-        for i in 0..3 {
-            for j in 0..N {
-                out[p + i][j] = m[p + i][j] + self.dt * m[v + i][j];
-                out[v + i][j] = m[v + i][j]
-                    + self.v_theta[i][0] * m[a][j]
-                    + self.v_theta[i][1] * m[a + 1][j]
-                    + self.v_theta[i][2] * m[a + 2][j]
-                    + self.v_ba[i][0] * m[ba][j]
-                    + self.v_ba[i][1] * m[ba + 1][j]
-                    + self.v_ba[i][2] * m[ba + 2][j];
-                out[a + i][j] = self.theta_theta[i][0] * m[a][j]
-                    + self.theta_theta[i][1] * m[a + 1][j]
-                    + self.theta_theta[i][2] * m[a + 2][j]
-                    - self.dt * m[bg + i][j];
+    /// Row `r` (0..9: the δp, δv, δθ rows, the only ones of F that differ from I) of F·m.
+    #[inline]
+    fn row_times(&self, r: usize, m: &Matrix) -> [f64; N] {
+        let (v, a, bg, ba) = (idx::VEL, idx::ATT, idx::GYRO_BIAS, idx::ACCEL_BIAS);
+        let mut out = [0.0; N];
+        match r {
+            0..=2 => {
+                let i = r;
+                for j in 0..N {
+                    out[j] = m[i][j] + self.dt * m[v + i][j];
+                }
+            }
+            3..=5 => {
+                let i = r - 3;
+                let (t, b) = (&self.v_theta[i], &self.v_ba[i]);
+                for j in 0..N {
+                    out[j] = m[v + i][j]
+                        + t[0] * m[a][j]
+                        + t[1] * m[a + 1][j]
+                        + t[2] * m[a + 2][j]
+                        + b[0] * m[ba][j]
+                        + b[1] * m[ba + 1][j]
+                        + b[2] * m[ba + 2][j];
+                }
+            }
+            _ => {
+                let i = r - 6;
+                let t = &self.theta_theta[i];
+                for j in 0..N {
+                    out[j] = t[0] * m[a][j] + t[1] * m[a + 1][j] + t[2] * m[a + 2][j]
+                        - self.dt * m[bg + i][j];
+                }
             }
         }
+        out
     }
-}
 
-/// Two 16×16 work matrices for [`propagate_covariance`] (kept by the caller so a step
-/// makes no 2 KB temporaries).
-#[derive(Debug, Clone)]
-pub struct Workspace {
-    /// F·P, then P·Fᵀ.
-    pub scratch: Box<Matrix>,
-    /// The result F·P·Fᵀ + Q.
-    pub out: Box<Matrix>,
-}
-
-impl Default for Workspace {
-    fn default() -> Self {
-        Self {
-            scratch: Box::new([[0.0; N]; N]),
-            out: Box::new([[0.0; N]; N]),
+    /// (x·Fᵀ)_c for a row vector x: column c of F·xᵀ, i.e. row c of F applied to x.
+    #[inline]
+    fn apply_to_vector(&self, c: usize, x: &[f64; N]) -> f64 {
+        let (v, a, bg, ba) = (idx::VEL, idx::ATT, idx::GYRO_BIAS, idx::ACCEL_BIAS);
+        match c {
+            0..=2 => x[c] + self.dt * x[v + c],
+            3..=5 => {
+                let i = c - 3;
+                let (t, b) = (&self.v_theta[i], &self.v_ba[i]);
+                x[c] + t[0] * x[a]
+                    + t[1] * x[a + 1]
+                    + t[2] * x[a + 2]
+                    + b[0] * x[ba]
+                    + b[1] * x[ba + 1]
+                    + b[2] * x[ba + 2]
+            }
+            6..=8 => {
+                let i = c - 6;
+                let t = &self.theta_theta[i];
+                t[0] * x[a] + t[1] * x[a + 1] + t[2] * x[a + 2] - self.dt * x[bg + i]
+            }
+            _ => x[c],
         }
     }
 }
 
+/// Number of leading error states whose rows of F differ from the identity (δp, δv, δθ).
+const MOVING: usize = 9;
+
 /// P⁺ = F·P·Fᵀ + Q for the step `imu` from `x_before` (`r_half` from
-/// [`propagate_nominal`]), written into `work.out`; `p` is left unchanged so the caller
-/// can keep it if the result is unusable.
+/// [`propagate_nominal`]), in place. Returns false, with `p` unchanged, if the result is
+/// not finite.
+///
+/// Structure used: F = I except in the δp, δv, δθ rows (`MOVING`), so
+/// - A = F·P differs from P only in those 9 rows (each a sparse combination of P's rows);
+/// - P⁺ = A·Fᵀ differs from A only in those 9 columns; by symmetry P⁺'s 9 moving rows hold
+///   every changed entry: P⁺[i][j] = (row j of F)·A[i] for i < 9, and the bias block is
+///   untouched. Only the upper triangle of the moving rows is computed (45 + 63 entries,
+///   each ≤ 7 multiply–adds) and mirrored; no 16×16 temporary, no dense product.
 pub fn propagate_covariance(
-    p: &Matrix,
+    p: &mut Matrix,
     x_before: &NominalState,
     imu: &ImuStep,
     r_half: &Mat3,
     noise: &ProcessNoise,
-    work: &mut Workspace,
-) {
+) -> bool {
     let dt = imu.dt_s;
-    let Workspace {
-        scratch,
-        out: p_out,
-    } = work;
-    let (scratch, p_out) = (&mut **scratch, &mut **p_out);
     let f = Transition::new(x_before, imu, r_half);
-    // scratch = F·P; then (F·P)ᵀ = P·Fᵀ (P symmetric), and F·(P·Fᵀ) = F·P·Fᵀ.
-    f.apply_left(p, scratch);
-    for i in 0..N {
-        for j in (i + 1)..N {
-            let t = scratch[i][j];
-            scratch[i][j] = scratch[j][i];
-            scratch[j][i] = t;
+    let mut a = [[0.0; N]; MOVING];
+    for (r, row) in a.iter_mut().enumerate() {
+        *row = f.row_times(r, p);
+    }
+    let mut out = [[0.0; N]; MOVING];
+    for i in 0..MOVING {
+        for j in i..N {
+            out[i][j] = f.apply_to_vector(j, &a[i]);
         }
     }
-    f.apply_left(scratch, p_out);
     let q = [
         (idx::VEL, noise.accel * dt),
         (idx::ATT, noise.gyro * dt),
@@ -259,18 +280,36 @@ pub fn propagate_covariance(
     ];
     for (start, var) in q {
         for k in 0..3 {
-            p_out[start + k][start + k] += var;
+            let i = start + k;
+            if i < MOVING {
+                out[i][i] += var;
+            }
         }
     }
-    p_out[idx::BARO_BIAS][idx::BARO_BIAS] += noise.baro_bias * dt;
-    // Exact symmetry (the two products round differently in the upper and lower halves).
-    for i in 0..N {
-        for j in (i + 1)..N {
-            let m = 0.5 * (p_out[i][j] + p_out[j][i]);
-            p_out[i][j] = m;
-            p_out[j][i] = m;
+    let diag_finite = (0..MOVING).all(|i| out[i][i].is_finite());
+    let bias_q = [
+        (idx::GYRO_BIAS, noise.gyro_bias * dt),
+        (idx::ACCEL_BIAS, noise.accel_bias * dt),
+    ];
+    let bias_finite = bias_q
+        .iter()
+        .all(|&(s, v)| (0..3).all(|k| (p[s + k][s + k] + v).is_finite()));
+    if !diag_finite || !bias_finite {
+        return false;
+    }
+    for i in 0..MOVING {
+        for j in i..N {
+            p[i][j] = out[i][j];
+            p[j][i] = out[i][j];
         }
     }
+    for (start, var) in bias_q {
+        for k in 0..3 {
+            p[start + k][start + k] += var;
+        }
+    }
+    p[idx::BARO_BIAS][idx::BARO_BIAS] += noise.baro_bias * dt;
+    true
 }
 
 #[cfg(test)]
@@ -349,17 +388,23 @@ mod tests {
             accel_bias: 0.0,
             baro_bias: 0.0,
         };
-        let mut work = Workspace::default();
-        propagate_covariance(&p, &x, &step, &r_half, &zero, &mut work);
-        let out = *work.out;
-        // Dense F.
+        let mut out = p;
+        assert!(propagate_covariance(&mut out, &x, &step, &r_half, &zero));
+        // Dense F, built from its blocks.
         let t = Transition::new(&x, &step, &r_half);
-        let mut eye = [[0.0; N]; N];
-        for (i, row) in eye.iter_mut().enumerate() {
+        let mut f = [[0.0; N]; N];
+        for (i, row) in f.iter_mut().enumerate() {
             row[i] = 1.0;
         }
-        let mut f = [[0.0; N]; N];
-        t.apply_left(&eye, &mut f);
+        for i in 0..3 {
+            f[idx::POS + i][idx::VEL + i] = t.dt;
+            f[idx::ATT + i][idx::GYRO_BIAS + i] = -t.dt;
+            for j in 0..3 {
+                f[idx::VEL + i][idx::ATT + j] = t.v_theta[i][j];
+                f[idx::VEL + i][idx::ACCEL_BIAS + j] = t.v_ba[i][j];
+                f[idx::ATT + i][idx::ATT + j] = t.theta_theta[i][j];
+            }
+        }
         for i in 0..N {
             for j in 0..N {
                 let mut d = 0.0;

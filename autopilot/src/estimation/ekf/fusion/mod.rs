@@ -11,11 +11,14 @@
 //!   estimate);
 //! - [`mocap`]: motion-capture position and attitude;
 //! - [`const_pos`]: constant position while on the ground without aiding (EKF2's "fake
-//!   position" fusion), which keeps the covariance bounded before the first fix.
+//!   position" fusion), which keeps the covariance bounded before the first fix;
+//! - [`gravity`]: the accelerometer as a tilt sensor while on the ground and still
+//!   (EKF2's gravity-vector fusion).
 
 pub mod baro;
 pub mod const_pos;
 pub mod gps;
+pub mod gravity;
 pub mod mag;
 pub mod mocap;
 
