@@ -37,7 +37,7 @@
 use super::align::{Alignment, CoarseAlignment};
 use super::delay::{Ring, Timed};
 use super::downsample::ImuDownSampler;
-use super::filter::{FilterCore, StateLimits};
+use super::filter::{FilterCore, StateLimits, PD_CHECK_PERIOD_S};
 use super::fusion::{self, FusionStatus, GainMask, GroupOutcome};
 use super::health::{estimator_flags, EkfStatus, EstimatorReport, SourceStats};
 use super::math::{self, Quat, Vec3};
@@ -185,6 +185,8 @@ pub struct Ekf {
     filter_dt_avg_s: f64,
     /// `FilterCore::resets` the output last followed.
     output_resets: u64,
+    /// Filter time of the next full positive-definiteness check of P, s.
+    next_pd_check_s: f64,
     gps_q: Ring<Timed<GpsSample>>,
     baro_q: Ring<Timed<BaroSample>>,
     mag_q: Ring<Timed<MagSample>>,
@@ -245,6 +247,7 @@ impl Ekf {
             down: ImuDownSampler::default(),
             filter_dt_avg_s: 0.0,
             output_resets: 0,
+            next_pd_check_s: f64::NEG_INFINITY,
             gps_q: Ring::with_capacity(16),
             baro_q: Ring::with_capacity(96),
             mag_q: Ring::with_capacity(96),
@@ -358,6 +361,7 @@ impl Ekf {
         self.imu_pending = 0;
         self.down.clear();
         self.output_resets = 0;
+        self.next_pd_check_s = f64::NEG_INFINITY;
         self.output.restart(x, time_s);
         if let Some(s) = &self.last_imu {
             self.output.body_rate_rad_s = math::sub(s.sample.gyro_rad_s, x.gyro_bias_rad_s);
@@ -594,9 +598,31 @@ impl Ekf {
             self.levelling(&group);
             self.fuse_due();
             self.constant_position();
+            self.check_covariance();
             self.follow_core(!predicted);
         }
         self.update_health();
+    }
+
+    /// Every [`PD_CHECK_PERIOD_S`]: the Cholesky test of P; a failure (numerical trouble
+    /// the per-group checks missed) restarts the covariance as a failed prediction does.
+    /// True when it did.
+    fn check_covariance(&mut self) -> bool {
+        let Some(core) = &mut self.core else {
+            return false;
+        };
+        if core.time_s < self.next_pd_check_s {
+            return false;
+        }
+        self.next_pd_check_s = core.time_s + PD_CHECK_PERIOD_S;
+        if core.p.is_finite() && core.p.is_positive_definite() {
+            return false;
+        }
+        let p = recovery_covariance(&self.params, &core.x);
+        core.reset_covariance(p);
+        self.status.resets.covariance += 1;
+        self.status.faults.numerical = true;
+        true
     }
 
     /// The output predictor after a change of the core: rebuilt exactly after a reset (or

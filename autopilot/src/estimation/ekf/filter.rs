@@ -11,9 +11,12 @@
 //!   (h = P·Hᵀ, S = H·h + R; O(n²) per scalar), accumulating the error correction δx
 //!   (later components see the earlier ones through y − H·δx). The gain is the optimal
 //!   h/S unless a [`GainMask`] restricts it (heading-only fusion, a Schmidt "consider"
-//!   update); the Joseph form keeps P right for any gain. A variance that would not
-//!   stay positive, or a covariance that fails the Cholesky test, undoes the whole group;
-//!   then δx is injected into the nominal state and P is re-referenced (G·P·Gᵀ);
+//!   update); the Joseph form keeps P positive-definite for any gain (a congruence plus
+//!   K·R·Kᵀ). A variance that would not stay positive or a non-finite correction undoes
+//!   the whole group; then δx is injected into the nominal state and P is re-referenced
+//!   (G·P·Gᵀ). The full Cholesky test (≈ 8 000 instructions, more than the fusion itself)
+//!   is not run per group but once per [`PD_CHECK_PERIOD_S`] by the estimator, which
+//!   restarts the covariance if it ever fails (counted as a numerical reset);
 //! - resets move a block of states to a measurement and give it the measurement's
 //!   variance, uncorrelated.
 
@@ -21,6 +24,9 @@ use super::fusion::{FusionStatus, GainMask, GroupOutcome, Scalar};
 use super::math::{self, Vec3};
 use super::predict::{self, ImuStep, ProcessNoise};
 use super::state::{idx, Covariance, ErrorVector, Matrix, NominalState, N};
+
+/// Interval of the full positive-definiteness (Cholesky) check of P, s of filter time.
+pub const PD_CHECK_PERIOD_S: f64 = 1.0;
 
 /// Time constant of the decay of the horizontal-acceleration peak hold, s.
 pub const ACCEL_PEAK_TAU_S: f64 = 5.0;
@@ -236,13 +242,13 @@ impl FilterCore {
             for r in 0..N {
                 dx[r] += k_gain[r] * y;
             }
-            // Symmetric: the upper triangle, mirrored.
+            // Row by row (vectorisable, no strided column writes); the terms are grouped
+            // so that entry (r, c) and entry (c, r) round identically, so P stays exactly
+            // symmetric without a pass to symmetrise it.
             for r in 0..N {
-                for c in r..N {
-                    let v =
-                        p[r][c] - k_gain[r] * h[c] - h[r] * k_gain[c] + s * k_gain[r] * k_gain[c];
-                    p[r][c] = v;
-                    p[c][r] = v;
+                let (kr, hr) = (k_gain[r], h[r]);
+                for (c, x) in p[r].iter_mut().enumerate() {
+                    *x = *x - (kr * h[c] + hr * k_gain[c]) + s * (kr * k_gain[c]);
                 }
             }
             if (0..N).any(|i| p[i][i].is_nan() || p[i][i] <= 0.0) {
@@ -251,7 +257,7 @@ impl FilterCore {
                 return out;
             }
         }
-        if !self.p.is_positive_definite() || !dx.iter().all(|v| v.is_finite()) {
+        if !dx.iter().all(|v| v.is_finite()) {
             *self.p.matrix_mut() = *self.spare;
             out.status = FusionStatus::Numerical;
             return out;

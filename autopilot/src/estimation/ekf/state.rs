@@ -57,6 +57,25 @@ fn block_of(i: usize) -> usize {
     (i / 3).min(5)
 }
 
+/// Σ_{k<n} a_k·b_k with four partial sums (shorter dependency chains).
+#[inline]
+fn dot_prefix(a: &[f64; N], b: &[f64; N], n: usize) -> f64 {
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
 /// The filter's best estimate in its nominal form.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NominalState {
@@ -216,22 +235,24 @@ impl Covariance {
         }
     }
 
-    /// Cholesky test: true when P is (numerically) positive-definite.
+    /// Cholesky test: true when P is (numerically) positive-definite. (Run after every
+    /// fused group, so written for speed: reciprocal pivots, dot products with four
+    /// partial sums.)
     pub fn is_positive_definite(&self) -> bool {
         let mut l = [[0.0; N]; N];
+        let mut inv_pivot = [0.0; N];
         for i in 0..N {
             for j in 0..=i {
-                let mut s = self.p[i][j];
-                for k in 0..j {
-                    s -= l[i][k] * l[j][k];
-                }
+                let s = self.p[i][j] - dot_prefix(&l[i], &l[j], j);
                 if i == j {
                     if s.is_nan() || s <= 0.0 || !s.is_finite() {
                         return false;
                     }
-                    l[i][i] = s.sqrt();
+                    let d = s.sqrt();
+                    l[i][i] = d;
+                    inv_pivot[i] = 1.0 / d;
                 } else {
-                    l[i][j] = s / l[j][j];
+                    l[i][j] = s * inv_pivot[j];
                 }
             }
         }
@@ -252,7 +273,8 @@ impl Covariance {
             [-s[2][0], -s[2][1], 1.0 - s[2][2]],
         ];
         let a = idx::ATT;
-        // Rows: P[θ,:] ← G·P[θ,:].
+        // Rows: (G·P)[θ,:]; outside the attitude block these are P⁺'s rows (and, mirrored,
+        // its columns); inside it P⁺_θθ = (G·P)_θθ·Gᵀ. Written symmetric directly.
         let mut rows = [[0.0; N]; 3];
         for (r, row) in rows.iter_mut().enumerate() {
             for (j, x) in row.iter_mut().enumerate() {
@@ -261,17 +283,25 @@ impl Covariance {
                     + g[r][2] * self.p[a + 2][j];
             }
         }
-        for (r, row) in rows.iter().enumerate() {
-            self.p[a + r] = *row;
-        }
-        // Columns: P[:,θ] ← P[:,θ]·Gᵀ.
-        for i in 0..N {
-            let c = [self.p[i][a], self.p[i][a + 1], self.p[i][a + 2]];
-            for r in 0..3 {
-                self.p[i][a + r] = g[r][0] * c[0] + g[r][1] * c[1] + g[r][2] * c[2];
+        let mut block = [[0.0; 3]; 3];
+        for (r, out) in block.iter_mut().enumerate() {
+            for (c, x) in out.iter_mut().enumerate() {
+                *x = (0..3).map(|k| rows[r][a + k] * g[c][k]).sum();
             }
         }
-        self.symmetrise();
+        for (r, row) in rows.iter().enumerate() {
+            for (j, &v) in row.iter().enumerate() {
+                if !(a..a + 3).contains(&j) {
+                    self.p[a + r][j] = v;
+                    self.p[j][a + r] = v;
+                }
+            }
+        }
+        for r in 0..3 {
+            for c in 0..3 {
+                self.p[a + r][a + c] = 0.5 * (block[r][c] + block[c][r]);
+            }
+        }
     }
 
     /// Forget every correlation of the states in `range` and give them `variance`:
@@ -370,6 +400,53 @@ mod tests {
         }
         assert!((pw - 0.04).abs() < 1e-12, "{pw}");
         assert!(c.is_positive_definite());
+    }
+
+    /// The in-place, symmetric re-referencing equals the dense G·P·Gᵀ.
+    #[test]
+    fn given_attitude_correction_when_rereferenced_then_equals_dense_product() {
+        let mut m = [[0.0; N]; N];
+        for i in 0..N {
+            for j in 0..N {
+                m[i][j] = 0.1 * ((i * 7 + j * 3) % 11) as f64 * ((i + j) as f64).cos();
+            }
+        }
+        // A = M·Mᵀ + I, symmetric positive-definite.
+        let mut p = [[0.0; N]; N];
+        for i in 0..N {
+            for j in 0..N {
+                p[i][j] = (0..N).map(|k| m[i][k] * m[j][k]).sum::<f64>() + f64::from(i == j);
+            }
+        }
+        let dth = [0.03, -0.02, 0.05];
+        let mut c = Covariance::from_matrix(&p).expect("pd");
+        assert!(c.is_positive_definite());
+        c.reset_attitude_reference(dth);
+        let s = math::skew(math::scale(dth, 0.5));
+        let mut g = [[0.0; N]; N];
+        for (i, row) in g.iter_mut().enumerate() {
+            row[i] = 1.0;
+        }
+        for r in 0..3 {
+            for k in 0..3 {
+                g[idx::ATT + r][idx::ATT + k] -= s[r][k];
+            }
+        }
+        for i in 0..N {
+            for j in 0..N {
+                let mut d = 0.0;
+                for k in 0..N {
+                    for l in 0..N {
+                        d += g[i][k] * p[k][l] * g[j][l];
+                    }
+                }
+                let got = c.matrix()[i][j];
+                assert!(
+                    (d - got).abs() < 1e-12 * (1.0 + d.abs()),
+                    "({i},{j}) {d} vs {got}"
+                );
+            }
+        }
     }
 
     #[test]
