@@ -16,9 +16,12 @@
 //!    rate, heading from the magnetometer or the mocap). [`Ekf::initialise_at`] starts it
 //!    at a given state instead (a vehicle aligned before take-off, tests).
 //! 2. **Running**: the core (`filter`) sits at the delayed horizon t_now − d, d = the
-//!    largest delay of the enabled sources that have delivered data; every IMU sample
-//!    older than that is predicted through and the measurements whose time of validity it
-//!    reaches are fused (`delay`); the output (`output`) is the core carried to now.
+//!    largest delay of the enabled sources that have delivered data; the IMU intervals
+//!    older than that are combined to ≈ 100 Hz filter updates (`downsample`), the core
+//!    predicts through each and fuses the measurements whose time of validity it reaches
+//!    (`delay`; innovations at the state carried to that time, `FilterCore::state_at`);
+//!    the output predictor (`output`) runs at the IMU rate and tracks the core. On the
+//!    ground and still the accelerometer is fused as gravity (`fusion::gravity`).
 //! 3. **Resets** (counted in [`ResetCounters`](super::health::ResetCounters)): position
 //!    and velocity to GNSS or mocap at first use and after `EKF2_NOAID_TOUT` without
 //!    horizontal aiding; height to GNSS/mocap after the same time without height aiding;
