@@ -61,6 +61,7 @@ use crate::commander::{
 };
 use crate::control::pbc::SwingEstimate;
 use crate::estimation::navigation::{Navigation, StateSource};
+use crate::estimation::swing_estimator::bias_corrected;
 use crate::gcs::identity::sensor;
 use crate::gcs::messages::{Destination, GcsInbound, GcsOutbound, InboundFrame};
 use crate::gcs::params_service::ParamHost;
@@ -937,12 +938,20 @@ impl Vehicle {
             }
         }
         self.motors_on = true;
+        // On the EKF's estimate the control core's IMU consumer (the swing estimator, which
+        // reads the cable direction off the specific force) gets the EKF's bias-corrected
+        // sample: a MEMS accelerometer's turn-on bias (σ ≈ 0.2 m/s²) over the cable pull
+        // m_l g / m_Q ≈ 4 m/s² would otherwise read as a ≈ 3° swing.
+        let mut imu = self.imu.take();
+        if self.nav.source() == StateSource::Estimate {
+            imu = imu.map(|s| bias_corrected(s, &self.nav.ekf().estimate()));
+        }
         let out = self.flight.tick(&ControlInput {
             time_s: t,
             state: *state,
             swing,
             setpoint: *setpoint,
-            imu: self.imu.take(),
+            imu,
         });
         self.counters.ticks += 1;
         if out.telemetry.fault {

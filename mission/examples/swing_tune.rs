@@ -52,7 +52,7 @@ fn load(name: &str, payload: Option<(f64, f64)>, short: bool) -> Scenario {
 }
 
 /// The candidate: 5 reference tolerances, exponents A, B, C, D, E.
-type Cand = [f64; 10];
+type Cand = [f64; 14];
 
 fn tolerances(v: &Cand, m: f64, l: f64) -> Vec<(String, f64)> {
     let plant = SwingPlant {
@@ -71,6 +71,7 @@ fn tolerances(v: &Cand, m: f64, l: f64) -> Vec<(String, f64)> {
         swing_rad: 1.0,
         swing_rate_rad_s: 1.0,
         tilt_rad: 1.0,
+        com_fraction: 0.0,
     }
     .scaled_for(&plant);
     vec![
@@ -94,15 +95,51 @@ fn tolerances(v: &Cand, m: f64, l: f64) -> Vec<(String, f64)> {
             "SWING_TILT_TOL".into(),
             v[4] * lr.powf(c) / builtin.tilt_rad,
         ),
+        ("SWING_POS_COM".into(), v[10]),
+        ("SWING_FINE_K".into(), v[11]),
+        ("SWING_FINE_LO".into(), v[12]),
+        ("SWING_FINE_HI".into(), v[13]),
         ("PAY_MASS".into(), m),
         ("PAY_CABLE_LEN".into(), l),
     ]
+    .into_iter()
+    .chain(extra_params())
+    .collect()
 }
 
-/// [swing<2°, swing<0.5°, x settle] per window (case1, cruise, stop) and the case1 x peak.
-type Figs = ([[f64; 3]; 3], f64);
+/// `SWT_EXTRA="NAME=V,NAME=V"`: more autopilot parameters for every run (e.g. the nested
+/// loop gains), to explore them without a rebuild.
+fn extra_params() -> Vec<(String, f64)> {
+    std::env::var("SWT_EXTRA")
+        .ok()
+        .map(|s| {
+            s.split(',')
+                .filter(|kv| !kv.is_empty())
+                .map(|kv| {
+                    let (k, v) = kv.split_once('=').expect("NAME=V");
+                    (k.to_string(), v.parse().expect("number"))
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
 
-fn fly(scn: &Scenario, p: &[(String, f64)], dur: Option<f64>) -> Option<Vec<WindowMetrics>> {
+/// The swing threshold of the margin figure, deg (`SWT_MARGIN_DEG`, default 1.7): a design
+/// whose swing rebounds to just under 2° meets the 2° figure by luck of the threshold (any
+/// sensor noise then lifts the rebound above it); the search scores the settle time below
+/// this smaller band as well.
+fn margin_deg() -> f64 {
+    std::env::var("SWT_MARGIN_DEG")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1.7)
+}
+
+fn fly(
+    scn: &Scenario,
+    p: &[(String, f64)],
+    dur: Option<f64>,
+) -> Option<(Vec<WindowMetrics>, Vec<f64>)> {
     let mut s = scn.clone();
     s.params.extend(p.iter().cloned());
     let o = run(
@@ -117,22 +154,48 @@ fn fly(scn: &Scenario, p: &[(String, f64)], dur: Option<f64>) -> Option<Vec<Wind
     if o.stopped_at_s.is_some() {
         return None;
     }
-    Some(o.metrics.windows)
+    let band = margin_deg();
+    let margin = o
+        .metrics
+        .windows
+        .iter()
+        .map(|w| {
+            let sel: Vec<_> = o
+                .trace
+                .iter()
+                .filter(|r| r.time_s >= w.start_s && r.time_s <= w.end_s)
+                .collect();
+            let t: Vec<f64> = sel.iter().map(|r| r.time_s).collect();
+            let sw: Vec<f64> = sel
+                .iter()
+                .map(|r| {
+                    mission::metrics::swing_angle_rad(r.swing_rad[0], r.swing_rad[1]).to_degrees()
+                })
+                .collect();
+            mission::metrics::settle_time(&t, &sw, band, w.start_s).unwrap_or(f64::INFINITY)
+        })
+        .collect();
+    Some((o.metrics.windows, margin))
 }
+
+/// [swing<2°, swing<0.5°, x settle, swing<margin] per window (case1, cruise, stop) and the
+/// case1 x peak.
+type Figs = ([[f64; 4]; 3], f64);
 
 fn figures(v: &Cand, m: f64, l: f64) -> Option<Figs> {
     let p = tolerances(v, m, l);
-    let w1 = fly(&load("case1", Some((m, l)), false), &p, Some(8.0))?;
-    let w2 = fly(&load("case2", Some((m, l)), true), &p, None)?;
-    let f = |w: &WindowMetrics| -> Option<[f64; 3]> {
+    let (w1, m1) = fly(&load("case1", Some((m, l)), false), &p, Some(8.0))?;
+    let (w2, m2) = fly(&load("case2", Some((m, l)), true), &p, None)?;
+    let f = |w: &WindowMetrics, mg: f64| -> Option<[f64; 4]> {
         Some([
             w.swing_settle_2deg_s?,
             w.swing_settle_0p5deg_s?,
             w.x_settle_2pct_s?,
+            mg,
         ])
     };
-    let c = f(&w2[0])?;
-    Some(([f(&w1[0])?, c, c], w1[0].x_peak_err_m?))
+    let c = f(&w2[0], m2[0])?;
+    Some(([f(&w1[0], m1[0])?, c, c], w1[0].x_peak_err_m?))
 }
 
 fn points() -> Vec<(f64, f64)> {
@@ -164,7 +227,7 @@ fn all_figures(v: &Cand) -> Vec<Option<Figs>> {
 fn score(res: &[Option<Figs>]) -> Option<(f64, String)> {
     let (n, nx) = res[0]?;
     let pen = 20.0
-        * ((n[0][0] - 1.16).max(0.0)
+        * ((n[0][3] - 1.16).max(0.0)
             + (nx - 0.146).max(0.0)
             + (n[1][0] - 2.44).max(0.0)
             + (n[2][0] - 2.44).max(0.0));
@@ -174,7 +237,7 @@ fn score(res: &[Option<Figs>]) -> Option<(f64, String)> {
     for (k, r) in res.iter().enumerate().skip(1) {
         let (f, x) = (*r)?;
         for w in 0..3 {
-            for j in 0..3 {
+            for j in 0..4 {
                 let q = f[w][j] / n[w][j];
                 if q > worst {
                     worst = q;
@@ -190,15 +253,17 @@ fn score(res: &[Option<Figs>]) -> Option<(f64, String)> {
     Some((
         worst + pen,
         format!(
-            "worst {worst:.3} at {arg} | nominal c1 {:.3}/{:.3} s xpk {nx:.3} | cruise {:.3}/{:.3} xs {:.2} | stop {:.3}/{:.3} xs {:.2}",
-            n[0][0], n[0][1], n[1][0], n[1][1], n[1][2], n[2][0], n[2][1], n[2][2]
+            "worst {worst:.3} at {arg} | nominal c1 {:.3}/{:.3} s (margin {:.3}) xpk {nx:.3} | cruise {:.3}/{:.3} xs {:.2} (margin {:.3})",
+            n[0][0], n[0][1], n[0][3], n[1][0], n[1][1], n[1][2], n[1][3]
         ),
     ))
 }
 
 fn parse(s: &str) -> Cand {
     let v: Vec<f64> = s.split(',').map(|x| x.parse().unwrap()).collect();
-    let mut c = [0.328, 2.898, 0.232, 3.467, 0.3, 0.692, 1.087, 0.0, 1.0, 0.0];
+    let mut c = [
+        0.328, 2.898, 0.232, 3.467, 0.3, 0.692, 1.087, 0.0, 1.0, 0.0, 0.0, 1.0, 0.05, 0.3,
+    ];
     c[..v.len()].copy_from_slice(&v);
     c
 }
@@ -214,12 +279,135 @@ fn main() {
             }
             println!("{:?}", score(&res));
         }
+        Some("sensing") => {
+            // `sensing SEEDS [V,...]`: the nominal Case 1 / Case 2 figures with the ideal,
+            // mocap and gps profiles (the EKF in the loop), swing sensor fused and off.
+            let seeds: u64 = args[2].parse().unwrap();
+            let v = parse(args.get(3).map_or("0.328", String::as_str));
+            let p = tolerances(&v, 0.5, 0.7);
+            let sensors: Vec<bool> = match std::env::var("SWT_SENSOR").as_deref() {
+                Ok("on") => vec![true],
+                Ok("off") => vec![false],
+                _ => vec![true, false],
+            };
+            let profiles: Vec<String> = std::env::var("SWT_PROFILES")
+                .unwrap_or_else(|_| "ideal,mocap,gps".into())
+                .split(',')
+                .map(String::from)
+                .collect();
+            for &sensor in &sensors {
+                for prof in profiles.iter().map(String::as_str) {
+                    for seed in 0..seeds {
+                        let load_s = |name: &str| {
+                            let path = mission::scenario::resolve(name).unwrap();
+                            let mut text = std::fs::read_to_string(&path).unwrap();
+                            text =
+                                text.replacen("\n[plant]", &format!("\n[plant]\nseed = {seed}"), 1);
+                            if !sensor {
+                                text.push_str("\n[plant.sensors.swing]\nrate_hz = 0.0\n");
+                            }
+                            let dir = path.parent().unwrap().to_path_buf();
+                            Scenario::from_toml_str_in(&text, &path.display().to_string(), &dir)
+                                .unwrap()
+                        };
+                        let mut pp = p.clone();
+                        pp.insert(0, ("SWING_SRC".into(), if sensor { 2.0 } else { 1.0 }));
+                        let run1 = |scn: &Scenario, dur: Option<f64>| {
+                            let mut s = scn.clone();
+                            s.params.extend(pp.iter().cloned());
+                            run(
+                                &s,
+                                &RunOptions {
+                                    controller: Some(Controller::Swing),
+                                    duration_s: dur,
+                                    sensing: Some(prof.parse().unwrap()),
+                                    ..Default::default()
+                                },
+                            )
+                            .unwrap()
+                        };
+                        let o1 = run1(&load_s("case1"), Some(15.0));
+                        let o2 = run1(&load_s("case2"), None);
+                        let w = |m: &WindowMetrics| {
+                            format!(
+                                "<2° {:?} <0.5° {:?} xpk {:.3?} xs {:?}",
+                                m.swing_settle_2deg_s,
+                                m.swing_settle_0p5deg_s,
+                                m.x_peak_err_m,
+                                m.x_settle_2pct_s
+                            )
+                        };
+                        println!(
+                            "sensor {sensor} {prof} seed {seed}: c1 {} | cruise {} | stop {}",
+                            w(&o1.metrics.windows[0]),
+                            w(&o2.metrics.windows[0]),
+                            w(&o2.metrics.windows[1])
+                        );
+                    }
+                }
+            }
+        }
+        Some("trace") => {
+            // `trace PROFILE SEED CASE DUR EVERY [V,...]`: a thinned trace of one nominal run
+            // (t, swing truth/estimate deg, x truth/estimate/setpoint m, pitch setpoint deg).
+            let prof: String = args[2].clone();
+            let seed: u64 = args[3].parse().unwrap();
+            let case = args[4].clone();
+            let dur: f64 = args[5].parse().unwrap();
+            let every: usize = args[6].parse().unwrap();
+            let v = parse(args.get(7).map_or("0.328", String::as_str));
+            let path = mission::scenario::resolve(&case).unwrap();
+            let text = std::fs::read_to_string(&path).unwrap().replacen(
+                "\n[plant]",
+                &format!("\n[plant]\nseed = {seed}"),
+                1,
+            );
+            let dir = path.parent().unwrap().to_path_buf();
+            let mut scn =
+                Scenario::from_toml_str_in(&text, &path.display().to_string(), &dir).unwrap();
+            scn.params.extend(tolerances(&v, 0.5, 0.7));
+            let o = run(
+                &scn,
+                &RunOptions {
+                    controller: Some(Controller::Swing),
+                    duration_s: Some(dur),
+                    sensing: Some(prof.parse().unwrap()),
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            for r in o.trace.iter().step_by(every) {
+                let sw = mission::metrics::swing_angle_rad(r.swing_rad[0], r.swing_rad[1]);
+                let se = mission::metrics::swing_angle_rad(r.swing_est_rad[0], r.swing_est_rad[1]);
+                let xe = r.estimate.as_ref().map_or(f64::NAN, |e| e.position_m[0]);
+                println!(
+                    "{:7.3} sw {:6.2} est {:6.2} | x {:7.3} xe {:7.3} sp {:7.3} | th_sp {:6.2} ph_sp {:6.2}",
+                    r.time_s,
+                    sw.to_degrees(),
+                    se.to_degrees(),
+                    r.position_m[0],
+                    xe,
+                    r.setpoint_m[0],
+                    r.attitude_sp_rad[1].to_degrees(),
+                    r.attitude_sp_rad[0].to_degrees()
+                );
+            }
+        }
         Some("grid") => {
             let seed: u64 = args[2].parse().unwrap();
             let iters: usize = args[3].parse().unwrap();
             let mut cur = parse(args.get(4).map_or("0.328", String::as_str));
-            let lo = [0.02, 0.05, 0.01, 0.05, 0.05, -0.5, -1.0, -1.5, -1.0, -1.5];
-            let hi = [10.0, 20.0, 5.0, 100.0, 10.0, 1.5, 2.5, 1.5, 2.5, 1.5];
+            let lo = [
+                0.02, 0.05, 0.01, 0.05, 0.05, -0.5, -1.0, -1.5, -1.0, -1.5, -1.5, 1.0, 0.0, 0.02,
+            ];
+            let hi = [
+                10.0, 20.0, 5.0, 100.0, 10.0, 1.5, 2.5, 1.5, 2.5, 1.5, 2.0, 30.0, 0.4, 1.2,
+            ];
+            // Which entries (the SWT_FREEZE list, comma-separated indices) stay fixed.
+            let frozen: Vec<usize> = std::env::var("SWT_FREEZE")
+                .ok()
+                .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
+                .unwrap_or_default();
             let mut state = seed
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
@@ -237,9 +425,9 @@ fn main() {
                 let step = if it < iters / 2 { 0.3 } else { 0.12 };
                 let mut cand = cur;
                 for (i, c) in cand.iter_mut().enumerate() {
-                    if rnd() < 0.35 {
+                    if rnd() < 0.35 && !frozen.contains(&i) {
                         let z = (rnd() + rnd() + rnd() - 1.5) * 2.0;
-                        *c = if i >= 5 {
+                        *c = if i >= 5 && i != 11 {
                             *c + step * z
                         } else {
                             *c * (step * z).exp()
@@ -266,7 +454,7 @@ fn main() {
             let mut cur = parse(args.get(5).map_or("0.328", String::as_str));
             let cost = |v: &Cand| -> Option<(f64, String)> {
                 let (f, x) = figures(v, 0.5, 0.7)?;
-                let c = f[0][0]
+                let c = f[0][3]
                     + 50.0 * (x - xmax).max(0.0)
                     + 20.0 * (f[1][0] - 2.45).max(0.0)
                     + 0.05 * f[0][1];
@@ -391,11 +579,16 @@ fn main() {
             let iters: usize = args[4].parse().unwrap();
             let v = parse(args.get(5).map_or("0.328", String::as_str));
             let (n, nx) = figures(&v, 0.5, 0.7).unwrap();
-            let ratio = |k: &[f64; 5]| -> Option<(f64, Vec<f64>)> {
+            // k: five tolerance multipliers, then SWING_POS_COM, SWING_FINE_K, _LO, _HI.
+            let ratio = |k: &[f64; 9]| -> Option<(f64, Vec<f64>)> {
                 let mut c = v;
                 for i in 0..5 {
                     c[i] *= k[i];
                 }
+                c[10] = k[5];
+                c[11] = k[6].max(1.0);
+                c[12] = k[7].max(0.0);
+                c[13] = k[8];
                 let (f, x) = figures(&c, m, l)?;
                 let mut q: Vec<f64> = Vec::new();
                 for w in 0..3 {
@@ -413,13 +606,18 @@ fn main() {
                     .wrapping_add(1442695040888963407);
                 ((state >> 11) as f64) / ((1u64 << 53) as f64)
             };
-            let mut cur = [1.0; 5];
+            let mut cur = [1.0, 1.0, 1.0, 1.0, 1.0, v[10], v[11], v[12], v[13]];
             let mut best = ratio(&cur).map_or(1e9, |r| r.0);
             for it in 0..iters {
                 let mut cand = cur;
-                for c in cand.iter_mut() {
+                for (i, c) in cand.iter_mut().enumerate() {
                     if rnd() < 0.5 {
-                        *c *= (0.4 * (rnd() + rnd() + rnd() - 1.5) * 2.0).exp();
+                        let z = 0.4 * (rnd() + rnd() + rnd() - 1.5) * 2.0;
+                        if i == 5 || i == 7 || i == 8 {
+                            *c += 0.5 * z;
+                        } else {
+                            *c *= z.exp();
+                        }
                     }
                 }
                 if let Some((r, q)) = ratio(&cand) {

@@ -38,6 +38,7 @@
 //! ([`RunOutput::stopped_at_s`]) and windows it does not cover get `null` settle times.
 
 use autopilot::estimation::navigation::Navigation;
+use autopilot::estimation::swing_estimator::bias_corrected;
 use autopilot::params::ParamRegistry;
 use autopilot::profile::SetpointProfile;
 use autopilot::scheduler::{ControlInput, FlightControl};
@@ -492,15 +493,20 @@ impl Runner {
             phi_l_rad: s.swing_rad[1],
         });
         let setpoint: PositionSetpoint = self.profile.sample(t);
+        let mut imu = readings.imu.map(|i| ImuSample {
+            specific_force_m_s2: i.specific_force_m_s2,
+            gyro_rad_s: i.angular_rate_rad_s,
+        });
+        if let Some(nav) = &self.nav {
+            // As the vehicle does (vehicle.rs): on the estimate, the EKF's biases removed.
+            imu = imu.map(|s| bias_corrected(s, &nav.ekf().estimate()));
+        }
         let out = self.control.tick(&ControlInput {
             time_s: t,
             state: self.last_state,
             swing,
             setpoint,
-            imu: readings.imu.map(|i| ImuSample {
-                specific_force_m_s2: i.specific_force_m_s2,
-                gyro_rad_s: i.angular_rate_rad_s,
-            }),
+            imu,
         });
 
         let tel = &out.telemetry;

@@ -11,6 +11,7 @@ use autopilot::params::ParamRegistry;
 use mission::inprocess::{self, RunOptions, RunOutput, Runner};
 use mission::metrics::WindowMetrics;
 use mission::scenario::{Controller, Scenario};
+use sim_bridge::sensors::SensingProfile;
 
 fn scenario(name: &str) -> Scenario {
     Scenario::find_and_load(name).unwrap_or_else(|e| panic!("{e}"))
@@ -457,4 +458,220 @@ fn live_switch_adrc_to_swing_and_back_is_bumpless_and_damps() {
         "{:?}",
         end.position_m
     );
+}
+
+/// Seeds (the plant's noise seed, `[plant] seed`) of the realistic-sensing runs.
+const SENSING_SEEDS: u64 = 4;
+
+/// `variant(name, params, None, swing_sensor)` with `[plant] seed = seed`.
+fn seeded_variant(name: &str, seed: u64, params: &[(&str, f64)], swing_sensor: bool) -> Scenario {
+    let path = mission::scenario::resolve(name).unwrap_or_else(|e| panic!("{e}"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert!(text.contains("\n[plant]"), "{name}: no [plant] table");
+    let mut text = text.replacen("\n[plant]", &format!("\n[plant]\nseed = {seed}"), 1);
+    if !swing_sensor {
+        text.push_str("\n[plant.sensors.swing]\nrate_hz = 0.0\n");
+    }
+    let dir = path.parent().unwrap_or(std::path::Path::new("."));
+    let mut s = Scenario::from_toml_str_in(&text, &path.display().to_string(), dir)
+        .unwrap_or_else(|e| panic!("{e}"));
+    s.params
+        .extend(params.iter().map(|(n, v)| (n.to_string(), *v)));
+    s
+}
+
+/// The issue's figures of one window, `None` where one never settles.
+#[derive(Debug, Clone, Copy)]
+struct MaybeFigures {
+    swing_2deg_s: Option<f64>,
+    swing_0p5deg_s: Option<f64>,
+    x_peak_m: Option<f64>,
+    x_settle_s: Option<f64>,
+}
+
+impl From<&WindowMetrics> for MaybeFigures {
+    fn from(w: &WindowMetrics) -> Self {
+        Self {
+            swing_2deg_s: w.swing_settle_2deg_s,
+            swing_0p5deg_s: w.swing_settle_0p5deg_s,
+            x_peak_m: w.x_peak_err_m,
+            x_settle_s: w.x_settle_2pct_s,
+        }
+    }
+}
+
+/// Case 1 (first window) and Case 2 (cruise, stop) figures of the swing controller flown on
+/// the EKF's estimate with `sensing`, plus the largest swing after `settled_after_s` of
+/// each window (deg).
+fn sensing_figures(
+    sensing: SensingProfile,
+    seed: u64,
+    params: &[(&str, f64)],
+    swing_sensor: bool,
+) -> ([MaybeFigures; 3], [f64; 3]) {
+    let run = |name: &str, dur: Option<f64>| {
+        let scn = seeded_variant(name, seed, params, swing_sensor);
+        let opt = RunOptions {
+            controller: Some(Controller::Swing),
+            sensing: Some(sensing),
+            duration_s: dur,
+            ..Default::default()
+        };
+        let o = inprocess::run(&scn, &opt).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            o.stopped_at_s, None,
+            "{name} {sensing} seed {seed}: plant stopped"
+        );
+        o
+    };
+    let o1 = run("case1", Some(15.0));
+    let o2 = run("case2", None);
+    let late_swing = |o: &RunOutput, w: &WindowMetrics| {
+        o.trace
+            .iter()
+            .filter(|r| r.time_s >= w.start_s + 10.0 && r.time_s <= w.end_s)
+            .map(|r| mission::metrics::swing_angle_rad(r.swing_rad[0], r.swing_rad[1]).to_degrees())
+            .fold(0.0, f64::max)
+    };
+    let w1 = &o1.metrics.windows[0];
+    let w2 = &o2.metrics.windows;
+    (
+        [w1.into(), (&w2[0]).into(), (&w2[1]).into()],
+        [
+            late_swing(&o1, w1),
+            late_swing(&o2, &w2[0]),
+            late_swing(&o2, &w2[1]),
+        ],
+    )
+}
+
+fn print_maybe(label: &str, f: &[MaybeFigures; 3], ideal: &[Figures; 3]) {
+    let r = |v: Option<f64>, n: f64| {
+        v.map_or("never".to_string(), |v| format!("{v:.3} ({:.2}×)", v / n))
+    };
+    println!(
+        "{label:<30} case1: <2° {}, <0.5° {}, x pk {} | cruise: <2° {}, <0.5° {}, x 2% {} | \
+         stop: <2° {}, <0.5° {}, x 2% {}",
+        r(f[0].swing_2deg_s, ideal[0].swing_2deg_s),
+        r(f[0].swing_0p5deg_s, ideal[0].swing_0p5deg_s),
+        r(f[0].x_peak_m, ideal[0].x_peak_m),
+        r(f[1].swing_2deg_s, ideal[1].swing_2deg_s),
+        r(f[1].swing_0p5deg_s, ideal[1].swing_0p5deg_s),
+        r(f[1].x_settle_s, ideal[1].x_settle_s),
+        r(f[2].swing_2deg_s, ideal[2].swing_2deg_s),
+        r(f[2].swing_0p5deg_s, ideal[2].swing_0p5deg_s),
+        r(f[2].x_settle_s, ideal[2].x_settle_s),
+    );
+}
+
+/// Runs `jobs` on two threads, results in order.
+fn par_map<J: Sync, R: Send>(jobs: &[J], f: impl Fn(&J) -> R + Sync) -> Vec<R> {
+    std::thread::scope(|s| {
+        let (a, b) = jobs.split_at(jobs.len() / 2);
+        let h = s.spawn(|| a.iter().map(&f).collect::<Vec<_>>());
+        let mut r2: Vec<_> = b.iter().map(&f).collect();
+        let mut r = h.join().expect("worker thread");
+        r.append(&mut r2);
+        r
+    })
+}
+
+#[test]
+fn on_the_ekf_with_mocap_within_1_3_times_the_ideal_figures() {
+    // Given the `mocap` profile (2 mm pose at 250 Hz, MEMS IMU with its turn-on biases) and
+    // the EKF's estimate flown, with the swing sensor fused (SWING_SRC = 2) or switched off
+    // (SWING_SRC = 1), 4 seeds, Then every Case 1 / Case 2 figure of the issue is within
+    // 1.3 × the same configuration's ideal-sensing figure: swing < 2° and < 0.5° in each
+    // window, the Case 1 x peak and the Case 2 x settle (2 % of the peak). Not asserted:
+    // the Case 1 x 2 % settle, whose band (2 % of 0.14 m = 2.8 mm) is the pose noise.
+    let ideal_fused = case_figures(&[], None, true);
+    let ideal_est = case_figures(&[("SWING_SRC", 1.0)], None, false);
+    let jobs: Vec<(u64, bool)> = (0..SENSING_SEEDS)
+        .flat_map(|s| [(s, true), (s, false)])
+        .collect();
+    let results = par_map(&jobs, |&(seed, sensor)| {
+        let src = if sensor { 2.0 } else { 1.0 };
+        sensing_figures(SensingProfile::Mocap, seed, &[("SWING_SRC", src)], sensor)
+    });
+    print("ideal, fused", &ideal_fused);
+    print("ideal, no swing sensor", &ideal_est);
+    for (&(seed, sensor), (f, _)) in jobs.iter().zip(&results) {
+        let ideal = if sensor { &ideal_fused } else { &ideal_est };
+        let label = format!(
+            "mocap seed {seed} {}",
+            if sensor { "fused" } else { "no sensor" }
+        );
+        print_maybe(&label, f, ideal);
+        let within = |v: Option<f64>, n: f64, what: &str| {
+            let v = v.unwrap_or_else(|| panic!("{label}: {what} never settles"));
+            assert!(v <= 1.3 * n, "{label}: {what} {v:.3} > 1.3 × ideal {n:.3}");
+        };
+        for i in 0..3 {
+            within(
+                f[i].swing_2deg_s,
+                ideal[i].swing_2deg_s,
+                &format!("window {i} swing < 2°"),
+            );
+            within(
+                f[i].swing_0p5deg_s,
+                ideal[i].swing_0p5deg_s,
+                &format!("window {i} swing < 0.5°"),
+            );
+        }
+        within(f[0].x_peak_m, ideal[0].x_peak_m, "case1 x peak");
+        within(
+            f[1].x_settle_s,
+            ideal[1].x_settle_s,
+            "case2 cruise x settle",
+        );
+        within(f[2].x_settle_s, ideal[2].x_settle_s, "case2 stop x settle");
+    }
+}
+
+/// `gps` (consumer GNSS, 0.5 m / 0.8 m Gauss–Markov, τ 60 s, 10 Hz): largest swing 10 s
+/// after each window start, deg (regression guard, see the test).
+const GPS_LATE_SWING_MAX_DEG: f64 = 6.0;
+
+#[test]
+fn on_the_ekf_with_gps_the_figures_and_the_shortfall() {
+    // Given the `gps` profile and the EKF's estimate flown, 4 seeds, swing sensor fused:
+    // the issue's "within 1.3 × the ideal figures" is NOT met (recorded, not hidden):
+    // - x peak and x settle are measured on the truth, which follows the receiver's slow
+    //   error (σ 0.5 m per horizontal axis, τ 60 s) that no estimator without another
+    //   position reference removes: a 2 % band of the 0.14 m / 0.95 m peaks is 3 mm / 19 mm;
+    // - the swing: the position loop answers the estimate's 10 Hz GNSS corrections with
+    //   tilt (±3–8° of command noise at the default gains), and a tilt that moves keeps the
+    //   payload swinging (2° of swing is 0.34 m/s² of horizontal acceleration). Flown with
+    //   the swing sensor alone (SWING_SRC = 0) or without it (1) the figures are the same,
+    //   so it is not the swing estimate. A gentler position loop (SWING_POS_TOL,
+    //   SWING_VEL_TOL × 3, "GNSS tuning") brings the Case 2 swing times from 10–50 s to
+    //   3–6 s; it is printed beside the default.
+    // Asserted: every run stays up (no plant stop), and the swing stays bounded.
+    let ideal = case_figures(&[], None, true);
+    let gnss = [
+        ("SWING_POS_TOL", 3.0 * 0.328),
+        ("SWING_VEL_TOL", 3.0 * 2.898),
+    ];
+    let jobs: Vec<(u64, bool)> = (0..SENSING_SEEDS)
+        .flat_map(|s| [(s, false), (s, true)])
+        .collect();
+    let results = par_map(&jobs, |&(seed, tuned)| {
+        let params: &[(&str, f64)] = if tuned { &gnss } else { &[] };
+        sensing_figures(SensingProfile::Gps, seed, params, true)
+    });
+    print("ideal, fused", &ideal);
+    for (&(seed, tuned), (f, late)) in jobs.iter().zip(&results) {
+        let label = format!(
+            "gps seed {seed} {}",
+            if tuned { "GNSS tuning" } else { "default" }
+        );
+        print_maybe(&label, f, &ideal);
+        println!("{label:<30} largest swing 10 s into each window: {late:.2?} deg");
+        for (i, s) in late.iter().enumerate() {
+            assert!(
+                s.is_finite() && *s <= GPS_LATE_SWING_MAX_DEG,
+                "{label}: window {i} swing {s:.2}° > {GPS_LATE_SWING_MAX_DEG}°"
+            );
+        }
+    }
 }

@@ -64,6 +64,38 @@ pub struct SwingConfig {
     pub weights: SwingWeights,
     /// Largest tilt √(φ_d² + θ_d²), rad (`ATT_TILT_MAX`).
     pub tilt_limit_rad: f64,
+    /// The swing-amplitude gain schedule.
+    pub schedule: SwingSchedule,
+}
+
+/// Gain schedule on the swing amplitude A = √(Σ α² + α̇²/ω²) (rad, both axes): below
+/// `amplitude_low_rad` the fine gain flies (swing tolerances divided by `fine_factor`),
+/// above `amplitude_high_rad` the coarse one (the weights as given), linear in between.
+/// Why: a linear law moves the vehicle in proportion to the swing, so it damps fast while
+/// the swing is large and ever more slowly as it shrinks (exponential decay); the pivot
+/// motion that removes the swing energy is what displaces the vehicle. Scheduling a
+/// stiffer swing gain at small amplitude keeps the vehicle's damping motion nearer its
+/// largest excursion for the whole decay (the excursion per cycle is what bounds the energy
+/// removed, ∮ T_h dx), so a bound on |x| buys a shorter swing time. `fine_factor` = 1 turns
+/// it off.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwingSchedule {
+    /// Swing-tolerance divisor of the fine gain (≥ 1; 1 = no schedule), `SWING_FINE_K`.
+    pub fine_factor: f64,
+    /// Amplitude at and below which the fine gain flies, rad (`SWING_FINE_LO`).
+    pub amplitude_low_rad: f64,
+    /// Amplitude at and above which the coarse gain flies, rad (`SWING_FINE_HI`).
+    pub amplitude_high_rad: f64,
+}
+
+impl Default for SwingSchedule {
+    fn default() -> Self {
+        Self {
+            fine_factor: 1.0,
+            amplitude_low_rad: 0.05,
+            amplitude_high_rad: 0.3,
+        }
+    }
 }
 
 /// The swing-damping outer loop.
@@ -71,6 +103,7 @@ pub struct SwingConfig {
 pub struct SwingController {
     cfg: SwingConfig,
     design: SwingDesign,
+    fine: SwingDesign,
     last: AttitudeSetpoint,
 }
 
@@ -90,12 +123,37 @@ fn roll_pitch_rates(euler: [f64; 3], w: [f64; 3]) -> (f64, f64) {
 }
 
 impl SwingController {
+    /// The coarse and fine designs of `cfg`, the blends between them checked stable.
+    fn designs(cfg: &SwingConfig) -> Result<(SwingDesign, SwingDesign), DesignError> {
+        let s = &cfg.schedule;
+        let ordered = s.amplitude_low_rad.is_finite()
+            && s.amplitude_low_rad >= 0.0
+            && s.amplitude_high_rad > s.amplitude_low_rad;
+        if !(s.fine_factor.is_finite() && s.fine_factor >= 1.0 && ordered) {
+            return Err(DesignError::Schedule {
+                fine_factor: s.fine_factor,
+                low_rad: s.amplitude_low_rad,
+                high_rad: s.amplitude_high_rad,
+            });
+        }
+        let coarse = swing_design::design(&cfg.plant, &cfg.inner, &cfg.weights)?;
+        let fine_weights = SwingWeights {
+            swing_rad: cfg.weights.swing_rad / s.fine_factor,
+            swing_rate_rad_s: cfg.weights.swing_rate_rad_s / s.fine_factor,
+            ..cfg.weights
+        };
+        let fine = swing_design::design(&cfg.plant, &cfg.inner, &fine_weights)?;
+        swing_design::check_blends(&cfg.plant, &cfg.inner, &coarse.gain, &fine.gain)?;
+        Ok((coarse, fine))
+    }
+
     /// Designs the gains for `cfg`.
     pub fn try_new(cfg: &SwingConfig) -> Result<Self, DesignError> {
-        let design = swing_design::design(&cfg.plant, &cfg.inner, &cfg.weights)?;
+        let (design, fine) = Self::designs(cfg)?;
         Ok(Self {
             cfg: *cfg,
             design,
+            fine,
             last: AttitudeSetpoint::default(),
         })
     }
@@ -103,10 +161,22 @@ impl SwingController {
     /// Live retuning: redesigns the gains; on error nothing changes.
     pub fn set_config(&mut self, cfg: &SwingConfig) -> Result<(), DesignError> {
         if *cfg != self.cfg {
-            self.design = swing_design::design(&cfg.plant, &cfg.inner, &cfg.weights)?;
+            (self.design, self.fine) = Self::designs(cfg)?;
             self.cfg = *cfg;
         }
         Ok(())
+    }
+
+    /// The small-swing (fine) gains of the schedule.
+    pub fn fine_design(&self) -> &SwingDesign {
+        &self.fine
+    }
+
+    /// Weight of the coarse gain at swing amplitude `a` (rad): 1 above the schedule's high
+    /// amplitude, 0 below its low one, linear between.
+    pub fn coarse_weight(&self, a: f64) -> f64 {
+        let s = &self.cfg.schedule;
+        ((a - s.amplitude_low_rad) / (s.amplitude_high_rad - s.amplitude_low_rad)).clamp(0.0, 1.0)
     }
 
     /// The configuration in use.
@@ -155,7 +225,18 @@ impl SwingController {
         let beta = horizontal_from_tilt(roll, pitch, yaw);
         let (droll, dpitch) = roll_pitch_rates(state.euler_rad, state.body_rate_rad_s);
         let beta_dot = horizontal_from_tilt(droll, dpitch, yaw);
-        let k = &self.design.gain;
+        // Swing amplitude about the reference swing (both axes), rad.
+        let w = self.design.swing_frequency_rad_s;
+        let amplitude = (0..2)
+            .map(|i| {
+                let a = swing.angle[i] - sp.acceleration_m_s2[i] / g;
+                a * a + (swing.rate[i] / w).powi(2)
+            })
+            .sum::<f64>()
+            .sqrt();
+        let c = self.coarse_weight(amplitude);
+        let k: [f64; N_STATES] =
+            std::array::from_fn(|j| c * self.design.gain[j] + (1.0 - c) * self.fine.gain[j]);
         let mut beta_d = [0.0; 2];
         for (i, bd) in beta_d.iter_mut().enumerate() {
             let ff = sp.acceleration_m_s2[i] / g;
@@ -200,8 +281,13 @@ mod tests {
                 swing_rad: 0.23,
                 swing_rate_rad_s: 8.0,
                 tilt_rad: 1.0,
+                com_fraction: 0.0,
             },
             tilt_limit_rad: 0.6109,
+            schedule: SwingSchedule {
+                fine_factor: 2.0,
+                ..SwingSchedule::default()
+            },
         }
     }
 

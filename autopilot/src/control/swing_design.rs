@@ -130,6 +130,10 @@ pub struct SwingWeights {
     pub swing_rate_rad_s: f64,
     /// Tilt-command tolerance, rad.
     pub tilt_rad: f64,
+    /// k: the position and velocity tolerances bound e − k·μ·l·α and ė − k·μ·l·α̇ (0: the
+    /// vehicle, 1: the centre of mass of vehicle and payload; μ = m_l/M). Dimensionless,
+    /// not rescaled.
+    pub com_fraction: f64,
 }
 
 /// The reference payload of the tolerances: Table 1 (m_Q 1.2 kg, m_l 0.5 kg, l 0.7 m).
@@ -163,13 +167,15 @@ impl SwingWeights {
             swing_rad: self.swing_rad * swing,
             swing_rate_rad_s: self.swing_rate_rad_s * rate * swing,
             tilt_rad: self.tilt_rad,
+            com_fraction: self.com_fraction,
         }
     }
 
-    /// The state weight Q and the input weight r.
-    pub fn matrices(&self) -> (Mat6, f64) {
+    /// The state weight Q and the input weight r for `plant`: Q = Tᵀ diag(1/tol²) T with T
+    /// the map s ↦ [e − kμlα, ė − kμlα̇, α, α̇, β, β̇] (k = `com_fraction`).
+    pub fn matrices(&self, plant: &SwingPlant) -> (Mat6, f64) {
         let w = |tol: f64| 1.0 / (tol * tol);
-        let q = Mat6::from_diagonal(&Vec6::from_column_slice(&[
+        let diag = Mat6::from_diagonal(&Vec6::from_column_slice(&[
             w(self.position_m),
             w(self.velocity_m_s),
             w(self.swing_rad),
@@ -177,7 +183,11 @@ impl SwingWeights {
             0.0,
             0.0,
         ]));
-        (q, w(self.tilt_rad))
+        let mu = plant.payload_mass_kg / plant.total_mass_kg();
+        let mut t = Mat6::identity();
+        t[(0, 2)] = -self.com_fraction * mu * plant.cable_length_m;
+        t[(1, 3)] = -self.com_fraction * mu * plant.cable_length_m;
+        (t.transpose() * diag * t, w(self.tilt_rad))
     }
 }
 
@@ -191,6 +201,24 @@ pub enum DesignError {
         field: &'static str,
         /// Its value.
         value: f64,
+    },
+    /// A weight that may be of any sign is not finite.
+    #[error("swing design: {field} must be finite, got {value}")]
+    NotFinite {
+        /// Which value.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The amplitude schedule is not ordered (factor ≥ 1, 0 ≤ low < high).
+    #[error("swing design: schedule needs fine factor >= 1 and 0 <= low < high amplitude, got {fine_factor}, {low_rad}, {high_rad}")]
+    Schedule {
+        /// Fine-gain factor.
+        fine_factor: f64,
+        /// Low amplitude, rad.
+        low_rad: f64,
+        /// High amplitude, rad.
+        high_rad: f64,
     },
     /// The Riccati iteration did not converge (should not happen for valid inputs).
     #[error("swing design: the Riccati equation did not converge (residual {residual:e})")]
@@ -343,9 +371,15 @@ pub fn design(
     check_positive("swing_rad", weights.swing_rad)?;
     check_positive("swing_rate_rad_s", weights.swing_rate_rad_s)?;
     check_positive("tilt_rad", weights.tilt_rad)?;
+    if !weights.com_fraction.is_finite() {
+        return Err(DesignError::NotFinite {
+            field: "com_fraction",
+            value: weights.com_fraction,
+        });
+    }
 
     let (phi, gamma) = outer_loop_model(plant, inner);
-    let (q, r) = weights.scaled_for(plant).matrices();
+    let (q, r) = weights.scaled_for(plant).matrices(plant);
     let (p, residual) = solve_dare(&phi, &gamma, &q, r).ok_or(DesignError::Riccati {
         residual: f64::INFINITY,
     })?;
@@ -388,6 +422,27 @@ pub fn design(
     })
 }
 
+/// Checks that every blend c·K_coarse + (1 − c)·K_fine, c ∈ [0, 1] in steps of 1/16,
+/// stabilises the design model (a frozen-gain check of the amplitude schedule; the two ends
+/// are LQR gains, stable by construction).
+pub fn check_blends(
+    plant: &SwingPlant,
+    inner: &InnerLoops,
+    coarse: &[f64; N_STATES],
+    fine: &[f64; N_STATES],
+) -> Result<(), DesignError> {
+    let (phi, gamma) = outer_loop_model(plant, inner);
+    for j in 0..=16 {
+        let c = j as f64 / 16.0;
+        let k = SMatrix::<f64, 1, N_STATES>::from_fn(|_, i| c * coarse[i] + (1.0 - c) * fine[i]);
+        let radius = spectral_radius(&(phi - gamma * k));
+        if radius.is_nan() || radius >= 1.0 {
+            return Err(DesignError::Unstable { radius });
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -407,6 +462,7 @@ mod tests {
             swing_rad: 0.23,
             swing_rate_rad_s: 8.0,
             tilt_rad: 1.0,
+            com_fraction: 0.0,
         }
     }
 
@@ -449,7 +505,9 @@ mod tests {
         // LQR's lower gain margin is ≤ 1/2 (continuous); sampled at 4 ms it stays close.
         assert!(d.gain_margin_low < 0.55, "{}", d.gain_margin_low);
         let (phi, gamma) = outer_loop_model(&SwingPlant::default(), &inner());
-        let (q, r) = weights().scaled_for(&SwingPlant::default()).matrices();
+        let (q, r) = weights()
+            .scaled_for(&SwingPlant::default())
+            .matrices(&SwingPlant::default());
         let (_, res) = solve_dare(&phi, &gamma, &q, r).unwrap();
         assert!(res < 1e-10, "{res}");
     }

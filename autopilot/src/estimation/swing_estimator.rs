@@ -40,7 +40,25 @@
 use nalgebra::{Matrix2, Matrix4, Matrix4x2, Vector2, Vector4};
 use serde::{Deserialize, Serialize};
 
+use crate::estimation::ekf::estimator::EkfEstimate;
 use crate::types::{ConfigError, ImuSample, SwingMeasurement};
+
+/// The IMU sample `imu` with the EKF's accelerometer and gyro bias estimates removed (when
+/// the filter runs), for the control core when it flies the EKF's estimate. Why: the
+/// accelerometer direction this estimator reads is d = R f_b − (u1/m_Q) b3 = (T/m_Q) c, and
+/// a MEMS accelerometer's turn-on bias (σ ≈ 0.2 m/s², the `mocap`/`gps` profiles) against
+/// the cable pull T/m_Q ≈ m_l g / m_Q ≈ 4 m/s² (Table 1) would read as a ≈ 3° swing.
+pub fn bias_corrected(imu: ImuSample, estimate: &EkfEstimate) -> ImuSample {
+    if !estimate.valid {
+        return imu;
+    }
+    ImuSample {
+        specific_force_m_s2: std::array::from_fn(|k| {
+            imu.specific_force_m_s2[k] - estimate.accel_bias_m_s2[k]
+        }),
+        gyro_rad_s: std::array::from_fn(|k| imu.gyro_rad_s[k] - estimate.gyro_bias_rad_s[k]),
+    }
+}
 
 /// Which measurements the swing estimate uses (`SWING_SRC`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

@@ -13,7 +13,7 @@ use crate::control::attitude::{AttitudeConfig, FeedForward};
 use crate::control::mixer::MixerConfig;
 use crate::control::pbc::{PbcConfig, PbcGains, PbcLaw};
 use crate::control::rate::RateConfig;
-use crate::control::swing::SwingConfig;
+use crate::control::swing::{SwingConfig, SwingSchedule};
 use crate::control::swing_design::{InnerLoops, SwingPlant, SwingWeights};
 use crate::estimation::cdkf::{CdkfParams, PendulumModel};
 use crate::estimation::eso::{EsoDiscretisation, EsoStructure};
@@ -69,6 +69,14 @@ pub struct SwingTuning {
     pub swing_rate_tol_rad_s: f64,
     /// Tilt-command tolerance, rad.
     pub tilt_tol_rad: f64,
+    /// Where the position weight acts, k in e − k·μ·l·α (`SWING_POS_COM`).
+    pub position_com_fraction: f64,
+    /// Amplitude gain schedule (`SWING_FINE_K`, `SWING_FINE_LO`, `SWING_FINE_HI`).
+    pub fine_factor: f64,
+    /// Low amplitude of the schedule, rad.
+    pub fine_low_rad: f64,
+    /// High amplitude of the schedule, rad.
+    pub fine_high_rad: f64,
     /// Swing-sensor angle variance, rad² (`SWE_R_SENS`).
     pub sensor_var_rad2: f64,
     /// Accelerometer noise σ, m/s² (`SWE_ACC_STD`).
@@ -316,6 +324,10 @@ impl ControlConfig {
                 swing_tol_rad: g(P::SwingAngTol),
                 swing_rate_tol_rad_s: g(P::SwingRateTol),
                 tilt_tol_rad: g(P::SwingTiltTol),
+                position_com_fraction: g(P::SwingPosCom),
+                fine_factor: g(P::SwingFineK),
+                fine_low_rad: g(P::SwingFineLo),
+                fine_high_rad: g(P::SwingFineHi),
                 sensor_var_rad2: g(P::SweRSens),
                 accel_std_m_s2: g(P::SweAccStd),
                 process_psd: g(P::SweQ),
@@ -343,7 +355,7 @@ impl ControlConfig {
     }
 
     /// Every (id, value) pair this config stands for.
-    fn pairs(&self) -> [(ParamId, f64); 58] {
+    fn pairs(&self) -> [(ParamId, f64); 62] {
         use ParamId as P;
         let enum_val = |b: bool| if b { 1.0 } else { 0.0 };
         [
@@ -418,6 +430,10 @@ impl ControlConfig {
             (P::SwingAngTol, self.swing.swing_tol_rad),
             (P::SwingRateTol, self.swing.swing_rate_tol_rad_s),
             (P::SwingTiltTol, self.swing.tilt_tol_rad),
+            (P::SwingPosCom, self.swing.position_com_fraction),
+            (P::SwingFineK, self.swing.fine_factor),
+            (P::SwingFineLo, self.swing.fine_low_rad),
+            (P::SwingFineHi, self.swing.fine_high_rad),
             (P::AttLamSwing, self.lambdas_swing.attitude),
             (P::RateLamSwing, self.lambdas_swing.rate),
             (P::SweRSens, self.swing.sensor_var_rad2),
@@ -569,8 +585,14 @@ impl ControlConfig {
                 swing_rad: self.swing.swing_tol_rad,
                 swing_rate_rad_s: self.swing.swing_rate_tol_rad_s,
                 tilt_rad: self.swing.tilt_tol_rad,
+                com_fraction: self.swing.position_com_fraction,
             },
             tilt_limit_rad: self.tilt_max_rad,
+            schedule: SwingSchedule {
+                fine_factor: self.swing.fine_factor,
+                amplitude_low_rad: self.swing.fine_low_rad,
+                amplitude_high_rad: self.swing.fine_high_rad,
+            },
         }
     }
 

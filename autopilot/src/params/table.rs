@@ -212,6 +212,14 @@ param_table! {
         "Swing LQR: swing-rate tolerance (Table 1 payload, rescaled)";
     SwingTiltTol => "SWING_TILT_TOL", Float, 0.3, 0.001, 10.0, "rad",
         "Swing LQR: tilt-command tolerance (input weight 1/tol^2)";
+    SwingFineK => "SWING_FINE_K", Float, 1.0, 1.0, 100.0, "",
+        "Swing gain schedule: swing tolerances divided by this at small swing (1 = no schedule)";
+    SwingFineLo => "SWING_FINE_LO", Float, 0.05, 0.0, 1.5, "rad",
+        "Swing gain schedule: amplitude at and below which the fine gain flies";
+    SwingFineHi => "SWING_FINE_HI", Float, 0.3, 0.001, 3.0, "rad",
+        "Swing gain schedule: amplitude at and above which the coarse gain flies (> SWING_FINE_LO)";
+    SwingPosCom => "SWING_POS_COM", Float, 0.0, -2.0, 2.0, "",
+        "Swing LQR: the position weight acts on x - k*mu*l*alpha (0 the vehicle, 1 the centre of mass)";
     AttLamSwing => "ATT_LAM_SWING", Float, 15.0, 0.1, 100.0, "1/s",
         "Angle-loop decay lambda_theta with the swing controller";
     RateLamSwing => "RATE_LAM_SWING", Float, 25.0, 0.1, 200.0, "1/s",
