@@ -52,7 +52,7 @@ fn load(name: &str, payload: Option<(f64, f64)>, short: bool) -> Scenario {
 }
 
 /// The candidate: 5 reference tolerances, exponents A, B, C, D, E.
-type Cand = [f64; 14];
+type Cand = [f64; 17];
 
 fn tolerances(v: &Cand, m: f64, l: f64) -> Vec<(String, f64)> {
     let plant = SwingPlant {
@@ -77,11 +77,11 @@ fn tolerances(v: &Cand, m: f64, l: f64) -> Vec<(String, f64)> {
     vec![
         (
             "SWING_POS_TOL".into(),
-            v[0] * lr.powf(a) / builtin.position_m,
+            v[0] * lr.powf(a) * mr.powf(v[14]) / builtin.position_m,
         ),
         (
             "SWING_VEL_TOL".into(),
-            v[1] * lr.powf(a) * wr.powf(d) / builtin.velocity_m_s,
+            v[1] * lr.powf(a) * wr.powf(d) * mr.powf(v[15]) / builtin.velocity_m_s,
         ),
         (
             "SWING_ANG_TOL".into(),
@@ -93,7 +93,7 @@ fn tolerances(v: &Cand, m: f64, l: f64) -> Vec<(String, f64)> {
         ),
         (
             "SWING_TILT_TOL".into(),
-            v[4] * lr.powf(c) / builtin.tilt_rad,
+            v[4] * lr.powf(c) * mr.powf(v[16]) / builtin.tilt_rad,
         ),
         ("SWING_POS_COM".into(), v[10]),
         ("SWING_FINE_K".into(), v[11]),
@@ -226,11 +226,18 @@ fn all_figures(v: &Cand) -> Vec<Option<Figs>> {
 
 fn score(res: &[Option<Figs>]) -> Option<(f64, String)> {
     let (n, nx) = res[0]?;
+    // Nominal limits below the targets (1.2 s, 0.15 m, 2.5 s) by a margin;
+    // `SWT_NOM="T1,X,T2"` overrides them.
+    let lim: Vec<f64> = std::env::var("SWT_NOM")
+        .unwrap_or_else(|_| "1.16,0.146,2.44".into())
+        .split(',')
+        .map(|x| x.parse().expect("number"))
+        .collect();
     let pen = 20.0
-        * ((n[0][3] - 1.16).max(0.0)
-            + (nx - 0.146).max(0.0)
-            + (n[1][0] - 2.44).max(0.0)
-            + (n[2][0] - 2.44).max(0.0));
+        * ((n[0][3] - lim[0]).max(0.0)
+            + (nx - lim[1]).max(0.0)
+            + (n[1][0] - lim[2]).max(0.0)
+            + (n[2][0] - lim[2]).max(0.0));
     let mut worst = 0.0f64;
     let mut arg = String::new();
     let pts = points();
@@ -261,8 +268,10 @@ fn score(res: &[Option<Figs>]) -> Option<(f64, String)> {
 
 fn parse(s: &str) -> Cand {
     let v: Vec<f64> = s.split(',').map(|x| x.parse().unwrap()).collect();
+    // The built-in defaults (params table, swing_design::SCALING).
     let mut c = [
-        0.328, 2.898, 0.232, 3.467, 0.3, 0.692, 1.087, 0.0, 1.0, 0.0, 0.0, 1.0, 0.05, 0.3,
+        0.2438, 1.3084, 0.1993, 20.1795, 0.3549, -0.2028, 0.6435, -0.9776, 2.3321, -0.8303, 0.2344,
+        2.8643, 0.0, 0.3702, 0.3404, -0.669, 0.1389,
     ];
     c[..v.len()].copy_from_slice(&v);
     c
@@ -272,7 +281,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     match args.get(1).map(String::as_str) {
         Some("check") => {
-            let v = parse(args.get(2).map_or("0.328", String::as_str));
+            let v = parse(args.get(2).map_or("0.2438", String::as_str));
             let res = all_figures(&v);
             for (p, r) in points().iter().zip(&res) {
                 println!("{p:?}: {r:?}");
@@ -283,7 +292,7 @@ fn main() {
             // `sensing SEEDS [V,...]`: the nominal Case 1 / Case 2 figures with the ideal,
             // mocap and gps profiles (the EKF in the loop), swing sensor fused and off.
             let seeds: u64 = args[2].parse().unwrap();
-            let v = parse(args.get(3).map_or("0.328", String::as_str));
+            let v = parse(args.get(3).map_or("0.2438", String::as_str));
             let p = tolerances(&v, 0.5, 0.7);
             let sensors: Vec<bool> = match std::env::var("SWT_SENSOR").as_deref() {
                 Ok("on") => vec![true],
@@ -355,7 +364,7 @@ fn main() {
             let case = args[4].clone();
             let dur: f64 = args[5].parse().unwrap();
             let every: usize = args[6].parse().unwrap();
-            let v = parse(args.get(7).map_or("0.328", String::as_str));
+            let v = parse(args.get(7).map_or("0.2438", String::as_str));
             let path = mission::scenario::resolve(&case).unwrap();
             let text = std::fs::read_to_string(&path).unwrap().replacen(
                 "\n[plant]",
@@ -396,12 +405,14 @@ fn main() {
         Some("grid") => {
             let seed: u64 = args[2].parse().unwrap();
             let iters: usize = args[3].parse().unwrap();
-            let mut cur = parse(args.get(4).map_or("0.328", String::as_str));
+            let mut cur = parse(args.get(4).map_or("0.2438", String::as_str));
             let lo = [
                 0.02, 0.05, 0.01, 0.05, 0.05, -0.5, -1.0, -1.5, -1.0, -1.5, -1.5, 1.0, 0.0, 0.02,
+                -3.0, -3.0, -3.0,
             ];
             let hi = [
-                10.0, 20.0, 5.0, 100.0, 10.0, 1.5, 2.5, 1.5, 2.5, 1.5, 2.0, 30.0, 0.4, 1.2,
+                10.0, 20.0, 5.0, 100.0, 10.0, 1.5, 2.5, 1.5, 2.5, 1.5, 2.0, 30.0, 0.4, 1.2, 3.0,
+                3.0, 3.0,
             ];
             // Which entries (the SWT_FREEZE list, comma-separated indices) stay fixed.
             let frozen: Vec<usize> = std::env::var("SWT_FREEZE")
@@ -451,7 +462,7 @@ fn main() {
             let seed: u64 = args[2].parse().unwrap();
             let iters: usize = args[3].parse().unwrap();
             let xmax: f64 = args[4].parse().unwrap();
-            let mut cur = parse(args.get(5).map_or("0.328", String::as_str));
+            let mut cur = parse(args.get(5).map_or("0.2438", String::as_str));
             let cost = |v: &Cand| -> Option<(f64, String)> {
                 let (f, x) = figures(v, 0.5, 0.7)?;
                 let c = f[0][3]
@@ -502,7 +513,7 @@ fn main() {
                     *c = x.parse().unwrap();
                 }
             }
-            let base = parse("0.328");
+            let base = parse("0.2438");
             let eval = |e: &[f64; 10]| -> Option<(f64, String)> {
                 let pts = points();
                 let run_pt = |&(m, l): &(f64, f64)| {
@@ -577,7 +588,7 @@ fn main() {
             // one grid point, minimising the worst ratio to the candidate's nominal figures.
             let (m, l): (f64, f64) = (args[2].parse().unwrap(), args[3].parse().unwrap());
             let iters: usize = args[4].parse().unwrap();
-            let v = parse(args.get(5).map_or("0.328", String::as_str));
+            let v = parse(args.get(5).map_or("0.2438", String::as_str));
             let (n, nx) = figures(&v, 0.5, 0.7).unwrap();
             // k: five tolerance multipliers, then SWING_POS_COM, SWING_FINE_K, _LO, _HI.
             let ratio = |k: &[f64; 9]| -> Option<(f64, Vec<f64>)> {
@@ -640,7 +651,7 @@ fn main() {
             // `point M L V,V,...`: scan multipliers of the position and swing tolerances
             // at one grid point, ratios to the candidate's nominal figures.
             let (m, l): (f64, f64) = (args[2].parse().unwrap(), args[3].parse().unwrap());
-            let v = parse(args.get(4).map_or("0.328", String::as_str));
+            let v = parse(args.get(4).map_or("0.2438", String::as_str));
             let (n, nx) = figures(&v, 0.5, 0.7).unwrap();
             for kp in [0.4, 0.55, 0.7, 0.85, 1.0, 1.2] {
                 for ks in [0.5, 0.7, 1.0, 1.4, 2.0] {

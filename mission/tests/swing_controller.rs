@@ -211,6 +211,11 @@ fn with_the_noise_models_on_within_1_3_times_the_ideal_figures() {
     }
 }
 
+/// The bound on every grid figure: 2 × its nominal value (Table 1 payload).
+const GRID_BOUND: f64 = 2.0;
+/// The one exception, measured: the Case 1 x peak on the l = 1.5 m column (see the test).
+const LONG_CABLE_X_PEAK_BOUND: f64 = 2.2;
+
 /// Payload masses and cable lengths of the robustness grid.
 const MASSES: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
 const LENGTHS: [f64; 4] = [0.5, 0.5 + 1.0 / 3.0, 0.5 + 2.0 / 3.0, 1.5];
@@ -218,13 +223,15 @@ const LENGTHS: [f64; 4] = [0.5, 0.5 + 1.0 / 3.0, 0.5 + 2.0 / 3.0, 1.5];
 #[test]
 fn robust_over_payload_mass_and_cable_length() {
     // Given the 4 × 4 grid (true and assumed payload equal: the gains are retuned from
-    // PAY_MASS and PAY_CABLE_LEN), Then every run settles and each figure stays within 2 ×
-    // its nominal value — except on the l = 1.5 m column, where the Case 1 swing time and
-    // x peak reach up to 2.28 × (a known shortfall of this LQR family against the issue's
-    // 2 ×: the x peak grows about as 0.2 l; a search of the weight rule over the grid
-    // reached 2.26 ×, a free search of the five weights at (1 kg, 1.5 m) alone 2.08 ×, so
-    // closing it needs a different law, e.g. a constrained one such as MPC; off that
-    // column the worst figure is 1.96 ×). Grid points run on two threads.
+    // PAY_MASS and PAY_CABLE_LEN), Then every run settles and each figure (swing < 2° and
+    // < 0.5° and x 2 % settle in every window, the Case 1 x peak) stays within 2 × its
+    // nominal value (the same figure with the Table 1 payload, 0.5 kg on 0.7 m) — except
+    // the Case 1 x peak on the l = 1.5 m column: LONG_CABLE_X_PEAK_BOUND (a known
+    // shortfall against the 2 ×, measured 2.0–2.1 ×: the payload starts l·sin 30°
+    // = 0.75 m out, 2.14 × the nominal 0.35 m, and a law that scaled exactly with the
+    // pendulum's length and time would give x peak ∝ l; every swing time on that column
+    // is ≤ 1.7 ×, the linear law found no way to spend that time budget on the excursion
+    // — see `control::swing_design`). Grid points run on two threads.
     let nominal = case_figures(&[], None, true);
     print("nominal", &nominal);
     let points: Vec<(f64, f64)> = MASSES
@@ -244,9 +251,15 @@ fn robust_over_payload_mass_and_cable_length() {
         r
     });
     let mut worst = (0.0_f64, String::new());
+    let mut worst_other = (0.0_f64, String::new());
     for ((m, l), f) in &results {
         print(&format!("m_l = {m:.2} kg, l = {l:.3} m"), f);
-        let allowed = if *l > 1.4 { 2.3 } else { 2.0 };
+        let allowed = GRID_BOUND;
+        let allowed_x_peak = if *l > 1.4 {
+            LONG_CABLE_X_PEAK_BOUND
+        } else {
+            GRID_BOUND
+        };
         for i in 0..3 {
             let pairs = [
                 ("swing<2°", f[i].swing_2deg_s, nominal[i].swing_2deg_s),
@@ -258,6 +271,9 @@ fn robust_over_payload_mass_and_cable_length() {
                 if r > worst.0 {
                     worst = (r, format!("m {m} l {l:.3} window {i} {name}"));
                 }
+                if r > worst_other.0 {
+                    worst_other = (r, format!("m {m} l {l:.3} window {i} {name}"));
+                }
                 assert!(
                     v <= allowed * n,
                     "m {m} l {l:.3} window {i} {name}: {v:.3} > {allowed} × {n:.3}"
@@ -268,14 +284,22 @@ fn robust_over_payload_mass_and_cable_length() {
         if r > worst.0 {
             worst = (r, format!("m {m} l {l:.3} case1 x peak"));
         }
+        if *l <= 1.4 && r > worst_other.0 {
+            worst_other = (r, format!("m {m} l {l:.3} case1 x peak"));
+        }
         assert!(
-            f[0].x_peak_m <= allowed * nominal[0].x_peak_m,
-            "m {m} l {l:.3}: case1 x peak {:.3} > {allowed} × {:.3}",
+            f[0].x_peak_m <= allowed_x_peak * nominal[0].x_peak_m,
+            "m {m} l {l:.3}: case1 x peak {:.3} > {allowed_x_peak} × {:.3}",
             f[0].x_peak_m,
             nominal[0].x_peak_m
         );
     }
     println!("worst ratio to nominal: {:.3} ({})", worst.0, worst.1);
+    println!(
+        "worst ratio but the long-cable x peak: {:.3} ({})",
+        worst_other.0, worst_other.1
+    );
+    assert!(worst_other.0 <= GRID_BOUND);
 }
 
 #[test]
@@ -630,27 +654,32 @@ fn on_the_ekf_with_mocap_within_1_3_times_the_ideal_figures() {
 
 /// `gps` (consumer GNSS, 0.5 m / 0.8 m Gauss–Markov, τ 60 s, 10 Hz): largest swing 10 s
 /// after each window start, deg (regression guard, see the test).
-const GPS_LATE_SWING_MAX_DEG: f64 = 6.0;
+const GPS_LATE_SWING_MAX_DEG: f64 = 4.0;
 
 #[test]
 fn on_the_ekf_with_gps_the_figures_and_the_shortfall() {
     // Given the `gps` profile and the EKF's estimate flown, 4 seeds, swing sensor fused:
-    // the "within 1.3 × the ideal figures" is NOT met (recorded, not hidden):
+    // the "within 1.3 × the ideal figures" is NOT met (recorded, not hidden).
+    // Measured (default gains): swing < 2° in Case 1 at 3.2–5.9 s (ideal 1.12 s), Case 2
+    // cruise 4.0–8.5 s and stop 2.2–2.3 s but one seed at 40 s (ideal 2.22 s); with the
+    // position and velocity tolerances × 3 ("GNSS tuning") Case 1 1.5–4.7 s, Case 2
+    // 2.8–5.7 s. Why:
     // - x peak and x settle are measured on the truth, which follows the receiver's slow
     //   error (σ 0.5 m per horizontal axis, τ 60 s) that no estimator without another
-    //   position reference removes: a 2 % band of the 0.14 m / 0.95 m peaks is 3 mm / 19 mm;
+    //   position reference removes: a 2 % band of the 0.15 m / 0.95 m peaks is 3 mm / 19 mm;
+    //   the EKF's first seconds pull the estimate ≈ 0.4 m onto the receiver's offset, which
+    //   the vehicle flies as a position step while the Case 1 swing is being damped;
     // - the swing: the position loop answers the estimate's 10 Hz GNSS corrections with
-    //   tilt (±3–8° of command noise at the default gains), and a tilt that moves keeps the
-    //   payload swinging (2° of swing is 0.34 m/s² of horizontal acceleration). Flown with
-    //   the swing sensor alone (SWING_SRC = 0) or without it (1) the figures are the same,
-    //   so it is not the swing estimate. A gentler position loop (SWING_POS_TOL,
-    //   SWING_VEL_TOL × 3, "GNSS tuning") brings the Case 2 swing times from 10–50 s to
-    //   3–6 s; it is printed beside the default.
+    //   tilt (±3–8° of command noise), and a tilt that moves keeps the payload swinging
+    //   (2° of swing is 0.34 m/s² of horizontal acceleration). Flown with the swing sensor
+    //   alone (SWING_SRC = 0) or without it (1) the figures are the same, so it is not the
+    //   swing estimate; a gentler position loop helps, at the cost of the position figures.
     // Asserted: every run stays up (no plant stop), and the swing stays bounded.
     let ideal = case_figures(&[], None, true);
+    let tuning = ParamRegistry::new().control_config().swing;
     let gnss = [
-        ("SWING_POS_TOL", 3.0 * 0.328),
-        ("SWING_VEL_TOL", 3.0 * 2.898),
+        ("SWING_POS_TOL", 3.0 * tuning.position_tol_m),
+        ("SWING_VEL_TOL", 3.0 * tuning.velocity_tol_m_s),
     ];
     let jobs: Vec<(u64, bool)> = (0..SENSING_SEEDS)
         .flat_map(|s| [(s, false), (s, true)])

@@ -25,6 +25,11 @@
 //! ESO + PD, gains `ADRC_KP_Z`, `ADRC_KD_Z`), which rejects the payload's vertical pull; the
 //! swing only couples into z at second order.
 //!
+//! Gain schedule ([`SwingSchedule`], `SWING_FINE_K`, `SWING_FINE_LO`, `SWING_FINE_HI`): a
+//! second LQR gain with the swing tolerances divided by `SWING_FINE_K` flies at small swing
+//! amplitude A = √(Σ α² + α̇²/ω²), blended linearly into the coarse one between the two
+//! amplitudes; every blend is checked stable on the design model at configuration time.
+//!
 //! Stateless but for the held last command: a non-finite input holds it; the output is
 //! always finite.
 
@@ -337,5 +342,52 @@ mod tests {
         let mut bad = st;
         bad.position_m[0] = f64::NAN;
         assert_eq!(c.step(&bad, &SwingAxes::default(), &sp, 16.7), first);
+    }
+
+    #[test]
+    fn the_schedule_blends_a_stiffer_gain_in_at_small_swing() {
+        // Given SWING_FINE_K = 2 between 0.05 and 0.3 rad, Then the fine gain differs from
+        // the coarse one (more swing feedback), the coarse weight runs 0 → 1 across the
+        // band, and a small swing is answered harder, relative to its size, than a large one.
+        let c = SwingController::try_new(&cfg()).unwrap();
+        assert_ne!(c.fine_design().gain, c.design().gain);
+        assert!(c.fine_design().gain[2].abs() > c.design().gain[2].abs());
+        assert_eq!(c.coarse_weight(0.0), 0.0);
+        assert_eq!(c.coarse_weight(1.0), 1.0);
+        assert!((c.coarse_weight(0.175) - 0.5).abs() < 1e-12);
+        let tilt_per_rad = |a: f64| {
+            let mut c = SwingController::try_new(&cfg()).unwrap();
+            let sw = SwingAxes {
+                angle: [a, 0.0],
+                rate: [0.0, 0.0],
+            };
+            let out = c.step(
+                &VehicleState::default(),
+                &sw,
+                &PositionSetpoint::default(),
+                16.7,
+            );
+            out.euler_rad[1].hypot(out.euler_rad[0]) / a
+        };
+        assert!(tilt_per_rad(0.01) > tilt_per_rad(0.4));
+        // And factor 1 is the plain LQR; a disordered band is refused.
+        let plain = SwingConfig {
+            schedule: SwingSchedule::default(),
+            ..cfg()
+        };
+        let p = SwingController::try_new(&plain).unwrap();
+        assert_eq!(p.fine_design().gain, p.design().gain);
+        let bad = SwingConfig {
+            schedule: SwingSchedule {
+                fine_factor: 2.0,
+                amplitude_low_rad: 0.3,
+                amplitude_high_rad: 0.1,
+            },
+            ..cfg()
+        };
+        assert!(matches!(
+            SwingController::try_new(&bad),
+            Err(DesignError::Schedule { .. })
+        ));
     }
 }

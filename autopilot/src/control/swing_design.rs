@@ -38,22 +38,28 @@
 //! ## Weights that follow the payload ([`SwingWeights::scaled_for`])
 //! The tolerances (`SWING_*_TOL`) are those of the reference payload of Table 1 (m_l = 0.5
 //! kg on l = 0.7 m under m_Q = 1.2 kg: mass ratio μ_ref = m_l/M = 0.294, swing frequency
-//! ω_ref = 4.46 rad/s). For another payload they are rescaled before the Riccati solution:
-//! lengths by (l/l_ref)^0.692, rates by ω/ω_ref as well (the pendulum's own time scale), the
-//! swing angle and rate by (μ/μ_ref)^1.087. Pure time scaling (every length ∝ l, every rate ∝
-//! ω) would keep the closed loop identical in the pendulum's units, but the vehicle's
-//! excursion in Case 1 grows with the centre-of-mass offset μ·l·sin 30° (3.3 × the
-//! reference at 1 kg on 1.5 m); the exponents were fitted (random search, the
-//! `mission/examples/swing_tune.rs` tool) on the 4 × 4 robustness grid of the tests
-//! (0.25–1 kg × 0.5–1.5 m), together with the tolerances, to keep every settling time and
-//! the peak excursion closest to their nominal values while the nominal targets hold:
-//! worst figure 2.28 × nominal (Case 1 x peak and swing < 2° at l = 1.5 m), against 2.57 ×
-//! with pure time scaling (lengths ∝ l, rates ∝ ω) and 2.57 × with the tolerances fixed
-//! but the swing rate's ∝ ω (measured with the tool on the grid with the true payload
-//! changed). A power-law search over separate length and mass-ratio exponents per
-//! tolerance reached 2.26 ×, and a free search of the five tolerances at one grid point
-//! (1 kg, 1.5 m) 2.08 ×: at l = 1.5 m the Case 1 x peak (≈ 0.2 l for this law) is what no
-//! choice of weights brings under 2 × the nominal 0.141 m. The discrete algebraic Riccati
+//! ω_ref = 4.46 rad/s). For another payload each is rescaled before the Riccati solution
+//! by a power law in l/l_ref and μ/μ_ref ([`SCALING`]), the velocity tolerance also by
+//! (ω/ω_ref)^2.33 and the swing rate by ω/ω_ref (the pendulum's own time scale). Pure time
+//! scaling (every length ∝ l, every rate ∝ ω) would keep the closed loop identical in the
+//! pendulum's units, but the Case 1 excursion then grows ∝ l (the payload starts l·sin 30°
+//! out: 2.14 × the nominal at l = 1.5 m), beyond the 2 ×. The rule was fitted
+//! (seeded random search, `mission/examples/swing_tune.rs`) on the 4 × 4 robustness grid of
+//! the tests (0.25–1 kg × 0.5–1.5 m, the true payload changed with the assumed one),
+//! together with the reference tolerances, the position weight's centre-of-mass share
+//! (`SWING_POS_COM`) and the amplitude schedule of [`crate::control::swing`]
+//! (`SWING_FINE_*`), scoring the worst grid figure over its nominal value (swing < 2° and
+//! < 0.5°, x settle, Case 1 x peak, and the settle below 1.7°, so that no figure rests on a
+//! rebound that stops just under 2°) while the nominal figures keep a margin to the issue's
+//! targets. Measured (tests): every figure within 1.75 × nominal except the Case 1 x peak on
+//! the l = 1.5 m column, 2.01–2.13 × (the swing times there ≤ 1.7 ×); before this rule
+//! (lengths ∝ l^0.69, swing ∝ μ^1.09, no schedule) 2.28 × on that column, with pure time
+//! scaling 2.57 ×. A free search of the weights at (1 kg, 1.5 m) alone reached 2.01 ×:
+//! a linear law finds no way to spend the unused time budget there on a smaller excursion
+//! (the energy a pivot excursion X removes per cycle is ∮ T_h dx ≤ 4 m_l g α X, so a
+//! time-optimal, bang-bang-like pivot motion would do better; that needs a constrained
+//! law such as MPC, not a weight).
+//! The discrete algebraic Riccati
 //! equation is solved with the structure-preserving doubling algorithm (quadratic
 //! convergence, no eigen-decomposition), and the solution checked by its residual. LQR
 //! full-state feedback has a guaranteed gain margin of [½, ∞) and 60° phase margin at the
@@ -143,10 +149,39 @@ pub const REFERENCE_PAYLOAD: SwingPlant = SwingPlant {
     cable_length_m: 0.7,
     gravity_m_s2: 9.81,
 };
-/// Exponent of the cable-length ratio applied to the position and velocity tolerances.
-pub const LENGTH_EXPONENT: f64 = 0.692;
-/// Exponent of the mass-ratio ratio applied to the swing tolerances.
-pub const MASS_RATIO_EXPONENT: f64 = 1.087;
+/// Exponents of the payload rule of [`SwingWeights::scaled_for`] (module header): each
+/// tolerance is its reference value × (l/l_ref)^a × (μ/μ_ref)^b (× (ω/ω_ref)^c for rates).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScalingExponents {
+    /// Position and velocity tolerances: cable-length exponent.
+    pub length: f64,
+    /// Position tolerance: mass-ratio exponent.
+    pub position_mass: f64,
+    /// Velocity tolerance: swing-frequency exponent.
+    pub velocity_rate: f64,
+    /// Velocity tolerance: mass-ratio exponent.
+    pub velocity_mass: f64,
+    /// Swing angle and rate tolerances: mass-ratio exponent.
+    pub swing_mass: f64,
+    /// Swing angle and rate tolerances: cable-length exponent.
+    pub swing_length: f64,
+    /// Tilt tolerance: cable-length exponent.
+    pub tilt_length: f64,
+    /// Tilt tolerance: mass-ratio exponent.
+    pub tilt_mass: f64,
+}
+
+/// The fitted payload rule (module header; `mission/examples/swing_tune.rs`).
+pub const SCALING: ScalingExponents = ScalingExponents {
+    length: -0.2028,
+    position_mass: 0.3404,
+    velocity_rate: 2.3321,
+    velocity_mass: -0.669,
+    swing_mass: 0.6435,
+    swing_length: -0.8303,
+    tilt_length: -0.9776,
+    tilt_mass: 0.1389,
+};
 /// Smallest mass ratio used in the scaling (a massless payload keeps finite weights).
 const MASS_RATIO_FLOOR: f64 = 0.02;
 
@@ -158,15 +193,21 @@ impl SwingWeights {
             ..REFERENCE_PAYLOAD
         };
         let mu = |p: &SwingPlant| (p.payload_mass_kg / p.total_mass_kg()).max(MASS_RATIO_FLOOR);
-        let length = (plant.cable_length_m / reference.cable_length_m).powf(LENGTH_EXPONENT);
+        let e = &SCALING;
+        let lr = plant.cable_length_m / reference.cable_length_m;
+        let mr = mu(plant) / mu(&reference);
         let rate = plant.swing_frequency_rad_s() / reference.swing_frequency_rad_s();
-        let swing = (mu(plant) / mu(&reference)).powf(MASS_RATIO_EXPONENT);
+        let length = lr.powf(e.length);
+        let swing = mr.powf(e.swing_mass) * lr.powf(e.swing_length);
         Self {
-            position_m: self.position_m * length,
-            velocity_m_s: self.velocity_m_s * length * rate,
+            position_m: self.position_m * length * mr.powf(e.position_mass),
+            velocity_m_s: self.velocity_m_s
+                * length
+                * rate.powf(e.velocity_rate)
+                * mr.powf(e.velocity_mass),
             swing_rad: self.swing_rad * swing,
             swing_rate_rad_s: self.swing_rate_rad_s * rate * swing,
-            tilt_rad: self.tilt_rad,
+            tilt_rad: self.tilt_rad * lr.powf(e.tilt_length) * mr.powf(e.tilt_mass),
             com_fraction: self.com_fraction,
         }
     }
@@ -541,5 +582,28 @@ mod tests {
             ..weights()
         };
         assert!(design(&SwingPlant::default(), &inner(), &w).is_err());
+    }
+
+    #[test]
+    fn a_centre_of_mass_position_weight_changes_the_gain_and_stays_stable() {
+        // Given SWING_POS_COM = 1 (the weight on the centre of mass e − μlα), Then the
+        // design is stable and differs from the vehicle-position weight in the swing gain.
+        let base = design(&SwingPlant::default(), &inner(), &weights()).unwrap();
+        let w = SwingWeights {
+            com_fraction: 1.0,
+            ..weights()
+        };
+        let d = design(&SwingPlant::default(), &inner(), &w).unwrap();
+        assert!(d.poles.iter().all(|p| p.0 < 0.0), "{:?}", d.poles);
+        assert!((d.gain[2] - base.gain[2]).abs() > 1e-6);
+        assert!(design(
+            &SwingPlant::default(),
+            &inner(),
+            &SwingWeights {
+                com_fraction: f64::NAN,
+                ..weights()
+            }
+        )
+        .is_err());
     }
 }

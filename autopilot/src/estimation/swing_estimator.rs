@@ -4,7 +4,12 @@
 //! angles [φ, θ, ψ] (rad, R = Rz(ψ)Ry(θ)Rx(φ)), the collective thrust u1 applied over the
 //! last period (N, what the mixer produced at the previous tick: in lockstep the IMU sample
 //! of this tick was taken under it), the IMU sample (specific force f_b, body frame, m/s²)
-//! when one came, and a swing-sensor measurement (θ_l, φ_l, rad) when one came.
+//! when one came, and a swing-sensor measurement (θ_l, φ_l, rad) when one came. On the
+//! EKF's estimate the sample arrives with the EKF's accelerometer and gyro biases removed
+//! ([`bias_corrected`], applied by the vehicle and the in-process runner): measured on
+//! `mocap`, the raw MEMS sample's turn-on bias put the Case 1 swing < 2° at 1.55–1.59 s on
+//! 2 of 4 seeds (ideal 1.14 s) and kept the Case 2 x error out of its 2 % band; corrected,
+//! every figure is within 1.04 × ideal (`mission/tests/swing_controller.rs`).
 //! Output ([`SwingObservation`]): the cable's unit vector c (vehicle → payload, inertial,
 //! paper frame z up), its rate, the paper's swing angles θ_l, φ_l and their rates, and
 //! which measurements were used ([`SourceUsed`]).
@@ -648,5 +653,26 @@ mod tests {
             }),
         });
         assert!(o.phi_l_rad.is_finite() && o.theta_l_rad.is_finite());
+    }
+
+    #[test]
+    fn the_ekf_biases_are_removed_only_from_a_running_filter() {
+        // Given an IMU sample and an EKF estimate with biases, Then a valid estimate's
+        // biases are subtracted and an invalid one leaves the sample as it came.
+        let imu = ImuSample {
+            specific_force_m_s2: [0.3, -0.2, 9.9],
+            gyro_rad_s: [0.01, 0.02, 0.03],
+        };
+        let mut e = EkfEstimate {
+            accel_bias_m_s2: [0.1, -0.2, 0.05],
+            gyro_bias_rad_s: [0.01, 0.0, -0.01],
+            ..EkfEstimate::default()
+        };
+        assert_eq!(bias_corrected(imu, &e), imu);
+        e.valid = true;
+        let c = bias_corrected(imu, &e);
+        let close = |a: [f64; 3], b: [f64; 3]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
+        assert!(close(c.specific_force_m_s2, [0.2, 0.0, 9.85]), "{c:?}");
+        assert!(close(c.gyro_rad_s, [0.0, 0.02, 0.04]), "{c:?}");
     }
 }

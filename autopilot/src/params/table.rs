@@ -202,23 +202,23 @@ param_table! {
     // --- swing-damping outer loop (CTRL_OUTER = 2; control/swing*.rs) ---
     SwingSrc => "SWING_SRC", Int, 2.0, 0.0, 2.0, "",
         "Swing estimate from: 0 swing sensor, 1 accelerometer only (no sensor), 2 fused";
-    SwingPosTol => "SWING_POS_TOL", Float, 0.328, 0.01, 100.0, "m",
+    SwingPosTol => "SWING_POS_TOL", Float, 0.2438, 0.01, 100.0, "m",
         "Swing LQR: position-error tolerance (1/tol^2 weight; Table 1 payload, rescaled)";
-    SwingVelTol => "SWING_VEL_TOL", Float, 2.898, 0.01, 100.0, "m/s",
+    SwingVelTol => "SWING_VEL_TOL", Float, 1.3084, 0.01, 100.0, "m/s",
         "Swing LQR: velocity-error tolerance (Table 1 payload, rescaled)";
-    SwingAngTol => "SWING_ANG_TOL", Float, 0.232, 0.001, 10.0, "rad",
+    SwingAngTol => "SWING_ANG_TOL", Float, 0.1993, 0.001, 10.0, "rad",
         "Swing LQR: swing-angle tolerance (Table 1 payload, rescaled)";
-    SwingRateTol => "SWING_RATE_TOL", Float, 3.467, 0.001, 1000.0, "rad/s",
+    SwingRateTol => "SWING_RATE_TOL", Float, 20.1795, 0.001, 1000.0, "rad/s",
         "Swing LQR: swing-rate tolerance (Table 1 payload, rescaled)";
-    SwingTiltTol => "SWING_TILT_TOL", Float, 0.3, 0.001, 10.0, "rad",
+    SwingTiltTol => "SWING_TILT_TOL", Float, 0.3549, 0.001, 10.0, "rad",
         "Swing LQR: tilt-command tolerance (input weight 1/tol^2)";
-    SwingFineK => "SWING_FINE_K", Float, 1.0, 1.0, 100.0, "",
+    SwingFineK => "SWING_FINE_K", Float, 2.8643, 1.0, 100.0, "",
         "Swing gain schedule: swing tolerances divided by this at small swing (1 = no schedule)";
-    SwingFineLo => "SWING_FINE_LO", Float, 0.05, 0.0, 1.5, "rad",
+    SwingFineLo => "SWING_FINE_LO", Float, 0.0, 0.0, 1.5, "rad",
         "Swing gain schedule: amplitude at and below which the fine gain flies";
-    SwingFineHi => "SWING_FINE_HI", Float, 0.3, 0.001, 3.0, "rad",
+    SwingFineHi => "SWING_FINE_HI", Float, 0.3702, 0.001, 3.0, "rad",
         "Swing gain schedule: amplitude at and above which the coarse gain flies (> SWING_FINE_LO)";
-    SwingPosCom => "SWING_POS_COM", Float, 0.0, -2.0, 2.0, "",
+    SwingPosCom => "SWING_POS_COM", Float, 0.2344, -2.0, 2.0, "",
         "Swing LQR: the position weight acts on x - k*mu*l*alpha (0 the vehicle, 1 the centre of mass)";
     AttLamSwing => "ATT_LAM_SWING", Float, 15.0, 0.1, 100.0, "1/s",
         "Angle-loop decay lambda_theta with the swing controller";
