@@ -661,9 +661,9 @@ fn on_the_ekf_with_gps_the_figures_and_the_shortfall() {
     // Given the `gps` profile and the EKF's estimate flown, 4 seeds, swing sensor fused:
     // the "within 1.3 × the ideal figures" is NOT met (recorded, not hidden).
     // Measured (default gains): swing < 2° in Case 1 at 3.2–5.9 s (ideal 1.12 s), Case 2
-    // cruise 4.0–8.5 s and stop 2.2–2.3 s but one seed at 40 s (ideal 2.22 s); with the
-    // position and velocity tolerances × 3 ("GNSS tuning") Case 1 1.5–4.7 s, Case 2
-    // 2.8–5.7 s. Why:
+    // cruise 4.1–9.3 s and stop 2.2–2.3 s but one seed at 48 s (ideal 2.22 s); with the
+    // position and velocity tolerances × 3 ("GNSS tuning") Case 1 2.1–5.7 s, Case 2
+    // 3.0–5.7 s; < 0.5° mostly never within the run. Why:
     // - x peak and x settle are measured on the truth, which follows the receiver's slow
     //   error (σ 0.5 m per horizontal axis, τ 60 s) that no estimator without another
     //   position reference removes: a 2 % band of the 0.15 m / 0.95 m peaks is 3 mm / 19 mm;
