@@ -11,6 +11,7 @@ use autopilot::params::ParamRegistry;
 use mission::inprocess::{self, RunOptions, RunOutput, Runner};
 use mission::metrics::WindowMetrics;
 use mission::scenario::{Controller, Scenario};
+use sim_bridge::sensors::SensingProfile;
 
 fn scenario(name: &str) -> Scenario {
     Scenario::find_and_load(name).unwrap_or_else(|e| panic!("{e}"))
@@ -210,6 +211,11 @@ fn with_the_noise_models_on_within_1_3_times_the_ideal_figures() {
     }
 }
 
+/// The issue's bound on every grid figure: 2 × its nominal value (Table 1 payload).
+const GRID_BOUND: f64 = 2.0;
+/// The one exception, measured: the Case 1 x peak on the l = 1.5 m column (see the test).
+const LONG_CABLE_X_PEAK_BOUND: f64 = 2.2;
+
 /// Payload masses and cable lengths of the robustness grid.
 const MASSES: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
 const LENGTHS: [f64; 4] = [0.5, 0.5 + 1.0 / 3.0, 0.5 + 2.0 / 3.0, 1.5];
@@ -217,13 +223,15 @@ const LENGTHS: [f64; 4] = [0.5, 0.5 + 1.0 / 3.0, 0.5 + 2.0 / 3.0, 1.5];
 #[test]
 fn robust_over_payload_mass_and_cable_length() {
     // Given the 4 × 4 grid (true and assumed payload equal: the gains are retuned from
-    // PAY_MASS and PAY_CABLE_LEN), Then every run settles and each figure stays within 2 ×
-    // its nominal value — except on the l = 1.5 m column, where the Case 1 swing time and
-    // x peak reach up to 2.28 × (a known shortfall of this LQR family against the issue's
-    // 2 ×: the x peak grows about as 0.2 l; a search of the weight rule over the grid
-    // reached 2.26 ×, a free search of the five weights at (1 kg, 1.5 m) alone 2.08 ×, so
-    // closing it needs a different law, e.g. a constrained one such as MPC; off that
-    // column the worst figure is 1.96 ×). Grid points run on two threads.
+    // PAY_MASS and PAY_CABLE_LEN), Then every run settles and each figure (swing < 2° and
+    // < 0.5° and x 2 % settle in every window, the Case 1 x peak) stays within 2 × its
+    // nominal value (the same figure with the Table 1 payload, 0.5 kg on 0.7 m) — except
+    // the Case 1 x peak on the l = 1.5 m column: LONG_CABLE_X_PEAK_BOUND (a known
+    // shortfall against the issue's 2 ×, measured 2.0–2.1 ×: the payload starts l·sin 30°
+    // = 0.75 m out, 2.14 × the nominal 0.35 m, and a law that scaled exactly with the
+    // pendulum's length and time would give x peak ∝ l; every swing time on that column
+    // is ≤ 1.7 ×, the linear law found no way to spend that time budget on the excursion
+    // — see `control::swing_design`). Grid points run on two threads.
     let nominal = case_figures(&[], None, true);
     print("nominal", &nominal);
     let points: Vec<(f64, f64)> = MASSES
@@ -243,9 +251,15 @@ fn robust_over_payload_mass_and_cable_length() {
         r
     });
     let mut worst = (0.0_f64, String::new());
+    let mut worst_other = (0.0_f64, String::new());
     for ((m, l), f) in &results {
         print(&format!("m_l = {m:.2} kg, l = {l:.3} m"), f);
-        let allowed = if *l > 1.4 { 2.3 } else { 2.0 };
+        let allowed = GRID_BOUND;
+        let allowed_x_peak = if *l > 1.4 {
+            LONG_CABLE_X_PEAK_BOUND
+        } else {
+            GRID_BOUND
+        };
         for i in 0..3 {
             let pairs = [
                 ("swing<2°", f[i].swing_2deg_s, nominal[i].swing_2deg_s),
@@ -257,6 +271,9 @@ fn robust_over_payload_mass_and_cable_length() {
                 if r > worst.0 {
                     worst = (r, format!("m {m} l {l:.3} window {i} {name}"));
                 }
+                if r > worst_other.0 {
+                    worst_other = (r, format!("m {m} l {l:.3} window {i} {name}"));
+                }
                 assert!(
                     v <= allowed * n,
                     "m {m} l {l:.3} window {i} {name}: {v:.3} > {allowed} × {n:.3}"
@@ -267,14 +284,22 @@ fn robust_over_payload_mass_and_cable_length() {
         if r > worst.0 {
             worst = (r, format!("m {m} l {l:.3} case1 x peak"));
         }
+        if *l <= 1.4 && r > worst_other.0 {
+            worst_other = (r, format!("m {m} l {l:.3} case1 x peak"));
+        }
         assert!(
-            f[0].x_peak_m <= allowed * nominal[0].x_peak_m,
-            "m {m} l {l:.3}: case1 x peak {:.3} > {allowed} × {:.3}",
+            f[0].x_peak_m <= allowed_x_peak * nominal[0].x_peak_m,
+            "m {m} l {l:.3}: case1 x peak {:.3} > {allowed_x_peak} × {:.3}",
             f[0].x_peak_m,
             nominal[0].x_peak_m
         );
     }
     println!("worst ratio to nominal: {:.3} ({})", worst.0, worst.1);
+    println!(
+        "worst ratio but the long-cable x peak: {:.3} ({})",
+        worst_other.0, worst_other.1
+    );
+    assert!(worst_other.0 <= GRID_BOUND);
 }
 
 #[test]
@@ -457,4 +482,225 @@ fn live_switch_adrc_to_swing_and_back_is_bumpless_and_damps() {
         "{:?}",
         end.position_m
     );
+}
+
+/// Seeds (the plant's noise seed, `[plant] seed`) of the realistic-sensing runs.
+const SENSING_SEEDS: u64 = 4;
+
+/// `variant(name, params, None, swing_sensor)` with `[plant] seed = seed`.
+fn seeded_variant(name: &str, seed: u64, params: &[(&str, f64)], swing_sensor: bool) -> Scenario {
+    let path = mission::scenario::resolve(name).unwrap_or_else(|e| panic!("{e}"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert!(text.contains("\n[plant]"), "{name}: no [plant] table");
+    let mut text = text.replacen("\n[plant]", &format!("\n[plant]\nseed = {seed}"), 1);
+    if !swing_sensor {
+        text.push_str("\n[plant.sensors.swing]\nrate_hz = 0.0\n");
+    }
+    let dir = path.parent().unwrap_or(std::path::Path::new("."));
+    let mut s = Scenario::from_toml_str_in(&text, &path.display().to_string(), dir)
+        .unwrap_or_else(|e| panic!("{e}"));
+    s.params
+        .extend(params.iter().map(|(n, v)| (n.to_string(), *v)));
+    s
+}
+
+/// The issue's figures of one window, `None` where one never settles.
+#[derive(Debug, Clone, Copy)]
+struct MaybeFigures {
+    swing_2deg_s: Option<f64>,
+    swing_0p5deg_s: Option<f64>,
+    x_peak_m: Option<f64>,
+    x_settle_s: Option<f64>,
+}
+
+impl From<&WindowMetrics> for MaybeFigures {
+    fn from(w: &WindowMetrics) -> Self {
+        Self {
+            swing_2deg_s: w.swing_settle_2deg_s,
+            swing_0p5deg_s: w.swing_settle_0p5deg_s,
+            x_peak_m: w.x_peak_err_m,
+            x_settle_s: w.x_settle_2pct_s,
+        }
+    }
+}
+
+/// Case 1 (first window) and Case 2 (cruise, stop) figures of the swing controller flown on
+/// the EKF's estimate with `sensing`, plus the largest swing after `settled_after_s` of
+/// each window (deg).
+fn sensing_figures(
+    sensing: SensingProfile,
+    seed: u64,
+    params: &[(&str, f64)],
+    swing_sensor: bool,
+) -> ([MaybeFigures; 3], [f64; 3]) {
+    let run = |name: &str, dur: Option<f64>| {
+        let scn = seeded_variant(name, seed, params, swing_sensor);
+        let opt = RunOptions {
+            controller: Some(Controller::Swing),
+            sensing: Some(sensing),
+            duration_s: dur,
+            ..Default::default()
+        };
+        let o = inprocess::run(&scn, &opt).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            o.stopped_at_s, None,
+            "{name} {sensing} seed {seed}: plant stopped"
+        );
+        o
+    };
+    let o1 = run("case1", Some(15.0));
+    let o2 = run("case2", None);
+    let late_swing = |o: &RunOutput, w: &WindowMetrics| {
+        o.trace
+            .iter()
+            .filter(|r| r.time_s >= w.start_s + 10.0 && r.time_s <= w.end_s)
+            .map(|r| mission::metrics::swing_angle_rad(r.swing_rad[0], r.swing_rad[1]).to_degrees())
+            .fold(0.0, f64::max)
+    };
+    let w1 = &o1.metrics.windows[0];
+    let w2 = &o2.metrics.windows;
+    (
+        [w1.into(), (&w2[0]).into(), (&w2[1]).into()],
+        [
+            late_swing(&o1, w1),
+            late_swing(&o2, &w2[0]),
+            late_swing(&o2, &w2[1]),
+        ],
+    )
+}
+
+fn print_maybe(label: &str, f: &[MaybeFigures; 3], ideal: &[Figures; 3]) {
+    let r = |v: Option<f64>, n: f64| {
+        v.map_or("never".to_string(), |v| format!("{v:.3} ({:.2}×)", v / n))
+    };
+    println!(
+        "{label:<30} case1: <2° {}, <0.5° {}, x pk {} | cruise: <2° {}, <0.5° {}, x 2% {} | \
+         stop: <2° {}, <0.5° {}, x 2% {}",
+        r(f[0].swing_2deg_s, ideal[0].swing_2deg_s),
+        r(f[0].swing_0p5deg_s, ideal[0].swing_0p5deg_s),
+        r(f[0].x_peak_m, ideal[0].x_peak_m),
+        r(f[1].swing_2deg_s, ideal[1].swing_2deg_s),
+        r(f[1].swing_0p5deg_s, ideal[1].swing_0p5deg_s),
+        r(f[1].x_settle_s, ideal[1].x_settle_s),
+        r(f[2].swing_2deg_s, ideal[2].swing_2deg_s),
+        r(f[2].swing_0p5deg_s, ideal[2].swing_0p5deg_s),
+        r(f[2].x_settle_s, ideal[2].x_settle_s),
+    );
+}
+
+/// Runs `jobs` on two threads, results in order.
+fn par_map<J: Sync, R: Send>(jobs: &[J], f: impl Fn(&J) -> R + Sync) -> Vec<R> {
+    std::thread::scope(|s| {
+        let (a, b) = jobs.split_at(jobs.len() / 2);
+        let h = s.spawn(|| a.iter().map(&f).collect::<Vec<_>>());
+        let mut r2: Vec<_> = b.iter().map(&f).collect();
+        let mut r = h.join().expect("worker thread");
+        r.append(&mut r2);
+        r
+    })
+}
+
+#[test]
+fn on_the_ekf_with_mocap_within_1_3_times_the_ideal_figures() {
+    // Given the `mocap` profile (2 mm pose at 250 Hz, MEMS IMU with its turn-on biases) and
+    // the EKF's estimate flown, with the swing sensor fused (SWING_SRC = 2) or switched off
+    // (SWING_SRC = 1), 4 seeds, Then every Case 1 / Case 2 figure of the issue is within
+    // 1.3 × the same configuration's ideal-sensing figure: swing < 2° and < 0.5° in each
+    // window, the Case 1 x peak and the Case 2 x settle (2 % of the peak). Not asserted:
+    // the Case 1 x 2 % settle, whose band (2 % of 0.14 m = 2.8 mm) is the pose noise.
+    let ideal_fused = case_figures(&[], None, true);
+    let ideal_est = case_figures(&[("SWING_SRC", 1.0)], None, false);
+    let jobs: Vec<(u64, bool)> = (0..SENSING_SEEDS)
+        .flat_map(|s| [(s, true), (s, false)])
+        .collect();
+    let results = par_map(&jobs, |&(seed, sensor)| {
+        let src = if sensor { 2.0 } else { 1.0 };
+        sensing_figures(SensingProfile::Mocap, seed, &[("SWING_SRC", src)], sensor)
+    });
+    print("ideal, fused", &ideal_fused);
+    print("ideal, no swing sensor", &ideal_est);
+    for (&(seed, sensor), (f, _)) in jobs.iter().zip(&results) {
+        let ideal = if sensor { &ideal_fused } else { &ideal_est };
+        let label = format!(
+            "mocap seed {seed} {}",
+            if sensor { "fused" } else { "no sensor" }
+        );
+        print_maybe(&label, f, ideal);
+        let within = |v: Option<f64>, n: f64, what: &str| {
+            let v = v.unwrap_or_else(|| panic!("{label}: {what} never settles"));
+            assert!(v <= 1.3 * n, "{label}: {what} {v:.3} > 1.3 × ideal {n:.3}");
+        };
+        for i in 0..3 {
+            within(
+                f[i].swing_2deg_s,
+                ideal[i].swing_2deg_s,
+                &format!("window {i} swing < 2°"),
+            );
+            within(
+                f[i].swing_0p5deg_s,
+                ideal[i].swing_0p5deg_s,
+                &format!("window {i} swing < 0.5°"),
+            );
+        }
+        within(f[0].x_peak_m, ideal[0].x_peak_m, "case1 x peak");
+        within(
+            f[1].x_settle_s,
+            ideal[1].x_settle_s,
+            "case2 cruise x settle",
+        );
+        within(f[2].x_settle_s, ideal[2].x_settle_s, "case2 stop x settle");
+    }
+}
+
+/// `gps` (consumer GNSS, 0.5 m / 0.8 m Gauss–Markov, τ 60 s, 10 Hz): largest swing 10 s
+/// after each window start, deg (regression guard, see the test).
+const GPS_LATE_SWING_MAX_DEG: f64 = 4.0;
+
+#[test]
+fn on_the_ekf_with_gps_the_figures_and_the_shortfall() {
+    // Given the `gps` profile and the EKF's estimate flown, 4 seeds, swing sensor fused:
+    // the issue's "within 1.3 × the ideal figures" is NOT met (recorded, not hidden).
+    // Measured (default gains): swing < 2° in Case 1 at 3.2–5.9 s (ideal 1.12 s), Case 2
+    // cruise 4.1–9.3 s and stop 2.2–2.3 s but one seed at 48 s (ideal 2.22 s); with the
+    // position and velocity tolerances × 3 ("GNSS tuning") Case 1 2.1–5.7 s, Case 2
+    // 3.0–5.7 s; < 0.5° mostly never within the run. Why:
+    // - x peak and x settle are measured on the truth, which follows the receiver's slow
+    //   error (σ 0.5 m per horizontal axis, τ 60 s) that no estimator without another
+    //   position reference removes: a 2 % band of the 0.15 m / 0.95 m peaks is 3 mm / 19 mm;
+    //   the EKF's first seconds pull the estimate ≈ 0.4 m onto the receiver's offset, which
+    //   the vehicle flies as a position step while the Case 1 swing is being damped;
+    // - the swing: the position loop answers the estimate's 10 Hz GNSS corrections with
+    //   tilt (±3–8° of command noise), and a tilt that moves keeps the payload swinging
+    //   (2° of swing is 0.34 m/s² of horizontal acceleration). Flown with the swing sensor
+    //   alone (SWING_SRC = 0) or without it (1) the figures are the same, so it is not the
+    //   swing estimate; a gentler position loop helps, at the cost of the position figures.
+    // Asserted: every run stays up (no plant stop), and the swing stays bounded.
+    let ideal = case_figures(&[], None, true);
+    let tuning = ParamRegistry::new().control_config().swing;
+    let gnss = [
+        ("SWING_POS_TOL", 3.0 * tuning.position_tol_m),
+        ("SWING_VEL_TOL", 3.0 * tuning.velocity_tol_m_s),
+    ];
+    let jobs: Vec<(u64, bool)> = (0..SENSING_SEEDS)
+        .flat_map(|s| [(s, false), (s, true)])
+        .collect();
+    let results = par_map(&jobs, |&(seed, tuned)| {
+        let params: &[(&str, f64)] = if tuned { &gnss } else { &[] };
+        sensing_figures(SensingProfile::Gps, seed, params, true)
+    });
+    print("ideal, fused", &ideal);
+    for (&(seed, tuned), (f, late)) in jobs.iter().zip(&results) {
+        let label = format!(
+            "gps seed {seed} {}",
+            if tuned { "GNSS tuning" } else { "default" }
+        );
+        print_maybe(&label, f, &ideal);
+        println!("{label:<30} largest swing 10 s into each window: {late:.2?} deg");
+        for (i, s) in late.iter().enumerate() {
+            assert!(
+                s.is_finite() && *s <= GPS_LATE_SWING_MAX_DEG,
+                "{label}: window {i} swing {s:.2}° > {GPS_LATE_SWING_MAX_DEG}°"
+            );
+        }
+    }
 }
