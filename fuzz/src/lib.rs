@@ -18,7 +18,7 @@
 //!   failure ("hang"). The long-run binary adds a watchdog for inputs that never return.
 //!
 //! A failing input stops its target and is shrunk to a minimal one, printed in the
-//! [`Report`]. Bounded runs are in `tests/fuzz_bounded.rs` (the test suite), long runs in
+//! [`Report`]. Bounded runs are in `tests/all/fuzz_bounded.rs` (the test suite), long runs in
 //! `tools/fuzz.sh` (the `slung_fuzz` binary).
 
 pub mod frames;

@@ -6,7 +6,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read like the vector equations
 
-mod ekf_common;
+use crate::ekf_common;
 
 use autopilot::estimation::ekf::health::estimator_flags as flags;
 use autopilot::estimation::ekf::math;

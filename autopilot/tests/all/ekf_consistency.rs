@@ -7,7 +7,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read like the vector equations
 
-mod ekf_common;
+use crate::ekf_common;
 
 use autopilot::estimation::ekf::state::N;
 use autopilot::estimation::ekf::Ekf;

@@ -6,10 +6,15 @@
 //! runs one); a new test file goes here and gets its `mod` line below (a file left in
 //! `tests/` still runs, as its own binary).
 
+#[path = "../ekf_common/mod.rs"]
+mod ekf_common;
 #[path = "../gcs_common/mod.rs"]
 mod gcs_common;
 
 mod commander;
+mod ekf;
+mod ekf_alignment;
+mod ekf_consistency;
 mod eso_selection;
 mod eso_stability;
 mod estimation;
@@ -21,6 +26,7 @@ mod gcs_services;
 mod gcs_signing;
 mod gcs_socket;
 mod gcs_trust;
+mod geofence;
 mod hil_session;
 mod hil_sync;
 mod inner_loops;

@@ -27,7 +27,7 @@
 //! with the turn-on biases: `autopilot/tests/ekf_alignment.rs` (the filter alone) and here
 //! through the whole vehicle (`survey`: arming waits for the EKF's readiness).
 
-mod ekf_support;
+use crate::ekf_support;
 
 use ekf_support::{par_map, seeded, ErrorSums};
 use mission::inprocess::{self, RunOptions};

@@ -12,7 +12,7 @@
 //! Figures (per configuration: worst settle over seeds, pooled hover RMS, the hover RMS of
 //! the estimate about the setpoint = what the controller sees) print with `--nocapture`.
 
-mod ekf_support;
+use crate::ekf_support;
 
 use ekf_support::{par_map, seeded};
 use mission::inprocess::{self, RunOptions, RunOutput};

@@ -10,9 +10,9 @@
 //!
 //! The suite test checks the claims the choice rests on with a few runs; the full table
 //! (`eso_choice_table`, ignored: ~70 runs) is regenerated with
-//! `cargo test -p mission --profile ci --test noisy_closed_loop_eso_choice -- --ignored --nocapture`.
+//! `cargo test -p mission --profile ci --test all noisy_closed_loop_eso_choice:: -- --ignored --nocapture`.
 
-mod noisy_closed_loop_support;
+use crate::noisy_closed_loop_support;
 
 use mission::scenario::{Controller, Scenario};
 use noisy_closed_loop_support::{fly, hover_figures, EstimateError, RunSpec};

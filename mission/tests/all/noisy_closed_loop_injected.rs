@@ -19,7 +19,7 @@
 //! a 0.5° tilt error is an unrejected 0.09 m/s² force that keeps its swing above 2° (its
 //! figures are printed by `pbc_on_a_gnss_like_estimate_is_reported`).
 
-mod noisy_closed_loop_support;
+use crate::noisy_closed_loop_support;
 
 use mission::scenario::{Controller, Scenario};
 use noisy_closed_loop_support::{fly, hover_figures, EstimateError, NoisyRun, RunSpec};

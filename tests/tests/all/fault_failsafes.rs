@@ -17,9 +17,9 @@
 //! Every wait is on what the vehicle reports (mode, landed state, texts) with generous wall
 //! budgets: a loaded machine only makes the tests slower.
 
-mod common;
-mod faults;
-mod gcs_wire;
+use crate::common;
+use crate::faults;
+use crate::gcs_wire;
 
 use common::*;
 use faults::relay::{Faults, Relay};

@@ -13,10 +13,12 @@ mod faults;
 #[path = "../gcs_wire/mod.rs"]
 mod gcs_wire;
 
+mod fault_failsafes;
 mod fault_hil_link;
 mod gcs_signing;
 mod gcs_trust;
 mod link_clock;
 mod payload_kick;
 mod sitl_e2e;
+mod sitl_gps;
 mod sitl_smoke;

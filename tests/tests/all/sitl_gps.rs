@@ -19,7 +19,7 @@
 //! Everything waits on the vehicle's state (simulated time), never on wall-clock luck: the
 //! wall-clock bounds are generous limits for a loaded machine, not part of the check.
 
-mod common;
+use crate::common;
 
 use common::*;
 use mavlink::dialects::common::{
