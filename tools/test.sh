@@ -48,7 +48,17 @@ phase "python venv for the pymavlink clients (tools/requirements.txt)"
 if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
 fi
-.venv/bin/pip install --quiet --disable-pip-version-check -r tools/requirements.txt
+# uv installs the ~2 GB of wheels (ray, MAVProxy's numpy/matplotlib/opencv, pyarrow,
+# playwright) in parallel: ~20 s where pip takes minutes, the registry's downloads being
+# uncached. Same pins; pip installs them if uv cannot be had.
+UV_VERSION=0.13.8
+if [ ! -x .venv/bin/uv ]; then
+  .venv/bin/pip install --quiet --disable-pip-version-check "uv==$UV_VERSION" || true
+fi
+if ! { [ -x .venv/bin/uv ] && .venv/bin/uv pip install --quiet --compile-bytecode \
+         --python .venv/bin/python -r tools/requirements.txt; }; then
+  .venv/bin/pip install --quiet --disable-pip-version-check -r tools/requirements.txt
+fi
 export SLUNG_PYTHON="$PWD/.venv/bin/python"
 
 phase "Chromium for the live-view browser test (Debian's package; Playwright downloads nothing)"
@@ -71,15 +81,36 @@ python3 tools/check_msrv.py
 phase "cargo fmt --check"
 cargo fmt --all -- --check
 
-# Profile ci, as the builds below: clippy's build scripts and proc macros (host code,
-# compiled for real, not only checked) are then the very ones the ci build reuses.
-phase "cargo clippy -D warnings"
-cargo clippy --workspace --all-targets --profile ci -- -D warnings
+# One compile serves clippy and the tests. clippy-driver is rustc plus clippy's lints: as
+# cargo's RUSTC_WORKSPACE_WRAPPER (what `cargo clippy` itself sets, with CLIPPY_ARGS
+# carrying `-D warnings`) it lints every workspace crate while compiling it for real, so
+# `cargo test --all-targets --no-run` below is `cargo clippy --all-targets -D warnings`
+# and the test build at once. (A separate `cargo clippy` is a check build: it type-checks
+# every dependency a second time and every workspace crate twice more.) Dependencies are
+# built by plain rustc, as with `cargo clippy`. Every cargo command below, maturin's
+# included, sees the same wrapper, so none rebuilds what another built.
+CLIPPY_DRIVER="$(rustc --print sysroot)/bin/clippy-driver"
+if [ ! -x "$CLIPPY_DRIVER" ]; then
+  echo "clippy is not installed: rustup component add clippy" >&2
+  exit 1
+fi
+export RUSTC_WORKSPACE_WRAPPER="$CLIPPY_DRIVER"
+export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
 
-# Everything below builds with the `ci` profile (release optimisation, no LTO: see Cargo.toml).
-phase "binaries for the end-to-end tests (profile ci)"
-cargo build --profile ci --workspace --bins
+# Everything builds with the `ci` profile (release optimisation, no LTO: see Cargo.toml).
+# The binaries the end-to-end tests start come from this same build (cargo builds a
+# package's binaries for its integration tests): a separate `cargo build --bins` resolves
+# the dependencies' features without the dev-dependencies (criterion turns on more of
+# regex-automata, serde, nix), so it would compile every workspace crate a second time.
+phase "clippy -D warnings + build of every target: libs, binaries, tests, benches, examples (profile ci)"
+cargo test --workspace --all-targets --profile ci --no-run
 export SLUNG_BIN_DIR="$PWD/target/ci"
+for exe in mission sim_bridge autopilot; do
+  if [ ! -x "$SLUNG_BIN_DIR/$exe" ]; then
+    echo "$SLUNG_BIN_DIR/$exe was not built" >&2
+    exit 1
+  fi
+done
 
 phase "cargo test (workspace)"
 cargo test --workspace --profile ci -- --test-threads=2
@@ -89,5 +120,9 @@ rm -f target/wheels/pyslung-*.whl
 .venv/bin/maturin build --quiet --profile ci -m pyslung/Cargo.toml -i .venv/bin/python -o target/wheels
 .venv/bin/pip install --quiet --disable-pip-version-check --force-reinstall --no-deps target/wheels/pyslung-*.whl
 
+# One pytest-xdist worker per core (SLUNG_PYTEST_WORKERS overrides), each with its own
+# stack on its own ports (tests/python/conftest.py); a test module's tests share its
+# stack, so a module runs whole on one worker (--dist loadfile).
 phase "python end-to-end client tests (pymavlink, MAVSDK, MAVProxy against the real stack)"
-"$SLUNG_PYTHON" -m pytest tests/python -q
+"$SLUNG_PYTHON" -m pytest tests/python -q -n "${SLUNG_PYTEST_WORKERS:-2}" --dist loadfile \
+  --durations=15

@@ -12,6 +12,11 @@ checked on the vehicle's clock.
 Ports are the defaults users get (simulator 4560, ground stations UDP 14550 and 14540, TCP
 5760), all on 127.0.0.1; ``SLUNG_E2E_PORT_OFFSET=N`` moves all four by N to run beside
 another stack or ground station. A port already taken fails the start-up with a clear error.
+Run in parallel (pytest-xdist, ``-n 2 --dist loadfile`` as ``tools/test.sh`` does), worker
+``gwK`` adds K × 100 to the offset: each worker has its own stack on its own ports, and the
+check that ours is the only vehicle sending to the ground-station port is per worker.
+``--dist loadfile`` keeps a module's tests on one worker, in file order: they share the
+module's stack.
 
 Each test module gets its own freshly started stack (so a failed flight cannot leave the
 next module a vehicle in the air), in its own temporary working and home directory (the
@@ -40,9 +45,23 @@ sys.path.insert(0, str(TOOLS))
 
 import slung_mav as sm  # noqa: E402
 
+#: Port distance between the stacks of two pytest-xdist workers (``pytest -n N``): worker
+#: ``gwK`` moves every port by K × this on top of SLUNG_E2E_PORT_OFFSET, so parallel workers
+#: never share a port (the four ports of one stack span 4560…14550, so 100 apart never meet).
+WORKER_PORT_STRIDE = 100
+
+
+def xdist_worker_index() -> int:
+    """K of pytest-xdist's worker ``gwK`` (``PYTEST_XDIST_WORKER``), 0 without xdist."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    return int(worker[2:]) if worker.startswith("gw") and worker[2:].isdigit() else 0
+
+
 #: The default ports (DESIGN.md "Ports"); SLUNG_E2E_PORT_OFFSET=N moves them all by N so the
-#: suite can run beside another SITL or ground station on the same machine.
-PORT_OFFSET = int(os.environ.get("SLUNG_E2E_PORT_OFFSET", "0"))
+#: suite can run beside another SITL or ground station on the same machine, and each
+#: pytest-xdist worker moves them by another WORKER_PORT_STRIDE.
+PORT_OFFSET = (int(os.environ.get("SLUNG_E2E_PORT_OFFSET", "0"))
+               + WORKER_PORT_STRIDE * xdist_worker_index())
 SIM_PORT = 4560 + PORT_OFFSET
 GCS_PORT = 14550 + PORT_OFFSET
 OFFBOARD_PORT = 14540 + PORT_OFFSET

@@ -28,8 +28,9 @@ import conftest
 
 from playwright.sync_api import sync_playwright  # tools/requirements.txt
 
-#: The view's port for this test (the suite's ports are moved by SLUNG_E2E_PORT_OFFSET).
-VIEW_PORT = int(os.environ.get("SLUNG_VIEW_TEST_PORT", "18900"))
+#: The view's port for this test: SLUNG_VIEW_TEST_PORT, else 18900 moved as the suite's other
+#: ports (SLUNG_E2E_PORT_OFFSET and the pytest-xdist worker's share, conftest.PORT_OFFSET).
+VIEW_PORT = int(os.environ.get("SLUNG_VIEW_TEST_PORT", str(18900 + conftest.PORT_OFFSET)))
 URL = f"http://127.0.0.1:{VIEW_PORT}/"
 ARTEFACTS = conftest.REPO / "out" / "test-artefacts"
 #: The flags that work for Chromium on these machines (root, no GPU, no network).
