@@ -98,12 +98,13 @@ export RUSTC_WORKSPACE_WRAPPER="$CLIPPY_DRIVER"
 export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
 
 # Everything builds with the `ci` profile (release optimisation, no LTO: see Cargo.toml).
-# The binaries the end-to-end tests start come from this same build (cargo builds a
-# package's binaries for its integration tests): a separate `cargo build --bins` resolves
-# the dependencies' features without the dev-dependencies (criterion turns on more of
-# regex-automata, serde, nix), so it would compile every workspace crate a second time.
-phase "clippy -D warnings + build of every target: libs, binaries, tests, benches, examples (profile ci)"
-cargo test --workspace --all-targets --profile ci --no-run
+# The binaries and examples first, with the dev-dependencies on (an example needs them):
+# cargo then resolves the dependencies' features as for the tests (criterion turns on more
+# of regex-automata, serde, nix), so the test build below reuses all of it. A plain
+# `cargo build --bins` resolves them without, and the test build compiled every workspace
+# crate a second time.
+phase "clippy -D warnings + build of the libraries, binaries, examples (profile ci)"
+cargo build --workspace --bins --examples --profile ci
 export SLUNG_BIN_DIR="$PWD/target/ci"
 for exe in mission sim_bridge autopilot; do
   if [ ! -x "$SLUNG_BIN_DIR/$exe" ]; then
@@ -112,17 +113,49 @@ for exe in mission sim_bridge autopilot; do
   fi
 done
 
-phase "cargo test (workspace)"
-cargo test --workspace --profile ci -- --test-threads=2
-
 phase "pyslung wheel for the Ray sweep test (maturin, profile ci) installed in .venv"
 rm -f target/wheels/pyslung-*.whl
 .venv/bin/maturin build --quiet --profile ci -m pyslung/Cargo.toml -i .venv/bin/python -o target/wheels
 .venv/bin/pip install --quiet --disable-pip-version-check --force-reinstall --no-deps target/wheels/pyslung-*.whl
 
-# One pytest-xdist worker per core (SLUNG_PYTEST_WORKERS overrides), each with its own
-# stack on its own ports (tests/python/conftest.py); a test module's tests share its
-# stack, so a module runs whole on one worker (--dist loadfile).
+# The Python suite spends most of its time waiting on the vehicle's real-time telemetry
+# (the clients keep wall-clock timeouts, so its stacks fly at real time): it runs in the
+# background while the Rust tests build and run, its output kept for the end. One
+# pytest-xdist worker per core (SLUNG_PYTEST_WORKERS overrides), each with its own stack on
+# its own ports (tests/python/conftest.py); a module's tests share its stack, so a module
+# runs whole on one worker (--dist loadfile). The Rust tests start stacks of their own, so
+# the suite's ports move off the defaults (SLUNG_E2E_PORT_OFFSET, here 10000 unless set:
+# 14560, 24550, 24540, 15760, below the ephemeral range the Rust tests' ports come from).
+PYTEST_LOG="$PWD/target/pytest-e2e.log"
+PYTEST_T0=$(date +%s%N)
+SLUNG_E2E_PORT_OFFSET="${SLUNG_E2E_PORT_OFFSET:-10000}" setsid "$SLUNG_PYTHON" -m pytest \
+  tests/python -q -n "${SLUNG_PYTEST_WORKERS:-2}" --dist loadfile --durations=15 \
+  >"$PYTEST_LOG" 2>&1 </dev/null &
+PYTEST_PID=$!
+echo "== python end-to-end client tests started in the background (pid $PYTEST_PID, log $PYTEST_LOG)"
+stop_pytest() {  # on an early exit: Ctrl-C to the suite (its fixtures stop their stacks)
+  if [ -n "${PYTEST_PID:-}" ] && kill -0 "$PYTEST_PID" 2>/dev/null; then
+    kill -INT -- "-$PYTEST_PID" 2>/dev/null || true
+    for _ in $(seq 60); do kill -0 "$PYTEST_PID" 2>/dev/null || break; sleep 0.5; done
+    kill -KILL -- "-$PYTEST_PID" 2>/dev/null || true
+  fi
+}
+trap 'phase_end; stop_pytest; phase_summary' EXIT
+
+phase "clippy -D warnings + build of the tests and benches (profile ci)"
+cargo test --workspace --all-targets --profile ci --no-run
+
+phase "cargo test (workspace)"
+cargo test --workspace --profile ci -- --test-threads=2
+
+# This phase's wall time is what is left of the suite after the Rust tests; its CPU time is
+# the whole suite's (counted when it ends). The row after it: the suite's own wall time.
 phase "python end-to-end client tests (pymavlink, MAVSDK, MAVProxy against the real stack)"
-"$SLUNG_PYTHON" -m pytest tests/python -q -n "${SLUNG_PYTEST_WORKERS:-2}" --dist loadfile \
-  --durations=15
+PYTEST_RC=0
+wait "$PYTEST_PID" || PYTEST_RC=$?
+PYTEST_PID=""
+cat "$PYTEST_LOG"
+phase_end
+PHASE_ROWS+=("$(awk -v t0="$PYTEST_T0" -v t1="$(date +%s%N)" \
+  'BEGIN { printf "%8.1f s wall                python suite from its start (beside the Rust tests)\n", (t1 - t0) / 1e9 }')")
+exit "$PYTEST_RC"
