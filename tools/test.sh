@@ -145,8 +145,11 @@ trap 'phase_end; stop_pytest; phase_summary' EXIT
 phase "clippy -D warnings + build of the tests and benches (profile ci)"
 cargo test --workspace --all-targets --profile ci --no-run
 
+# --no-fail-fast: every test binary runs and every failure is listed, and a Rust failure
+# does not cut the Python suite short (both are reported, then the exit status is non-zero).
 phase "cargo test (workspace)"
-cargo test --workspace --profile ci -- --test-threads=2
+RUST_TEST_RC=0
+cargo test --workspace --profile ci --no-fail-fast -- --test-threads=2 || RUST_TEST_RC=$?
 
 # This phase's wall time is what is left of the suite after the Rust tests; its CPU time is
 # the whole suite's (counted when it ends). The row after it: the suite's own wall time.
@@ -158,4 +161,10 @@ cat "$PYTEST_LOG"
 phase_end
 PHASE_ROWS+=("$(awk -v t0="$PYTEST_T0" -v t1="$(date +%s%N)" \
   'BEGIN { printf "%8.1f s wall                python suite from its start (beside the Rust tests)\n", (t1 - t0) / 1e9 }')")
-exit "$PYTEST_RC"
+if [ "$RUST_TEST_RC" -ne 0 ]; then
+  echo "cargo test failed (exit $RUST_TEST_RC): see its output above" >&2
+fi
+if [ "$PYTEST_RC" -ne 0 ]; then
+  echo "the Python client tests failed (exit $PYTEST_RC)" >&2
+fi
+[ "$RUST_TEST_RC" -eq 0 ] && [ "$PYTEST_RC" -eq 0 ]
