@@ -639,7 +639,7 @@ fn on_the_ekf_with_mocap_within_1_3_times_the_ideal_figures() {
             // The 0.5° figures are reported (the bounds are on the 2° ones): with
             // the EKF2-style output predictor (τ 0.25 s) one of 4 seeds' Case 2 stop window
             // wandered about 0.5° until 25 s (ideal 3.8 s).
-            if let (Some(v), Some(n)) = (f[i].swing_0p5deg_s, ideal[i].swing_0p5deg_s) {
+            if let (Some(v), n) = (f[i].swing_0p5deg_s, ideal[i].swing_0p5deg_s) {
                 if v > 1.3 * n {
                     eprintln!("{label}: window {i} swing < 0.5° {v:.3} s > 1.3 × ideal {n:.3} s (reported)");
                 }
