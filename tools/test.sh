@@ -138,6 +138,9 @@ stop_pytest() {  # on an early exit: Ctrl-C to the suite (its fixtures stop thei
     kill -INT -- "-$PYTEST_PID" 2>/dev/null || true
     for _ in $(seq 60); do kill -0 "$PYTEST_PID" 2>/dev/null || break; sleep 0.5; done
     kill -KILL -- "-$PYTEST_PID" 2>/dev/null || true
+    # Stacks a fixture started in their own session survive a killed suite and would hold
+    # the ports of the next run: stop this checkout's binaries that are still running.
+    pkill -KILL -f "^$SLUNG_BIN_DIR/(sim_bridge|autopilot) " 2>/dev/null || true
   fi
 }
 trap 'phase_end; stop_pytest; phase_summary' EXIT
