@@ -171,11 +171,13 @@ fn a_ground_station_kick_reaches_the_simulator_and_jumps_the_swing_rates() {
         (jt - f64::from(D_THETA)).abs() < 0.02 && (jp - f64::from(D_PHI)).abs() < 0.02,
         "jump ({jt}, {jp}) rad/s, kicked ({D_THETA}, {D_PHI})"
     );
-    // No other exchange shows a jump of even a tenth of it (the swing's own rate changes
-    // over 4 ms are ~1e-3 rad/s).
+    // No other exchange shows a jump of even a fifth of it (0.5 rad/s): the swing's own rate
+    // change over one 4 ms exchange is (g/l)·sin θ·dt ≈ 0.03 rad/s at Case 1's 30°, and a
+    // reply late in real time (loaded machine) holds the previous command for an exchange,
+    // so the next step of the command shows as up to ≈ 0.06 rad/s (measured 0.058).
     let others = (1..rows.len() - 1)
         .filter(|&k| k.abs_diff(k_kick) > 1)
         .map(|k| jump(k, 0).hypot(jump(k, 1)))
         .fold(0.0, f64::max);
-    assert!(others < 0.05, "largest other jump {others} rad/s");
+    assert!(others < 0.1, "largest other jump {others} rad/s");
 }
