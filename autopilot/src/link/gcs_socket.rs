@@ -111,17 +111,8 @@ impl Default for GcsLinkConfig {
 #[derive(Debug)]
 struct TcpConn {
     link: u16,
-    /// Broadcast frames (telemetry, STATUSTEXT): dropped when a slow reader lets this fill.
     tx: mpsc::Sender<Vec<u8>>,
-    /// Replies addressed to this connection, written before any broadcast frame: a reader
-    /// that lags behind the telemetry still gets its answers (the soak's TCP clients once
-    /// lost COMMAND_ACKs and PARAM_VALUEs queued behind 256 telemetry frames).
-    replies: mpsc::Sender<Vec<u8>>,
 }
-
-/// Frames queued per TCP connection: broadcast, and replies.
-const TCP_BROADCAST_QUEUE: usize = 256;
-const TCP_REPLY_QUEUE: usize = 1024;
 
 #[derive(Debug)]
 struct Tables {
@@ -545,7 +536,7 @@ impl GcsLink {
                     if let Some(p) = t.udp.by_link(peer.link) {
                         targets.push((p.socket, p.addr));
                     } else if let Some(c) = t.tcp.iter().find(|c| c.link == peer.link) {
-                        if c.replies.try_send(bytes.to_vec()).is_err() {
+                        if c.tx.try_send(bytes.to_vec()).is_err() {
                             tcp_fail += 1;
                         }
                     }
@@ -636,8 +627,7 @@ async fn tcp_acceptor(shared: Arc<Shared>, listener: TcpListener, tx: mpsc::Send
         };
         let _ = stream.set_nodelay(true);
         let (rd, wr) = stream.into_split();
-        let (wtx, mut wrx) = mpsc::channel::<Vec<u8>>(TCP_BROADCAST_QUEUE);
-        let (rtx, mut rrx) = mpsc::channel::<Vec<u8>>(TCP_REPLY_QUEUE);
+        let (wtx, mut wrx) = mpsc::channel::<Vec<u8>>(256);
         let link = {
             let mut t = shared.tables();
             t.tcp.retain(|c| !c.tx.is_closed());
@@ -647,23 +637,12 @@ async fn tcp_acceptor(shared: Arc<Shared>, listener: TcpListener, tx: mpsc::Send
             }
             let Tables { tcp, next_link, .. } = &mut *t;
             let link = Tables::new_link(next_link);
-            tcp.push(TcpConn {
-                link,
-                tx: wtx,
-                replies: rtx,
-            });
+            tcp.push(TcpConn { link, tx: wtx });
             link
         };
         tokio::spawn(async move {
             // write_all by hand: the workspace's tokio has no `io-util`.
-            'conn: loop {
-                // Replies first (biased), then broadcast frames.
-                let b = tokio::select! {
-                    biased;
-                    Some(b) = rrx.recv() => b,
-                    Some(b) = wrx.recv() => b,
-                    else => break 'conn,
-                };
+            'conn: while let Some(b) = wrx.recv().await {
                 let mut off = 0;
                 while off < b.len() {
                     if wr.writable().await.is_err() {
