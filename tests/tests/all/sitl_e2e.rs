@@ -4,7 +4,7 @@
 //! - Case 1 settles over UDP with the in-process bounds (last 10 s: swing < 2°, position
 //!   error < 10 cm) and follows the in-process trajectory from the same seed to within what
 //!   the float32 wire format allows.
-//! - 5 % of the HIL datagrams dropped in each direction (a lossy proxy between the two): no
+//! - 5 % of the HIL datagrams dropped in each direction (the fault relay between the two): no
 //!   crash, no hang, resends counted, and — lockstep — the very same trajectory.
 //! - Thousands of malformed datagrams sent to both ports: counted, ignored, same trajectory.
 //! - Killing and restarting `sim_bridge` mid-run: the autopilot reports it, resets on the
@@ -12,11 +12,10 @@
 
 use crate::common;
 
+use crate::faults::relay::{Faults, Relay, RelayCounts, SplitMix};
 use common::*;
 use std::net::{SocketAddr, UdpSocket};
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
@@ -120,106 +119,6 @@ fn case1_over_udp_settles_and_matches_in_process() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-// ---- a lossy proxy between the autopilot and the simulator ----
-
-struct SplitMix(u64);
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-}
-
-/// Forwards datagrams between the autopilot (which talks to `port`) and the simulator,
-/// dropping `per_mille` of them in each direction.
-struct LossyProxy {
-    port: u16,
-    stop: Arc<AtomicBool>,
-    dropped: Arc<AtomicU64>,
-    forwarded: Arc<AtomicU64>,
-    threads: Vec<JoinHandle<()>>,
-}
-
-impl LossyProxy {
-    fn start(sim_port: u16, per_mille: u64) -> LossyProxy {
-        let front = UdpSocket::bind("127.0.0.1:0").expect("bind front");
-        let back = UdpSocket::bind("127.0.0.1:0").expect("bind back");
-        let timeout = Some(Duration::from_millis(20));
-        front.set_read_timeout(timeout).expect("timeout");
-        back.set_read_timeout(timeout).expect("timeout");
-        let port = front.local_addr().expect("addr").port();
-        let sim: SocketAddr = format!("127.0.0.1:{sim_port}").parse().expect("addr");
-        let autopilot: Arc<Mutex<Option<SocketAddr>>> = Arc::new(Mutex::new(None));
-        let stop = Arc::new(AtomicBool::new(false));
-        let dropped = Arc::new(AtomicU64::new(0));
-        let forwarded = Arc::new(AtomicU64::new(0));
-        let mut threads = Vec::new();
-        for dir in 0..2u64 {
-            let (rx, tx) = if dir == 0 {
-                (
-                    front.try_clone().expect("clone"),
-                    back.try_clone().expect("clone"),
-                )
-            } else {
-                (
-                    back.try_clone().expect("clone"),
-                    front.try_clone().expect("clone"),
-                )
-            };
-            let (stop, dropped, forwarded, autopilot) = (
-                stop.clone(),
-                dropped.clone(),
-                forwarded.clone(),
-                autopilot.clone(),
-            );
-            threads.push(std::thread::spawn(move || {
-                let mut rng = SplitMix(0xD50F + dir);
-                let mut buf = [0u8; 2048];
-                while !stop.load(Ordering::Relaxed) {
-                    let Ok((n, src)) = rx.recv_from(&mut buf) else {
-                        continue;
-                    };
-                    let to = if dir == 0 {
-                        *autopilot.lock().expect("lock") = Some(src);
-                        Some(sim)
-                    } else {
-                        *autopilot.lock().expect("lock")
-                    };
-                    if rng.next() % 1000 < per_mille {
-                        dropped.fetch_add(1, Ordering::Relaxed);
-                        continue;
-                    }
-                    if let Some(to) = to {
-                        let _ = tx.send_to(&buf[..n], to);
-                        forwarded.fetch_add(1, Ordering::Relaxed);
-                    }
-                }
-            }));
-        }
-        LossyProxy {
-            port,
-            stop,
-            dropped,
-            forwarded,
-            threads,
-        }
-    }
-
-    fn stop(self) -> (u64, u64) {
-        self.stop.store(true, Ordering::Relaxed);
-        for t in self.threads {
-            let _ = t.join();
-        }
-        (
-            self.dropped.load(Ordering::Relaxed),
-            self.forwarded.load(Ordering::Relaxed),
-        )
-    }
-}
-
 #[test]
 fn five_percent_datagram_loss_neither_hangs_nor_changes_the_flight() {
     let dir = scratch_dir("loss");
@@ -235,7 +134,14 @@ fn five_percent_datagram_loss_neither_hangs_nor_changes_the_flight() {
     // When the same flight goes through a proxy dropping 5 % of the datagrams each way
     // (resend timeout 2 ms so the test stays short)
     let sim_port = free_udp_port();
-    let proxy = LossyProxy::start(sim_port, 50);
+    let proxy = Relay::start(
+        sim_port,
+        Faults {
+            loss: 50,
+            ..Faults::default()
+        },
+        0xD50F,
+    );
     let (lossy, sim, ap) = fly_sitl(
         sim_port,
         Some(proxy.port),
@@ -244,7 +150,9 @@ fn five_percent_datagram_loss_neither_hangs_nor_changes_the_flight() {
         &["--reply-timeout-ms", "2"],
         &[],
     );
-    let (dropped, forwarded) = proxy.stop();
+    let RelayCounts {
+        dropped, forwarded, ..
+    } = proxy.stop();
     // Then datagrams were really lost, the simulator resent frames, the autopilot answered
     // repeats without stepping twice, and every frame was stepped exactly once
     let s = sim.counters();
