@@ -460,6 +460,30 @@ pub enum GcsOutbound {
     },
 }
 
+impl GcsOutbound {
+    /// True for a message that reports an event once (STATUSTEXT, MISSION_ITEM_REACHED, the
+    /// PARAM_VALUE broadcast after a change, HOME_POSITION when home moves, the mission
+    /// protocol's messages, COMMAND_ACK) rather than a sample of a stream that the next
+    /// period repeats: a shell that must shed load drops stream samples, never these — a
+    /// ground station cannot recover a lost MISSION_ITEM_REACHED from the next message.
+    pub fn is_event(&self) -> bool {
+        matches!(
+            self,
+            Self::StatusText(_)
+                | Self::MissionItemReached { .. }
+                | Self::ParamValue(_)
+                | Self::HomePosition(_)
+                | Self::CommandAck { .. }
+                | Self::MessageInterval { .. }
+                | Self::MissionRequestInt { .. }
+                | Self::MissionCount { .. }
+                | Self::MissionItemInt { .. }
+                | Self::MissionAck { .. }
+                | Self::AutopilotVersion { .. }
+        )
+    }
+}
+
 /// A message from a ground station, decoded.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum GcsInbound {

@@ -14,7 +14,8 @@
 //!   as one batch: one wake-up of the I/O thread per control pass, not one per message):
 //!   [`OUTBOUND_BATCHES`] batches; never blocks the control loop in real time: when full,
 //!   the batch's broadcast telemetry is dropped and counted ([`GcsIo::dropped`]), its
-//!   replies and STATUSTEXTs wait for the next flush. While the simulation races ahead of
+//!   replies and one-shot events ([`GcsOutbound::is_event`]: STATUSTEXT,
+//!   MISSION_ITEM_REACHED, ...) wait for the next flush. While the simulation races ahead of
 //!   real time (lockstep) the shell lets a flush wait for room instead (bounded), so a fast
 //!   run keeps every telemetry sample a ground station asked for. Encoding, per-peer budgets and
 //!   the system calls happen on the I/O thread.
@@ -314,7 +315,7 @@ impl GcsIo {
     /// a wait only while the simulation races ahead of real time in lockstep: then no peer
     /// in wall time is delayed, and a ground station that asked for a rate gets every
     /// sample instead of losing them to the I/O thread's slower pace). Still full: the
-    /// batch's broadcast telemetry is dropped (counted) and its replies and STATUSTEXTs
+    /// batch's broadcast telemetry is dropped (counted) and its replies and one-shot events
     /// are held for the next flush (at most [`MAX_HELD`], the oldest dropped first).
     pub fn flush(&mut self, may_wait: std::time::Duration) {
         if self.batch.is_empty() {
@@ -338,15 +339,8 @@ impl GcsIo {
                 }
             }
         }
-        let before = batch.len();
-        batch.retain(|(dest, msg)| {
-            matches!(dest, Destination::Peer(_)) || matches!(msg, GcsOutbound::StatusText(_))
-        });
-        if batch.len() > MAX_HELD {
-            batch.drain(..batch.len() - MAX_HELD);
-        }
-        self.dropped
-            .fetch_add((before - batch.len()) as u64, Ordering::Relaxed);
+        let shed = shed_stream_samples(&mut batch);
+        self.dropped.fetch_add(shed as u64, Ordering::Relaxed);
         self.batch = batch;
     }
 
@@ -393,8 +387,75 @@ impl GcsIo {
     }
 }
 
+/// What a flush that found the queue full keeps for the next one: replies to one peer and
+/// one-shot events ([`GcsOutbound::is_event`]), at most [`MAX_HELD`] (the oldest go first);
+/// broadcast stream samples are dropped, as the next period repeats them. Returns how many
+/// messages were dropped.
+fn shed_stream_samples(batch: &mut Batch) -> usize {
+    let before = batch.len();
+    batch.retain(|(dest, msg)| matches!(dest, Destination::Peer(_)) || msg.is_event());
+    if batch.len() > MAX_HELD {
+        batch.drain(..batch.len() - MAX_HELD);
+    }
+    before - batch.len()
+}
+
 impl Drop for GcsIo {
     fn drop(&mut self) {
         let _ = self.stop_thread();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::commander::status::StatusText;
+
+    #[test]
+    fn a_full_queue_sheds_stream_samples_but_keeps_events_and_replies() {
+        let peer = Destination::Peer(Default::default());
+        let mut batch: Batch = vec![
+            (
+                Destination::All,
+                GcsOutbound::MissionCurrent {
+                    seq: 1,
+                    total: 7,
+                    mission_state: 0,
+                },
+            ),
+            (Destination::All, GcsOutbound::MissionItemReached { seq: 1 }),
+            (
+                Destination::All,
+                GcsOutbound::StatusText(StatusText::fmt(6, format_args!("hi"))),
+            ),
+            (
+                Destination::All,
+                GcsOutbound::SystemTime {
+                    time_unix_usec: 0,
+                    time_boot_ms: 0,
+                },
+            ),
+            (
+                peer,
+                GcsOutbound::SystemTime {
+                    time_unix_usec: 0,
+                    time_boot_ms: 0,
+                },
+            ),
+        ];
+        assert_eq!(shed_stream_samples(&mut batch), 2);
+        assert_eq!(batch.len(), 3);
+        assert_eq!(batch[0].1, GcsOutbound::MissionItemReached { seq: 1 });
+        assert!(matches!(batch[1].1, GcsOutbound::StatusText(_)));
+        assert_eq!(batch[2].0, peer);
+    }
+
+    #[test]
+    fn held_messages_are_capped_oldest_first() {
+        let mut batch: Batch = (0..MAX_HELD as u16 + 10)
+            .map(|seq| (Destination::All, GcsOutbound::MissionItemReached { seq }))
+            .collect();
+        assert_eq!(shed_stream_samples(&mut batch), 10);
+        assert_eq!(batch[0].1, GcsOutbound::MissionItemReached { seq: 10 });
     }
 }
