@@ -56,6 +56,7 @@ use crate::commander::command::mav_frame;
 use crate::commander::command::{mav_cmd, Command, CommandOutcome};
 use crate::commander::offboard::OffboardSetpoint;
 use crate::commander::status::{severity, StatusText};
+use crate::commander::takeoff::{wants_takeoff, TakeoffGate, TakeoffPhase};
 use crate::commander::{
     landed_state, mav_state, Commander, CommanderInputs, CommanderOutputs, FlightMode,
 };
@@ -245,6 +246,8 @@ pub struct Vehicle {
     /// The setpoint of the last control tick (flight log).
     last_setpoint: Option<PositionSetpoint>,
     motors_on: bool,
+    /// Armed on the ground: idle until the setpoint climbs (PX4's takeoff state machine).
+    takeoff: TakeoffGate,
     sim_alive: bool,
     last_sim_s: Option<f64>,
     clock_offset_s: f64,
@@ -347,6 +350,7 @@ impl Vehicle {
             last_output: None,
             last_setpoint: None,
             motors_on: false,
+            takeoff: TakeoffGate::default(),
             sim_alive: false,
             last_sim_s: None,
             clock_offset_s: 0.0,
@@ -525,6 +529,7 @@ impl Vehicle {
         self.imu = None;
         self.last_output = None;
         self.motors_on = false;
+        self.takeoff = TakeoffGate::default();
         self.external_active = false;
         self.counters.restarts += 1;
         self.nav.restart();
@@ -646,10 +651,22 @@ impl Vehicle {
         if let Some(seq) = no.item_reached {
             self.gcs.item_reached(seq);
         }
-        if co.motors_enabled && no.active && flyable {
-            self.fly(t, &st, swing, &no.setpoint)
-        } else {
-            self.motors_off()
+        let motors_may_run = co.motors_enabled && no.active && flyable;
+        let phase = self
+            .takeoff
+            .step(motors_may_run, co.landed, wants_takeoff(&st, &no.setpoint));
+        match phase {
+            TakeoffPhase::Flight => self.fly(t, &st, swing, &no.setpoint),
+            // Armed on the ground: the motors idle until the setpoint climbs (the control
+            // core starts fresh then, as on any motors-on edge).
+            TakeoffPhase::ReadyForTakeoff => {
+                self.motors_on = false;
+                ActuatorDecision {
+                    rotor_command: [0.0; 4],
+                    armed: true,
+                }
+            }
+            TakeoffPhase::Disarmed => self.motors_off(),
         }
     }
 

@@ -305,6 +305,7 @@ impl Plant {
         t.vehicle.euler_rate_rad_s = f.euler_rate_rad_s;
         t.vehicle.body_rate_rad_s = self.model.body_rates_rad_s();
         t.vehicle.on_ground = c.vehicle_on_ground;
+        t.vehicle.impulse_dv_m_s = self.model.vehicle_impulse_dv_m_s();
         t.payload.position_m = f.payload_position_m;
         t.payload.velocity_m_s = f.payload_velocity_m_s;
         t.payload.swing_rad = swing;

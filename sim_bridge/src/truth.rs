@@ -21,6 +21,9 @@ pub struct VehicleTruth {
     pub body_rate_rad_s: [f64; 3],
     /// True while the vehicle rests on the ground.
     pub on_ground: bool,
+    /// Sum of the velocity jumps from impulses (ground touchdown, cable snap) since the
+    /// plant started, inertial, m/s: the part of Δv no instantaneous acceleration shows.
+    pub impulse_dv_m_s: [f64; 3],
 }
 
 /// The payload (point mass) and the cable.

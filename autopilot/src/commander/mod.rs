@@ -9,7 +9,7 @@
 //!
 //! Files: [`modes`] (mode encoding, client name mappings), [`command`] (ids, command and
 //! outcome types), [`offboard`] (SET_POSITION_TARGET_LOCAL_NED semantics), [`params`],
-//! [`land_detector`], [`failsafe`] (ground-station loss), [`geofence`] (the geofence
+//! [`land_detector`], [`takeoff`] (armed on the ground: idle until a setpoint climbs), [`failsafe`] (ground-station loss), [`geofence`] (the geofence
 //! breach action, `GF_ACTION`), [`status`] (STATUSTEXT,
 //! allocation-free outbox), [`state_machine`] (the commander itself).
 
@@ -24,6 +24,7 @@ pub mod offboard;
 pub mod params;
 pub mod state_machine;
 pub mod status;
+pub mod takeoff;
 
 pub use command::{mav_cmd, mav_frame, mav_result, Command, CommandCoords, CommandOutcome};
 pub use geofence::{GeofenceAction, GeofenceParams};

@@ -103,6 +103,9 @@ pub struct HybridModel {
     /// step's k1 and tension when the input is bit-identical (a command held over several
     /// physics substeps). `None` when not taut-`Full` or after the state was changed.
     last_eval: Option<(BodyInput, FullEval)>,
+    /// Sum of the vehicle's velocity jumps from impulses (ground touchdown, cable snap)
+    /// since construction, inertial, m/s: what no instantaneous acceleration shows.
+    vehicle_impulse_dv_m_s: [f64; 3],
 }
 
 /// Bitwise equality of two inputs (so a reused evaluation is bit-identical).
@@ -168,6 +171,7 @@ impl HybridModel {
             anchor: (FullState::default(), FullTrig::of(&FullState::default())),
             free: FreeState::default(),
             last_eval: None,
+            vehicle_impulse_dv_m_s: [0.0; 3],
         };
         let body = m.body;
         (m.trig, m.free) = m.caches_of(&body);
@@ -188,6 +192,12 @@ impl HybridModel {
     /// True while the cable is taut (the 8-DOF or longitudinal model applies).
     pub fn is_taut(&self) -> bool {
         !matches!(self.body, Body::Slack(_))
+    }
+
+    /// Sum of the vehicle's velocity jumps from impulses (ground touchdown, cable snap)
+    /// since construction, inertial, m/s (for an IMU's delta-velocity).
+    pub fn vehicle_impulse_dv_m_s(&self) -> [f64; 3] {
+        self.vehicle_impulse_dv_m_s
     }
 
     /// Ground contact flags.
@@ -468,7 +478,9 @@ impl HybridModel {
         }
 
         // 4. Slack: ground contact, then the cable's length limit.
+        let mut impulse_dv = self.vehicle_impulse_dv_m_s;
         if let Body::Slack(mut f) = body {
+            let v_before = f.vehicle_velocity_m_s;
             if !contacts.vehicle_on_ground && f.vehicle_position_m[2] < 0.0 {
                 f.vehicle_position_m[2] = 0.0;
                 f.vehicle_velocity_m_s = [0.0; 3];
@@ -493,6 +505,10 @@ impl HybridModel {
             }
             // The slack branch may have moved the bodies or made the cable taut again.
             caches = self.caches_of(&body);
+            let v_after = caches.1.vehicle_velocity_m_s;
+            for i in 0..3 {
+                impulse_dv[i] += v_after[i] - v_before[i];
+            }
         }
 
         // 5. Outputs at the end of the step, then commit.
@@ -500,6 +516,7 @@ impl HybridModel {
         self.body = body;
         self.contacts = contacts;
         self.events = ev;
+        self.vehicle_impulse_dv_m_s = impulse_dv;
         self.out = out;
         (self.trig, self.free) = caches;
         self.last_eval = eval.map(|e| (u, e));

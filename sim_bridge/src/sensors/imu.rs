@@ -176,6 +176,8 @@ pub(crate) struct Imu {
     accel_bias: Bias,
     gyro_bias: Bias,
     last_sample_s: Option<f64>,
+    /// Time and the plant's cumulative impulse Δv (m/s) at the previous sample.
+    last_impulse: Option<(f64, [f64; 3])>,
 }
 
 impl Imu {
@@ -207,11 +209,13 @@ impl Imu {
             accel_bias: Bias::new(accel, ta),
             gyro_bias: Bias::new(gyro, tg),
             last_sample_s: None,
+            last_impulse: None,
         }
     }
 
     pub(crate) fn reset_schedule(&mut self) {
         self.schedule.reset();
+        self.last_impulse = None;
     }
 
     pub(crate) fn bias(&self) -> ImuBias {
@@ -230,7 +234,21 @@ impl Imu {
             return None;
         }
         let v = &truth.vehicle;
-        let a = v.acceleration_m_s2;
+        // The acceleration at the sample instant plus the mean of the impulses over the
+        // sample interval (an IMU integrates delta-velocity): the plant's ground touchdown
+        // stops the vehicle within one physics step and a cable snap jerks it, with no
+        // finite acceleration at any instant, so a point sample alone misses them and an
+        // INS integrating it keeps "moving" after touchdown (the EKF's height ran 0.6 m into
+        // the ground on landing). Smooth motion: unchanged (no impulse).
+        let mut a = v.acceleration_m_s2;
+        if let Some((t0, j0)) = self.last_impulse {
+            if t > t0 {
+                for i in 0..3 {
+                    a[i] += (v.impulse_dv_m_s[i] - j0[i]) / (t - t0);
+                }
+            }
+        }
+        self.last_impulse = Some((t, v.impulse_dv_m_s));
         // a − g⃗ with g⃗ = [0, 0, −g], then into the body frame.
         let inertial = [a[0], a[1], a[2] + self.gravity_m_s2];
         let mut s = ImuSample {
