@@ -78,7 +78,8 @@ use crate::params::{ParamChange, ParamRegistry};
 use crate::profile::SetpointProfile;
 use crate::scheduler::{ControlInput, ControlOutput, FlightControl, FlightControlError};
 use crate::types::{
-    ImuSample, PositionSetpoint, StateSource as ControlStateSource, SwingMeasurement, VehicleState,
+    AttitudeSetpoint, ImuSample, PositionSetpoint, StateSource as ControlStateSource,
+    SwingMeasurement, VehicleState,
 };
 use hil_wire::SensorFrame;
 
@@ -248,6 +249,9 @@ pub struct Vehicle {
     motors_on: bool,
     /// Armed on the ground: idle until the setpoint climbs (PX4's takeoff state machine).
     takeoff: TakeoffGate,
+    /// Armed and idling on the ground (the gate's ready-for-takeoff): the motors are armed
+    /// at zero collective, the controllers do not run, `last_output` is the idle output.
+    idling: bool,
     sim_alive: bool,
     last_sim_s: Option<f64>,
     clock_offset_s: f64,
@@ -351,6 +355,7 @@ impl Vehicle {
             last_setpoint: None,
             motors_on: false,
             takeoff: TakeoffGate::default(),
+            idling: false,
             sim_alive: false,
             last_sim_s: None,
             clock_offset_s: 0.0,
@@ -397,9 +402,15 @@ impl Vehicle {
         &self.nav_status
     }
 
-    /// The control core's output of the last tick (None while the motors are off).
+    /// The control core's output of the last tick (None while the motors are off; the
+    /// idle output — zero thrust, level — while armed on the ground before takeoff).
     pub fn last_output(&self) -> Option<&ControlOutput> {
-        self.last_output.as_ref().filter(|_| self.motors_on)
+        self.last_output.as_ref().filter(|_| self.motors_armed())
+    }
+
+    /// Motors armed: flying, or idling on the ground before takeoff.
+    fn motors_armed(&self) -> bool {
+        self.motors_on || self.idling
     }
 
     /// The last measured state.
@@ -410,7 +421,7 @@ impl Vehicle {
     /// The position setpoint the control core tracked at its last tick (None while the
     /// motors are off).
     pub fn setpoint(&self) -> Option<&PositionSetpoint> {
-        self.last_setpoint.as_ref().filter(|_| self.motors_on)
+        self.last_setpoint.as_ref().filter(|_| self.motors_armed())
     }
 
     /// The commander's pre-arm checks pass (after the last frame).
@@ -453,9 +464,9 @@ impl Vehicle {
         self.now_s
     }
 
-    /// Motors on (armed and allowed to spin) after the last frame.
+    /// Motors armed (flying, or idling on the ground before takeoff) after the last frame.
     pub fn armed(&self) -> bool {
-        self.motors_on
+        self.motors_armed()
     }
 
     /// The external source is flying.
@@ -530,6 +541,7 @@ impl Vehicle {
         self.last_output = None;
         self.motors_on = false;
         self.takeoff = TakeoffGate::default();
+        self.idling = false;
         self.external_active = false;
         self.counters.restarts += 1;
         self.nav.restart();
@@ -659,13 +671,7 @@ impl Vehicle {
             TakeoffPhase::Flight => self.fly(t, &st, swing, &no.setpoint),
             // Armed on the ground: the motors idle until the setpoint climbs (the control
             // core starts fresh then, as on any motors-on edge).
-            TakeoffPhase::ReadyForTakeoff => {
-                self.motors_on = false;
-                ActuatorDecision {
-                    rotor_command: [0.0; 4],
-                    armed: true,
-                }
-            }
+            TakeoffPhase::ReadyForTakeoff => self.ground_idle(&no.setpoint),
             TakeoffPhase::Disarmed => self.motors_off(),
         }
     }
@@ -955,6 +961,7 @@ impl Vehicle {
             }
         }
         self.motors_on = true;
+        self.idling = false;
         // On the EKF's estimate the control core's IMU consumer (the swing estimator, which
         // reads the cable direction off the specific force) gets the EKF's bias-corrected
         // sample: a MEMS accelerometer's turn-on bias (σ ≈ 0.2 m/s²) over the cable pull
@@ -989,7 +996,27 @@ impl Vehicle {
 
     fn motors_off(&mut self) -> ActuatorDecision {
         self.motors_on = false;
+        self.idling = false;
         ActuatorDecision::default()
+    }
+
+    /// Armed on the ground before takeoff: zero collective, level at the setpoint's yaw
+    /// (logged and streamed as the setpoint, as PX4 does while it idles).
+    fn ground_idle(&mut self, setpoint: &PositionSetpoint) -> ActuatorDecision {
+        self.motors_on = false;
+        self.idling = true;
+        self.last_output = Some(ControlOutput {
+            attitude_setpoint: AttitudeSetpoint {
+                thrust_n: 0.0,
+                euler_rad: [0.0, 0.0, setpoint.yaw_rad],
+            },
+            ..ControlOutput::default()
+        });
+        self.last_setpoint = Some(*setpoint);
+        ActuatorDecision {
+            rotor_command: [0.0; 4],
+            armed: true,
+        }
     }
 
     /// Frames stopped arriving (the shell's timeout): motors off at once and a CRITICAL
@@ -1079,6 +1106,7 @@ impl Vehicle {
         let external = self.external_active();
         let full_thrust_n = 4.0 * self.registry.get(crate::params::ParamId::MixThrMax);
         let bits = self.sensor_bits();
+        let motors_armed = self.motors_armed();
         let s = &mut self.snapshot;
         s.sensor_bits = bits;
         s.gps_fix = self.last_gps;
@@ -1089,7 +1117,7 @@ impl Vehicle {
         s.sim_link_alive = self.sim_alive;
         s.swing_measured = self.swing_measured;
         s.estimator = (self.nav.source() == StateSource::Estimate).then(|| self.nav.ekf().report());
-        match self.last_output.as_ref().filter(|_| self.motors_on) {
+        match self.last_output.as_ref().filter(|_| motors_armed) {
             Some(o) => {
                 s.swing_estimate = o.telemetry.swing;
                 let obs = &o.telemetry.swing_observer;
