@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """Soak test of the SITL stack: hours of traffic at full lockstep speed, RSS over time.
 
-Starts ``sim_bridge --speed 0`` (lockstep, as fast as the two processes go) and
-``autopilot`` on their own ports (``--port-offset``), in a temporary data directory, then
-runs several ground-station clients at once until ``--duration`` (wall seconds) is over:
+Starts ``autopilot`` and, once the flyer has quieted the telemetry streams, ``sim_bridge
+--speed 0`` (lockstep, as fast as the two processes go) on their own ports
+(``--port-offset``), in a temporary data directory, then runs several ground-station clients
+at once until ``--duration`` (wall seconds) is over:
 
 - **flyer** (UDP, the GCS port): uploads a square mission, arms, flies it in MISSION mode
   until it lands and disarms, again and again (every wait is bounded: a stall is an error);
@@ -44,6 +45,23 @@ import slung_mav as sm  # noqa: E402
 
 mavlink = sm.mavlink
 HOME_LAT_E7, HOME_LON_E7 = 473977420, 85455940
+
+
+def udp_drops(ports) -> dict:
+    """Datagrams the kernel dropped at our UDP client sockets (full receive buffer), per
+    local port, from /proc/net/udp (Linux; empty elsewhere). A client that cannot read
+    what the vehicle sends loses replies among the telemetry: this tells such a timeout
+    from a vehicle that did not answer."""
+    out = {}
+    try:
+        for line in Path("/proc/net/udp").read_text().splitlines()[1:]:
+            f = line.split()
+            port = int(f[1].split(":")[1], 16)
+            if port in ports:
+                out[port] = out.get(port, 0) + int(f[-1])
+    except (OSError, ValueError, IndexError):
+        pass
+    return out
 
 
 def rss_kib(pid: int) -> int:
@@ -90,14 +108,26 @@ class Soak:
               "--gcs-udp", f"127.0.0.1:{self.gcs_port},127.0.0.1:{self.off_port}",
               "--tcp", f"127.0.0.1:{self.tcp_port}", "--data-dir", str(work / "data"),
               "--param", "FS_GCS_ACTION=0"]
-        env = dict(os.environ, RUST_LOG=os.environ.get("RUST_LOG", "info"), HOME=str(work))
-        for name, cmd in (("sim_bridge", sim), ("autopilot", ap)):
-            log = work / f"{name}.log"
-            f = open(log, "wb")
-            p = subprocess.Popen(cmd, cwd=work, env=env, stdout=f, stderr=subprocess.STDOUT,
-                                 stdin=subprocess.DEVNULL, start_new_session=True)
-            self.procs.append((name, p, log))
-            time.sleep(0.3)
+        self.env = dict(os.environ, RUST_LOG=os.environ.get("RUST_LOG", "info"), HOME=str(work))
+        self.sim_cmd = sim
+        self.spawn(work, "autopilot", ap)
+
+    def spawn(self, work: Path, name: str, cmd: list[str]) -> None:
+        log = work / f"{name}.log"
+        f = open(log, "wb")
+        p = subprocess.Popen(cmd, cwd=work, env=self.env, stdout=f, stderr=subprocess.STDOUT,
+                             stdin=subprocess.DEVNULL, start_new_session=True)
+        self.procs.append((name, p, log))
+        time.sleep(0.3)
+
+    def start_simulator(self, work: Path) -> None:
+        """The simulator starts once the flyer has quieted the streams: until its first
+        frame the vehicle's clock is the wall clock (1 Hz heartbeats), after it the lockstep
+        races at 50-250x and default-rate telemetry would bury the quieting commands' ACKs
+        in the clients' receive buffers (the soak once began with three such timeouts)."""
+        if not self.quiet.wait(60.0):
+            self.error("the flyer did not quiet the streams within 60 s")
+        self.spawn(work, "sim_bridge", self.sim_cmd)
 
     def stop_all(self) -> None:
         for sig, grace in ((signal.SIGINT, 8.0), (signal.SIGKILL, 4.0)):
@@ -149,12 +179,27 @@ class Soak:
             raise sm.MavTimeout("no MISSION_ACK for a burst upload")
         return ack.type
 
+    # Stream rates are the vehicle's (every link gets them). At 1 Hz of simulated time:
+    # SYS_STATUS, HOME_POSITION, ATTITUDE (the streams client varies it), LOCAL_POSITION_NED,
+    # GLOBAL_POSITION_INT, VFR_HUD, BATTERY_STATUS, SYSTEM_TIME, MISSION_CURRENT,
+    # ESTIMATOR_STATUS; off: the bulk ones (ATTITUDE_QUATERNION, GPS_RAW_INT,
+    # SERVO_OUTPUT_RAW, NAMED_VALUE_FLOAT — 14 frames per sample —, DEBUG_VECT,
+    # POSITION_TARGET_LOCAL_NED, ATTITUDE_TARGET). HEARTBEAT and EXTENDED_SYS_STATE (what
+    # the flyer reads) keep their 1 Hz.
+    QUIET = (1, 242, 30, 32, 33, 74, 147, 2, 42, 230)
+    OFF = (31, 24, 36, 251, 250, 85, 83)
+
     def quiet_streams(self, v: sm.Vehicle) -> None:
-        """Streams at 1 Hz of simulated time (HEARTBEAT and the states the flyer reads keep
-        their rates): at full lockstep speed the default ~100 messages per simulated second
-        would be 10 000+ per wall second, more than Python clients read."""
-        for mid in (30, 31, 32, 33, 24, 74, 36, 251, 250, 2, 147):
-            ack = v.command_long(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [mid, 1e6])
+        """Few streams, at 1 Hz of simulated time: at full lockstep speed (50-250x) the
+        default ~100 messages per simulated second, one datagram each, would be 5 000-25 000
+        per wall second to every client, more than Python clients read. Measured before
+        (ATTITUDE_TARGET, POSITION_TARGET_LOCAL_NED and NAMED_VALUE_FLOAT left on, the
+        streams client raising ATTITUDE to 50 Hz): the clients' kernel receive buffers
+        overflowed (1 300 and 48 000 datagrams dropped in 90 s) and now and then a
+        MISSION_ACK or PARAM_VALUE among them was lost — the soak's client timeouts, not
+        the vehicle's."""
+        for mid, interval in [(m, 1e6) for m in self.QUIET] + [(m, -1.0) for m in self.OFF]:
+            ack = v.command_long(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [mid, interval])
             v.require_accepted(ack, f"SET_MESSAGE_INTERVAL {mid}")
 
     def fly_once(self, v: sm.Vehicle) -> None:
@@ -214,7 +259,9 @@ class Soak:
 
     def streams_once(self, v: sm.Vehicle, state: dict) -> None:
         state["i"] = state.get("i", 0) + 1
-        hz = (5.0, 20.0, 50.0)[state["i"] % 3]
+        # Rates of simulated time, and the vehicle's for every link: at 50-250x real time
+        # even 2 Hz is 100-500 ATTITUDE per wall second to each client.
+        hz = (0.5, 1.0, 2.0)[state["i"] % 3]
         ack = v.command_long(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
                              [mavlink.MAVLINK_MSG_ID_ATTITUDE, 1e6 / hz])
         v.require_accepted(ack, "SET_MESSAGE_INTERVAL")
@@ -230,6 +277,8 @@ class Soak:
         out_csv = Path(a.csv) if a.csv else work / "rss.csv"
         print(f"soak: {a.duration:.0f} s, work dir {work}, RSS samples in {out_csv}", flush=True)
         self.start(work)
+        udp_ports = (self.gcs_port, self.off_port)
+        drops0 = udp_drops(udp_ports)
         pstate, sstate = {}, {}
         tcp = f"tcp:127.0.0.1:{self.tcp_port}"
         clients = [
@@ -241,6 +290,7 @@ class Soak:
         threads = [threading.Thread(target=self.client, args=c, daemon=True) for c in clients]
         for t in threads:
             t.start()
+        self.start_simulator(work)
         t0 = self.t0 = time.monotonic()
         samples = []
         with open(out_csv, "w", newline="") as f:
@@ -262,6 +312,7 @@ class Soak:
                 if int(el) // 300 != int(el + a.sample_s) // 300:
                     print(f"  t={el:6.0f} s rss_kib={row[1:-1]} {row[-1]}", flush=True)
                 self.stop.wait(min(a.sample_s, max(0.1, a.duration - el)))
+        drops = udp_drops(udp_ports)
         self.stop.set()
         for t in threads:
             t.join(timeout=30)
@@ -280,6 +331,10 @@ class Soak:
                       f"  max {max(col) / 1024:7.1f} MiB")
         for k, v in sorted(self.counts.items()):
             print(f"{k:<20} {v}")
+        for port, name in ((self.gcs_port, "flyer"), (self.off_port, "missions")):
+            if port in drops:
+                print(f"kernel drops at the {name} client (udp {port}): "
+                      f"{drops[port] - drops0.get(port, 0)}")
         print(f"errors: {len(self.errors)}")
         for e in self.errors[:100]:
             print(f"  {e}")

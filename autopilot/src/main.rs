@@ -44,7 +44,11 @@
 //! control loop. Off unless asked for (`mission fly` and `mission sitl` ask for it).
 //!
 //! No frame for more than `--sim-timeout-ms` of wall clock → "simulator not responding"
-//! (once), motors off, a CRITICAL STATUSTEXT; keep waiting and heartbeating. Ctrl-C (or
+//! (once), a CRITICAL STATUSTEXT, the vehicle paused (reported with the motors off, arming
+//! refused; nothing of the flight changes: a stalled simulator's clock stops too, so the
+//! next frame of the same run resumes the flight exactly and a lockstep run stays
+//! bit-identical however long the wall-clock stalls); keep waiting and heartbeating. A
+//! restarted simulator (a new run) finds the vehicle disarmed. Ctrl-C (or
 //! SIGTERM) exits cleanly: pending parameter saves finish, the counters are logged (also
 //! every few seconds at `debug`). `RUST_LOG` selects the
 //! log level (default `info`).
@@ -126,7 +130,8 @@ struct Cli {
     /// Busy-poll for the next frame this long before sleeping, µs (0 = never spin).
     #[arg(long, default_value_t = 0)]
     spin_us: u64,
-    /// Report the simulator lost (motors off) after this long without a frame, ms.
+    /// Report the simulator lost (the vehicle paused, shown with the motors off) after this
+    /// long without a frame, ms.
     #[arg(long, default_value_t = 1000)]
     sim_timeout_ms: u64,
     /// Pin to a CPU: `auto` = once frames come in lockstep, the CPU the simulator picks
@@ -928,7 +933,7 @@ async fn run(cli: Cli, setup: Setup, stop: Arc<AtomicBool>) -> Result<(), String
             };
             vehicle.set_unix_time_us(unix_us());
             vehicle.set_link_clock_s(wall.duration_since(started).as_secs_f64());
-            let out = vehicle.poll_gcs(t);
+            let out = vehicle.poll_gcs_idle(t);
             send_gcs(&mut shell.gcs, out, &mut shell.ulog, t);
             shell.gcs.set_armed(vehicle.commander().armed());
         }

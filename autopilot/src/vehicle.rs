@@ -12,7 +12,15 @@
 //! - [`Vehicle::on_gcs_message`] for every decoded ground-station message → replies;
 //! - [`Vehicle::poll_gcs`] once per control tick (and, while the simulator is stalled, with a
 //!   clock the shell keeps advancing, so heartbeats continue) → due telemetry;
-//! - [`Vehicle::on_sim_link_lost`] when frames stop: motors off, a CRITICAL STATUSTEXT.
+//! - [`Vehicle::on_sim_link_lost`] when frames stop (the shell's wall-clock timeout): the
+//!   vehicle is paused — reported (a CRITICAL STATUSTEXT, telemetry shows the motors off and
+//!   the simulator link down, arming refused) but nothing of the flight changes. A simulator
+//!   that stops sending stops its clock too (lockstep waits for us; real time pauses its
+//!   clock once it hears nothing), so when the same run continues the flight resumes exactly
+//!   where it was: a lockstep run is bit-identical whatever the wall time (a resend storm on
+//!   a loaded machine once cut the motors and rebuilt the control core). Frames lost in real
+//!   time reach the HIL-loss failsafe on the sim clock instead. A new run (the simulator
+//!   restarted, [`Vehicle::restart`]) finds the vehicle disarmed.
 //!
 //! Per frame (the commander/navigator recipe of their tests): the geofence verdict of the
 //! state (the FENCE plan's [`Geofence`], rebuilt when a new one is stored; `GF_MAX_*`
@@ -137,6 +145,8 @@ struct Ctx<'a> {
     navigator: &'a mut Navigator,
     nav: &'a mut Navigation,
     last_gps: &'a Option<hil_wire::Gps>,
+    /// The simulator is lost (the vehicle paused): arming is refused.
+    sim_paused: bool,
 }
 
 impl ParamHost for Ctx<'_> {
@@ -199,6 +209,14 @@ impl VehicleContext for Ctx<'_> {
             });
             return CommandOutcome::Ack { result, text };
         }
+        let arming = cmd.command == mav_cmd::COMPONENT_ARM_DISARM && cmd.param(1) == 1.0;
+        if arming && self.sim_paused && !self.commander.armed() {
+            // The commander saw the link alive at its last step; the pause is the vehicle's.
+            return CommandOutcome::with_text(
+                crate::commander::mav_result::TEMPORARILY_REJECTED,
+                StatusText::new(severity::CRITICAL, "Arming denied: simulator link down"),
+            );
+        }
         // An upload may have completed since the last step.
         self.commander
             .set_mission_count(self.mission.store().count());
@@ -252,6 +270,8 @@ pub struct Vehicle {
     /// Armed and idling on the ground (the gate's ready-for-takeoff): the motors are armed
     /// at zero collective, the controllers do not run, `last_output` is the idle output.
     idling: bool,
+    /// Frames flow (false before the first and while the shell reports the simulator lost:
+    /// the vehicle is paused, see the module docs).
     sim_alive: bool,
     last_sim_s: Option<f64>,
     clock_offset_s: f64,
@@ -528,8 +548,15 @@ impl Vehicle {
     }
 
     /// The simulator restarted (its time went backwards): fresh control core on the new
-    /// run's clock, external source re-latched; mission, parameters and home are kept.
+    /// run's clock, external source re-latched; mission, parameters and home are kept. A
+    /// vehicle armed in the old run is disarmed (the commander's simulator-link-loss rule:
+    /// motors off, CRITICAL text): the new run's plant is another flight.
     pub fn restart(&mut self) {
+        if self.commander.armed() {
+            self.commander_link_down();
+            // The commander's texts tell the story ("link lost", then "restored").
+            self.sim_alive = true;
+        }
         if let Ok(f) = FlightControl::from_registry(&self.registry) {
             self.flight = f;
         }
@@ -616,6 +643,11 @@ impl Vehicle {
         }
         if let Some(m) = swing.filter(|m| m.theta_l_rad.is_finite() && m.phi_l_rad.is_finite()) {
             self.swing_measured = Some(m);
+        }
+        if !self.sim_alive && self.cmd_out.is_some() {
+            // The same run goes on after a pause: the flight resumes where it was.
+            self.gcs
+                .push_status(StatusText::new(severity::NOTICE, "Simulator link restored"));
         }
         self.sim_alive = true;
         self.commander
@@ -1019,18 +1051,37 @@ impl Vehicle {
         }
     }
 
-    /// Frames stopped arriving (the shell's timeout): motors off at once and a CRITICAL
-    /// STATUSTEXT (from the commander); arming is refused until frames return.
-    pub fn on_sim_link_lost(&mut self, now_s: f64) {
-        if !self.sim_alive && self.cmd_out.is_some() {
+    /// Frames stopped arriving (the shell's wall-clock timeout): the vehicle is paused (see
+    /// the module docs) — a CRITICAL STATUSTEXT, telemetry with the motors off and the
+    /// simulator link down, arming refused — and nothing of the flight changes: no simulated
+    /// time passes without frames, so the next frame of the same run resumes it exactly.
+    /// `_now_s` (the shell's extrapolated clock) is not used: wall time must not reach the
+    /// flight.
+    pub fn on_sim_link_lost(&mut self, _now_s: f64) {
+        if self.paused() || self.cmd_out.is_none() {
             return;
         }
         self.sim_alive = false;
-        let now = if now_s.is_finite() {
-            now_s.max(self.now_s)
-        } else {
-            self.now_s
-        };
+        let flying = self.motors_on || self.commander.armed();
+        self.gcs.push_status(StatusText::new(
+            severity::CRITICAL,
+            if flying {
+                "Simulator link lost: motors off"
+            } else {
+                "Simulator link lost"
+            },
+        ));
+    }
+
+    /// The simulator is lost and the vehicle paused (after a first frame).
+    pub fn paused(&self) -> bool {
+        !self.sim_alive && self.cmd_out.is_some()
+    }
+
+    /// The commander and navigator stepped once with the simulator link down (a new run
+    /// begins): the commander disarms with its CRITICAL text, the navigator goes idle.
+    fn commander_link_down(&mut self) {
+        let now = self.now_s;
         let st = self.state.unwrap_or_default();
         let inputs = CommanderInputs {
             state: st,
@@ -1081,6 +1132,7 @@ impl Vehicle {
                 ));
             }
         }
+        let sim_paused = self.paused();
         let mut ctx = Ctx {
             registry: &mut self.registry,
             commander: &mut self.commander,
@@ -1089,6 +1141,7 @@ impl Vehicle {
             navigator: &mut self.navigator,
             nav: &mut self.nav,
             last_gps: &self.last_gps,
+            sim_paused,
         };
         self.gcs.on_message(now_s, frame, &mut ctx)
     }
@@ -1100,6 +1153,20 @@ impl Vehicle {
         self.gcs.forward_mission(&replies);
         self.fill_snapshot(now_s);
         self.gcs.poll(now_s, &self.snapshot, &self.registry)
+    }
+
+    /// [`Self::poll_gcs`] while the simulator is stalled, on the shell's extrapolated clock:
+    /// telemetry and heartbeats go on, but nothing that models the vehicle advances (the
+    /// stand-in battery drains on the sim clock only), so a lockstep run does not depend on
+    /// how long the wall-clock stalls were.
+    pub fn poll_gcs_idle(&mut self, now_s: f64) -> std::vec::Drain<'_, (Destination, GcsOutbound)> {
+        let replies = self.mission.poll(self.gcs.link_clock_s(now_s));
+        self.gcs.forward_mission(&replies);
+        // Stamped with the vehicle clock (no simulated time passes without frames), scheduled
+        // on the shell's clock: the simulator's next frame is usually behind that guess (a
+        // loaded machine, lockstep), and stamps from it would make `time_boot_ms` go back.
+        self.fill_snapshot(self.now_s);
+        self.gcs.poll_idle(now_s, &self.snapshot, &self.registry)
     }
 
     fn fill_snapshot(&mut self, now_s: f64) {
@@ -1157,6 +1224,13 @@ impl Vehicle {
             s.custom_mode = FlightMode::Offboard.custom_mode();
             s.system_status = mav_state::ACTIVE;
             s.landed_state = landed_state::IN_AIR;
+        }
+        if !self.sim_alive && self.cmd_out.is_some() {
+            // Paused: nothing spins; the flight resumes with the same run.
+            s.armed = false;
+            s.motors_enabled = false;
+            s.base_mode &= !crate::commander::modes::base_mode::SAFETY_ARMED;
+            s.system_status = mav_state::CRITICAL;
         }
         let store = self.mission.store();
         s.mission_seq = store.current();

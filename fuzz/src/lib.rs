@@ -123,6 +123,8 @@ fn kind_of(msg: &str) -> (u64, u64, u64) {
 
 thread_local! {
     static QUIET_PANICS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    /// Where the last quiet panic happened (file:line:column), for the report.
+    static PANIC_AT: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
 }
 
 /// A panic hook that stays silent while a target runs on this thread (the runner reports
@@ -132,7 +134,10 @@ fn install_quiet_hook() {
     ONCE.call_once(|| {
         let default = std::panic::take_hook();
         std::panic::set_hook(Box::new(move |info| {
-            if !QUIET_PANICS.with(|q| q.get()) {
+            if QUIET_PANICS.with(|q| q.get()) {
+                let at = info.location().map(|l| l.to_string());
+                PANIC_AT.with(|p| *p.borrow_mut() = at);
+            } else {
                 default(info);
             }
         }));
@@ -203,7 +208,10 @@ where
             slowest.set(slowest.get().max(took));
         }
         let failure = match outcome {
-            Err(p) => Some(format!("panic: {}", panic_message(p.as_ref()))),
+            Err(p) => {
+                let at = PANIC_AT.with(|a| a.borrow_mut().take()).unwrap_or_default();
+                Some(format!("panic: {} (at {at})", panic_message(p.as_ref())))
+            }
             Ok(Err(why)) => Some(format!("invariant: {why}")),
             // A slow input is timed again: a loaded machine can stall a process for
             // seconds, a real hang is slow every time.

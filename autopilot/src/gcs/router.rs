@@ -399,14 +399,14 @@ impl GcsServices {
         self.ack(from, cmd.command, result);
     }
 
-    /// Once per control tick: due telemetry, queued messages, parameter list pacing.
+    /// Once per control tick: due telemetry, queued messages, parameter list pacing; the
+    /// stand-in battery drains over the time since the last tick.
     pub fn poll(
         &mut self,
         now_s: f64,
         snap: &VehicleSnapshot,
         reg: &ParamRegistry,
     ) -> std::vec::Drain<'_, (Destination, GcsOutbound)> {
-        self.out.clear();
         if let Some(last) = self.last_poll_s {
             let dt = now_s - last;
             if dt > 0.0 && dt < 1.0 {
@@ -416,6 +416,18 @@ impl GcsServices {
         if now_s.is_finite() {
             self.last_poll_s = Some(now_s);
         }
+        self.poll_idle(now_s, snap, reg)
+    }
+
+    /// [`Self::poll`] between control ticks (the simulator stalled; `now_s` is the shell's
+    /// extrapolated clock): telemetry only, the battery model does not move.
+    pub fn poll_idle(
+        &mut self,
+        now_s: f64,
+        snap: &VehicleSnapshot,
+        reg: &ParamRegistry,
+    ) -> std::vec::Drain<'_, (Destination, GcsOutbound)> {
+        self.out.clear();
         let now_us = sim_us(now_s);
         self.out.append(&mut self.pending);
         let mut home_sent = false;

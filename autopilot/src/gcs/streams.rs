@@ -183,6 +183,9 @@ impl Streams {
     }
 
     /// MAV_CMD_SET_MESSAGE_INTERVAL: `interval_us` is param2 (0 default, −1 disable).
+    /// Intervals from 1 µs to `i32::MAX` µs (about 36 min, the most MESSAGE_INTERVAL can
+    /// report) are accepted; anything else is refused (a 3.4·10³⁸ µs interval once
+    /// overflowed the schedule).
     pub fn set_interval(&mut self, msg_id: u32, interval_us: f32) -> Result<(), IntervalError> {
         let e = self
             .entry_mut(msg_id)
@@ -191,8 +194,11 @@ impl Streams {
             e.default_us
         } else if interval_us == -1.0 {
             None
-        } else if interval_us.is_finite() && interval_us >= 1.0 {
-            Some(interval_us.round() as i64)
+        } else if interval_us.is_finite()
+            && interval_us >= 1.0
+            && f64::from(interval_us).round() <= f64::from(i32::MAX)
+        {
+            Some(f64::from(interval_us).round() as i64)
         } else {
             return Err(IntervalError::InvalidInterval);
         };
@@ -232,15 +238,15 @@ impl Streams {
             let next = match e.next_due_us {
                 // Restart on a new enable, or when time went backwards.
                 None => now_us,
-                Some(n) if n > now_us + t => now_us,
+                Some(n) if n > now_us.saturating_add(t) => now_us,
                 Some(n) => n,
             };
             if now_us >= next {
                 emit(e.msg_id);
-                let mut n = next + t;
+                let mut n = next.saturating_add(t);
                 if n <= now_us {
                     // More than a period behind (time jump): no burst.
-                    n = now_us + t;
+                    n = now_us.saturating_add(t);
                 }
                 e.next_due_us = Some(n);
             } else {

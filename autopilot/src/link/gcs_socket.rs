@@ -111,8 +111,18 @@ impl Default for GcsLinkConfig {
 #[derive(Debug)]
 struct TcpConn {
     link: u16,
+    /// Broadcast telemetry: dropped when a slow reader lets this fill.
     tx: mpsc::Sender<Vec<u8>>,
+    /// Replies addressed to this connection and broadcast one-shot events
+    /// ([`GcsOutbound::is_event`]), written before any telemetry frame: a reader
+    /// that lags behind the telemetry still gets its answers (the soak's TCP clients once
+    /// lost COMMAND_ACKs and PARAM_VALUEs queued behind 256 telemetry frames).
+    replies: mpsc::Sender<Vec<u8>>,
 }
+
+/// Frames queued per TCP connection: broadcast, and replies.
+const TCP_BROADCAST_QUEUE: usize = 256;
+const TCP_REPLY_QUEUE: usize = 1024;
 
 #[derive(Debug)]
 struct Tables {
@@ -525,8 +535,13 @@ impl GcsLink {
                         |i, a| shared.is_default_remote(i, a),
                         |i, a| targets.push((i, a)),
                     );
+                    // One-shot events (a PARAM_VALUE echo, MISSION_ITEM_REACHED, STATUSTEXT)
+                    // share the replies' queue: a reader slow on telemetry loses samples,
+                    // not the answer it waits for.
+                    let event = msg.is_event();
                     for c in &t.tcp {
-                        if c.tx.try_send(bytes.to_vec()).is_err() {
+                        let queue = if event { &c.replies } else { &c.tx };
+                        if queue.try_send(bytes.to_vec()).is_err() {
                             tcp_fail += 1;
                         }
                     }
@@ -536,7 +551,7 @@ impl GcsLink {
                     if let Some(p) = t.udp.by_link(peer.link) {
                         targets.push((p.socket, p.addr));
                     } else if let Some(c) = t.tcp.iter().find(|c| c.link == peer.link) {
-                        if c.tx.try_send(bytes.to_vec()).is_err() {
+                        if c.replies.try_send(bytes.to_vec()).is_err() {
                             tcp_fail += 1;
                         }
                     }
@@ -627,7 +642,8 @@ async fn tcp_acceptor(shared: Arc<Shared>, listener: TcpListener, tx: mpsc::Send
         };
         let _ = stream.set_nodelay(true);
         let (rd, wr) = stream.into_split();
-        let (wtx, mut wrx) = mpsc::channel::<Vec<u8>>(256);
+        let (wtx, mut wrx) = mpsc::channel::<Vec<u8>>(TCP_BROADCAST_QUEUE);
+        let (rtx, mut rrx) = mpsc::channel::<Vec<u8>>(TCP_REPLY_QUEUE);
         let link = {
             let mut t = shared.tables();
             t.tcp.retain(|c| !c.tx.is_closed());
@@ -637,12 +653,23 @@ async fn tcp_acceptor(shared: Arc<Shared>, listener: TcpListener, tx: mpsc::Send
             }
             let Tables { tcp, next_link, .. } = &mut *t;
             let link = Tables::new_link(next_link);
-            tcp.push(TcpConn { link, tx: wtx });
+            tcp.push(TcpConn {
+                link,
+                tx: wtx,
+                replies: rtx,
+            });
             link
         };
         tokio::spawn(async move {
             // write_all by hand: the workspace's tokio has no `io-util`.
-            'conn: while let Some(b) = wrx.recv().await {
+            'conn: loop {
+                // Replies first (biased), then broadcast frames.
+                let b = tokio::select! {
+                    biased;
+                    Some(b) = rrx.recv() => b,
+                    Some(b) = wrx.recv() => b,
+                    else => break 'conn,
+                };
                 let mut off = 0;
                 while off < b.len() {
                     if wr.writable().await.is_err() {

@@ -153,7 +153,6 @@ struct Harness {
     plant: Plant,
     k: u64,
     gcs_alive: bool,
-    sim_alive: bool,
     sent: Vec<GcsOutbound>,
     texts: Vec<(u8, String)>,
     reached: Vec<u16>,
@@ -172,7 +171,6 @@ impl Harness {
             plant,
             k: 0,
             gcs_alive: true,
-            sim_alive: true,
             sent: Vec::new(),
             texts: Vec::new(),
             reached: Vec::new(),
@@ -222,12 +220,6 @@ impl Harness {
     fn frame(&mut self) {
         self.k += 1;
         let t = self.t();
-        if !self.sim_alive {
-            self.v.on_sim_link_lost(t);
-            let out: Vec<_> = self.v.poll_gcs(t).collect();
-            self.record(out);
-            return;
-        }
         let d = self
             .v
             .on_sensor_frame(t, &sensors(t, Some(self.plant.state())));
@@ -251,6 +243,31 @@ impl Harness {
             self.plant.step(&d.rotor_command, DT / SUBSTEPS as f64);
         }
         self.max_height = self.max_height.max(self.plant.p[2]);
+    }
+
+    /// The simulator stalls for `wall_s` of wall clock (as the shell sees it: no frame, its
+    /// timeout reports the loss, the GCS services polled on the extrapolated clock); the
+    /// simulation clock stops with it, as a stalled simulator's does.
+    fn pause(&mut self, wall_s: f64) {
+        let t = self.t();
+        for i in 1..=(wall_s / 0.01) as u32 {
+            let at = t + f64::from(i) * 0.01;
+            self.v.on_sim_link_lost(at);
+            let out: Vec<_> = self.v.poll_gcs_idle(at).collect();
+            self.record(out);
+        }
+    }
+
+    /// The base_mode of the last HEARTBEAT sent.
+    fn last_base_mode(&self) -> u8 {
+        self.sent
+            .iter()
+            .rev()
+            .find_map(|m| match m {
+                GcsOutbound::Heartbeat { base_mode, .. } => Some(*base_mode),
+                _ => None,
+            })
+            .expect("a HEARTBEAT")
     }
 
     /// Run frames until `cond` or `max_s` simulated seconds; true if `cond` became true.
@@ -496,18 +513,71 @@ fn gcs_link_loss_holds_then_returns_home_and_lands() {
 }
 
 #[test]
-fn simulator_link_loss_turns_the_motors_off_with_a_critical_text() {
-    // Given a vehicle hovering at 3 m
+fn a_stalled_simulator_pauses_the_vehicle_and_the_same_run_resumes_the_flight_exactly() {
+    // Given two vehicles hovering at 3 m, the same flight
+    let mut clean = Harness::new(VehicleConfig::default(), Plant::default());
     let mut h = Harness::new(VehicleConfig::default(), Plant::default());
+    clean.arm_and_climb(3.0);
     h.arm_and_climb(3.0);
     assert!(h.v.armed());
-    // When the simulator stops answering, then comes back
-    h.sim_alive = false;
+    // When one simulator stalls for 2 s of wall clock (the shell reports it lost)
+    h.pause(2.0);
+    // Then it is reported: a CRITICAL STATUSTEXT, HEARTBEATs with the motors off
+    assert!(
+        h.texts
+            .iter()
+            .any(|(s, t)| *s == severity::CRITICAL && t.contains("Simulator link lost")),
+        "{:?}",
+        h.texts
+    );
+    assert_eq!(h.last_base_mode() & 128, 0, "paused: reported disarmed");
+    // And when the same run goes on, the flight resumes where it was, bit for bit (no
+    // simulated time passed: before, the motors were cut for good)
+    clean.run_for(3.0);
+    h.run_for(3.0);
+    assert!(h.has_text("Simulator link restored"), "{:?}", h.texts);
+    assert!(h.v.armed() && h.last.armed);
+    assert_eq!(h.last_base_mode() & 128, 128);
+    assert_eq!(h.plant.p, clean.plant.p);
+    assert_eq!(h.last.rotor_command, clean.last.rotor_command);
+    // And the telemetry's time never went back: during the stall the shell's extrapolated
+    // clock ran 2 s ahead of the resumed simulator; the stamps hold until it catches up
+    let stamps: Vec<u32> = h
+        .sent
+        .iter()
+        .filter_map(|m| match m {
+            GcsOutbound::Attitude(a) => Some(a.time_boot_ms),
+            _ => None,
+        })
+        .collect();
+    assert!(stamps.len() > 100, "{} ATTITUDE", stamps.len());
+    assert!(
+        stamps.windows(2).all(|w| w[0] <= w[1]),
+        "ATTITUDE time_boot_ms went back: {:?}",
+        stamps.windows(2).find(|w| w[0] > w[1])
+    );
+}
+
+#[test]
+fn arming_is_refused_while_the_simulator_is_lost_and_a_restarted_one_finds_the_vehicle_disarmed() {
+    // Given a vehicle on the ground, its simulator stalled
+    let mut h = Harness::new(VehicleConfig::default(), Plant::default());
+    h.run_for(1.0);
+    h.pause(1.5);
+    // Then arming is refused with the reason
+    assert_eq!(h.arm(), mav_result::TEMPORARILY_REJECTED);
+    assert!(
+        h.has_text("Arming denied: simulator link down"),
+        "{:?}",
+        h.texts
+    );
+    // When frames come back, it arms and climbs
+    h.arm_and_climb(3.0);
+    // And when the simulator restarts (a new run) mid-flight
+    h.v.restart();
     h.run_for(0.5);
-    h.sim_alive = true;
-    h.run_for(0.2);
-    // Then the motors are off (all-zero, disarmed) with a CRITICAL STATUSTEXT, and stay off
-    assert!(!h.v.armed());
+    // Then the vehicle is disarmed: motors off, the commander's CRITICAL text
+    assert!(!h.v.armed() && !h.v.commander().armed());
     assert!(!h.last.armed);
     assert_eq!(h.last.rotor_command, [0.0; 4]);
     assert!(

@@ -41,6 +41,21 @@ fn fly(
     Proc,
     Option<faults::relay::RelayCounts>,
 ) {
+    fly_with(duration, trace, relay, &[])
+}
+
+/// [`fly`] with more autopilot arguments.
+fn fly_with(
+    duration: &str,
+    trace: &Path,
+    relay: Option<(Faults, u64)>,
+    autopilot_args: &[&str],
+) -> (
+    Vec<TraceRow>,
+    Proc,
+    Proc,
+    Option<faults::relay::RelayCounts>,
+) {
     let port = free_udp_port();
     let c1 = case1();
     let mut sim = start_sim(
@@ -55,7 +70,9 @@ fn fly(
         ],
     );
     let r = relay.map(|(f, seed)| Relay::start(port, f, seed));
-    let mut ap = start_autopilot(r.as_ref().map_or(port, |r| r.port), &["--scenario", &c1]);
+    let mut args = vec!["--scenario", c1.as_str()];
+    args.extend_from_slice(autopilot_args);
+    let mut ap = start_autopilot(r.as_ref().map_or(port, |r| r.port), &args);
     let sim_ok = sim.wait_exit(Duration::from_secs(600));
     let ap_ok = ap.interrupt();
     let counts = r.map(Relay::stop);
@@ -138,6 +155,47 @@ fn ten_and_thirty_percent_loss_with_reordering_fly_the_same_flight_in_lockstep()
         );
         assert_eq!(max_position_difference(&clean, &rows), 0.0, "loss {loss}‰");
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_simulator_declared_lost_in_wall_time_does_not_change_a_lockstep_flight() {
+    // The lockstep flight must not depend on wall time. Under heavy CPU load, resend storms
+    // (30 % loss, 20 ms resend timer) and a descheduled simulator or relay can leave the
+    // autopilot without any frame for its `--sim-timeout-ms` (1 s): it declares the
+    // simulator lost. Before the fix that cut the motors for good in the commander, or
+    // (external source) rebuilt the control core at the next frame, so the trajectory
+    // differed (3.2 mm once in three runs at load 12). A 25 ms timeout makes every pair of
+    // consecutive losses such an event, so this reproduces it on an idle machine.
+    let dir = scratch_dir("hil-lost-lockstep");
+    let (clean, _, _, _) = fly("4", &dir.join("clean.csv"), None);
+    let faults = Faults {
+        loss: 300,
+        reorder: 50,
+        duplicate: 20,
+    };
+    let (rows, _sim, ap, _) = fly_with(
+        "4",
+        &dir.join("lost.csv"),
+        Some((faults, 12)),
+        &["--sim-timeout-ms", "25"],
+    );
+    // Given the simulator declared lost (and back) during the flight
+    let log = ap.log();
+    assert!(
+        log.contains("simulator not responding") && log.contains("simulator back"),
+        "the loss path is exercised: {log}"
+    );
+    // Then the flight is the clean one, frame for frame
+    assert_eq!(ap.counters()["resets"], 0.0, "{:?}", ap.counters());
+    assert_eq!(rows.len(), clean.len(), "the trace is complete");
+    assert_eq!(max_position_difference(&clean, &rows), 0.0);
+    assert!(
+        rows.iter()
+            .zip(&clean)
+            .all(|(r, c)| r.armed == c.armed && r.command == c.command),
+        "the same commands reached the plant, the motors never went off"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

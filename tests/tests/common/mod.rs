@@ -59,9 +59,13 @@ pub fn scratch_dir(test: &str) -> PathBuf {
 }
 
 /// A started binary; killed when dropped if still running.
+///
+/// Its stderr is read as it comes by a thread: a pipe read only at exit fills after 64 KiB
+/// and then blocks the process in its next log write (a chatty run hung that way).
 pub struct Proc {
     pub name: &'static str,
     child: Option<Child>,
+    reader: Option<std::thread::JoinHandle<String>>,
     stderr: String,
 }
 
@@ -77,9 +81,18 @@ impl Proc {
             .stderr(Stdio::piped())
             .spawn()
             .unwrap_or_else(|e| panic!("start {}: {e}", bin.display()));
+        let mut child = child;
+        let reader = child.stderr.take().map(|mut e| {
+            std::thread::spawn(move || {
+                let mut bytes = Vec::new();
+                let _ = e.read_to_end(&mut bytes);
+                String::from_utf8_lossy(&bytes).into_owned()
+            })
+        });
         Proc {
             name,
             child: Some(child),
+            reader,
             stderr: String::new(),
         }
     }
@@ -131,10 +144,10 @@ impl Proc {
 
     fn collect(&mut self) {
         if let Some(mut c) = self.child.take() {
-            if let Some(mut e) = c.stderr.take() {
-                let _ = e.read_to_string(&mut self.stderr);
-            }
             let _ = c.wait();
+        }
+        if let Some(r) = self.reader.take() {
+            self.stderr = r.join().unwrap_or_default();
         }
     }
 
