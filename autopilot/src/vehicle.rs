@@ -1162,10 +1162,17 @@ impl Vehicle {
     pub fn poll_gcs_idle(&mut self, now_s: f64) -> std::vec::Drain<'_, (Destination, GcsOutbound)> {
         let replies = self.mission.poll(self.gcs.link_clock_s(now_s));
         self.gcs.forward_mission(&replies);
-        // Stamped with the vehicle clock (no simulated time passes without frames), scheduled
-        // on the shell's clock: the simulator's next frame is usually behind that guess (a
-        // loaded machine, lockstep), and stamps from it would make `time_boot_ms` go back.
-        self.fill_snapshot(self.now_s);
+        // Once frames have come, stamped with the vehicle clock (no simulated time passes
+        // without frames) and scheduled on the shell's clock: the simulator's next frame is
+        // usually behind that guess (a loaded machine, lockstep), and stamps from it would
+        // make `time_boot_ms` go back. Before the first frame the clock is the shell's (the
+        // wall clock); the first frame then resets it, as clients expect (`mission fly`).
+        let stamp_s = if self.cmd_out.is_some() {
+            self.now_s
+        } else {
+            now_s
+        };
+        self.fill_snapshot(stamp_s);
         self.gcs.poll_idle(now_s, &self.snapshot, &self.registry)
     }
 
