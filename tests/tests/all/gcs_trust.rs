@@ -75,12 +75,20 @@ fn spoofed_heartbeats_get_no_more_than_they_asked_for() {
             honest.send_to(&heartbeat(1), vehicle).expect("send");
             next_hb += Duration::from_secs(1);
         }
+        // Only the vehicle's datagrams count: an ephemeral port here may have been another
+        // test's ground-station port a moment ago, still streamed to by that test's stack
+        // (seen once under the full suite: 1197 bytes at one "spoofed" port).
         for (i, s) in spoofed.iter().enumerate() {
-            while let Ok((n, _)) = s.recv_from(&mut buf) {
-                received[i] += n;
+            while let Ok((n, from)) = s.recv_from(&mut buf) {
+                if from == vehicle {
+                    received[i] += n;
+                }
             }
         }
-        while let Ok((n, _)) = honest.recv_from(&mut buf) {
+        while let Ok((n, from)) = honest.recv_from(&mut buf) {
+            if from != vehicle {
+                continue;
+            }
             honest_bytes += n;
             for f in frames(&buf[..n]) {
                 *honest_ids.entry(f.msg_id).or_default() += 1;
