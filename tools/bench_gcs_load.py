@@ -15,7 +15,8 @@ a parameter file in a scratch directory (so PARAM_SETs are saved to disk):
   2.0 / 2.05: every one is accepted, applied live and saved).
 
 A reply is *late* when the simulator had to send the next frame without it (sim_bridge's
-``missed`` counter: in real time frame k+1 is due 4 ms after frame k whatever the
+``missed`` counter: in real time without lockstep (``--no-lockstep``, real-time HIL; the
+default paced lockstep would wait instead) frame k+1 is due 4 ms after frame k whatever the
 autopilot does). The figure is ``missed / frames_sent`` from the simulator's exit line,
 with ``late_applied`` (late replies still applied) and the autopilot's frame-interval
 percentiles beside it. Both binaries and the load generator share this machine's CPUs:
@@ -110,7 +111,7 @@ def run_phase(bin_dir: Path, phase: str, args) -> dict:
     ap_log = open(tmp / "ap.log", "w+")
     sim = subprocess.Popen(
         [str(bin_dir / "sim_bridge"), "--scenario", str(scenario), "--duration",
-         str(args.duration), "--speed", "1", "--bind", f"127.0.0.1:{sim_port}"],
+         str(args.duration), "--speed", "1", "--no-lockstep", "--bind", f"127.0.0.1:{sim_port}"],
         stdout=sim_log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     time.sleep(0.2)
     ap = subprocess.Popen(

@@ -27,6 +27,13 @@
 //! clock in `AutopilotLost`, resending the current frame slowly, and re-anchors when the
 //! autopilot answers again.
 //!
+//! **Paced lockstep** ([`Pacing::PacedLockstep`], `--speed N`, N > 0, the default there, as
+//! PX4's lockstep SITL): lockstep, with frame k + 1 not sent before it is due on the wall
+//! clock (as in real time). A late reply delays the next frame instead of letting the plant
+//! run on a held command: a loaded machine slows the run below N × real time (re-anchoring
+//! when more than `max_lag_us` behind, counted as an overrun) but never changes it. Resends
+//! and the lost state as in lockstep.
+//!
 //! Before any autopilot has been heard ([`LinkState::WaitingForAutopilot`]) nothing is sent:
 //! the autopilot speaks first (HEARTBEAT) so the shell knows where to send.
 
@@ -40,6 +47,26 @@ pub enum Pacing {
         /// Wall-clock speed-up factor, > 0 (1 = real time).
         speed: f64,
     },
+    /// Wait for every reply, and send no frame before it is due at `speed` × real time.
+    PacedLockstep {
+        /// Wall-clock speed-up factor, > 0 (1 = real time).
+        speed: f64,
+    },
+}
+
+impl Pacing {
+    /// The wall-clock speed-up the exchange aims at (None: as fast as possible).
+    pub fn speed(&self) -> Option<f64> {
+        match *self {
+            Self::Lockstep => None,
+            Self::RealTime { speed } | Self::PacedLockstep { speed } => Some(speed),
+        }
+    }
+
+    /// True when every frame waits for its reply (lockstep, paced or not).
+    pub fn waits_for_replies(&self) -> bool {
+        !matches!(self, Self::RealTime { .. })
+    }
 }
 
 /// Timing of the exchange. Every field is in microseconds of wall clock unless it says
@@ -164,7 +191,7 @@ impl Lockstep {
     /// A state machine waiting for the first autopilot contact. A non-positive or
     /// non-finite real-time speed falls back to lockstep; a zero period is raised to 1 µs.
     pub fn new(mut config: LockstepConfig) -> Self {
-        if let Pacing::RealTime { speed } = config.pacing {
+        if let Some(speed) = config.pacing.speed() {
             if !(speed.is_finite() && speed > 0.0) {
                 config.pacing = Pacing::Lockstep;
             }
@@ -287,6 +314,7 @@ impl Lockstep {
             LinkState::Running => match self.config.pacing {
                 Pacing::Lockstep => self.poll_lockstep(now_us),
                 Pacing::RealTime { speed } => self.poll_real_time(now_us, speed),
+                Pacing::PacedLockstep { speed } => self.poll_paced(now_us, speed),
             },
         }
     }
@@ -308,6 +336,29 @@ impl Lockstep {
         Action::Wait {
             until_us: resend_at.min(lost_at),
         }
+    }
+
+    fn poll_paced(&mut self, now_us: u64, speed: f64) -> Action {
+        let Some(k) = self.frame else {
+            self.anchor_wall_us = now_us;
+            self.anchor_frame = 0;
+            return self.send_next(now_us);
+        };
+        if !self.replied {
+            // Waiting for the reply, as in lockstep (resend, lost).
+            return self.poll_lockstep(now_us);
+        }
+        let due = self.due_us(k + 1, speed);
+        if now_us < due {
+            return Action::Wait { until_us: due };
+        }
+        if now_us - due > self.config.max_lag_us {
+            // A late reply (a loaded machine) put us behind: go on from here, no burst.
+            self.counters.overruns += 1;
+            self.anchor_wall_us = now_us;
+            self.anchor_frame = k + 1;
+        }
+        self.send_next(now_us)
     }
 
     fn poll_real_time(&mut self, now_us: u64, speed: f64) -> Action {
@@ -357,7 +408,7 @@ impl Lockstep {
             if self.state == LinkState::AutopilotLost {
                 self.state = LinkState::Running;
                 self.resend_now = false;
-                // Real time: the next frame is due one period from now.
+                // Paced: the next frame is due one period from now.
                 self.anchor_wall_us = now_us;
                 self.anchor_frame = k;
             }

@@ -20,8 +20,10 @@
 //! sample the sensors at the new time (state and IMU every exchange, as the in-process
 //! runner does; swing at its own 100 Hz schedule), send ODOMETRY / DEBUG_VECT "SWING" /
 //! HIL_SENSOR, and — in lockstep (`--speed 0`, default) — wait for the autopilot's
-//! HIL_ACTUATOR_CONTROLS for that frame; with `--speed N > 0` the exchange is paced at N ×
-//! real time and the last command is held. The autopilot speaks first (HEARTBEAT).
+//! HIL_ACTUATOR_CONTROLS for that frame; with `--speed N > 0` the exchange is also paced at
+//! N × real time (a late reply delays the run, as PX4's lockstep SITL), and with
+//! `--no-lockstep` too the plant steps on the wall clock holding the last command. The
+//! autopilot speaks first (HEARTBEAT).
 //!
 //! Never exits on a lost autopilot: it logs "autopilot not responding, waiting" and keeps
 //! resending. Exits on Ctrl-C or after `--duration` simulated seconds, logging one
@@ -93,9 +95,15 @@ struct Cli {
     /// Sensing profile (default: the scenario's `[scenario] sensing`, else `ideal`).
     #[arg(long, value_enum, value_name = "PROFILE")]
     sensing: Option<SensingProfile>,
-    /// Speed: 0 = lockstep as fast as possible; N > 0 = paced at N × real time.
+    /// Speed: 0 = lockstep as fast as possible; N > 0 = lockstep paced at N × real time (a
+    /// late reply delays the run, as PX4's lockstep SITL; see `--no-lockstep`).
     #[arg(long, default_value_t = 0.0)]
     speed: f64,
+    /// With `--speed N > 0`: real-time hardware-in-the-loop pacing instead of lockstep — the
+    /// plant steps on the wall clock whatever the autopilot does, holding the last command
+    /// when a reply is late or lost (for frame-loss and latency tests).
+    #[arg(long)]
+    no_lockstep: bool,
     /// The simulator interface to serve: our autopilot, PX4 SITL or ArduPilot SITL.
     #[arg(long, value_enum, default_value_t = Protocol::Ours)]
     protocol: Protocol,
@@ -580,8 +588,10 @@ fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Resu
     } = setup;
     let mut plant = Plant::new(&config, model, &initial).map_err(|e| e.to_string())?;
     let mut sensors = config.sensor_suite();
-    let pacing = if cli.speed > 0.0 {
+    let pacing = if cli.speed > 0.0 && cli.no_lockstep {
         Pacing::RealTime { speed: cli.speed }
+    } else if cli.speed > 0.0 {
+        Pacing::PacedLockstep { speed: cli.speed }
     } else {
         Pacing::Lockstep
     };
@@ -593,7 +603,7 @@ fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Resu
     });
     let spin = match pacing {
         Pacing::Lockstep => Duration::from_micros(cli.spin_us),
-        Pacing::RealTime { .. } => Duration::ZERO,
+        Pacing::RealTime { .. } | Pacing::PacedLockstep { .. } => Duration::ZERO,
     };
     let local = socket.local_addr().map_err(|e| e.to_string())?;
     info!(
@@ -603,7 +613,8 @@ fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Resu
         period_us,
         match pacing {
             Pacing::Lockstep => "lockstep (--speed 0)".to_string(),
-            Pacing::RealTime { speed } => format!("real time × {speed}"),
+            Pacing::RealTime { speed } => format!("real time × {speed} (no lockstep)"),
+            Pacing::PacedLockstep { speed } => format!("real time × {speed}"),
         }
     );
     info!("waiting for the autopilot's HEARTBEAT");
@@ -715,7 +726,7 @@ fn run(cli: Cli, setup: Setup, mut socket: SimSocket, stop: &AtomicBool) -> Resu
                 let deadline = origin + Duration::from_micros(until_us);
                 let deadline = deadline.min(Instant::now() + Duration::from_millis(100));
                 let mut heard = false;
-                let precise = matches!(pacing, Pacing::RealTime { .. });
+                let precise = pacing.speed().is_some();
                 socket.recv_until(deadline, spin, precise, &mut |msg, _src| match msg {
                     AutopilotMessage::Actuator { frame: a, .. } => {
                         heard = true;

@@ -454,17 +454,21 @@ pub fn lockstep(budget: &Budget, progress: &Progress) -> Report {
         }),
         1..200,
     );
-    let input = (prop_oneof![Just(0.0f64), 0.5f64..300.0], events);
+    let input = (
+        prop_oneof![Just(0.0f64), 0.5f64..300.0],
+        any::<bool>(),
+        events,
+    );
     run(
         "hil_lockstep",
         budget,
         progress,
         input,
-        |(speed, events)| {
-            let pacing = if *speed > 0.0 {
-                Pacing::RealTime { speed: *speed }
-            } else {
-                Pacing::Lockstep
+        |(speed, hold_commands, events)| {
+            let pacing = match (*speed > 0.0, *hold_commands) {
+                (true, true) => Pacing::RealTime { speed: *speed },
+                (true, false) => Pacing::PacedLockstep { speed: *speed },
+                (false, _) => Pacing::Lockstep,
             };
             let mut l = Lockstep::new(LockstepConfig {
                 pacing,
@@ -502,7 +506,7 @@ pub fn lockstep(budget: &Budget, progress: &Progress) -> Report {
                                 }
                                 _ => {}
                             }
-                            if pacing == Pacing::Lockstep
+                            if pacing.waits_for_replies()
                                 && last_sent.is_some()
                                 && !answered_current
                             {

@@ -17,6 +17,13 @@ fn real_time(speed: f64) -> Lockstep {
     })
 }
 
+fn paced(speed: f64) -> Lockstep {
+    Lockstep::new(LockstepConfig {
+        pacing: Pacing::PacedLockstep { speed },
+        ..LockstepConfig::default()
+    })
+}
+
 fn send(frame: u64, advance: bool) -> Action {
     Action::SendFrame {
         frame,
@@ -336,6 +343,67 @@ fn real_time_pauses_when_the_autopilot_is_lost_and_resumes_on_its_reply() {
         }
     );
     assert_eq!(l.poll(t + PERIOD), send(last_frame + 1, true));
+}
+
+#[test]
+fn paced_lockstep_sends_on_the_wall_clock_while_replies_are_prompt() {
+    // Given paced lockstep at speed 1, frame 0 at t0 = 1 s
+    let t0 = 1000 * MS;
+    let mut l = paced(1.0);
+    l.on_autopilot_heard(t0);
+    assert_eq!(l.poll(t0), send(0, false));
+    // When the autopilot answers every frame within 1 ms
+    for k in 0..250u64 {
+        let due = t0 + k * PERIOD;
+        assert_eq!(l.on_reply(k * PERIOD, due + MS), ReplyOutcome::Accepted);
+        // Then nothing goes out before the next due time, and the frame goes out then
+        assert_eq!(
+            l.poll(due + MS),
+            Action::Wait {
+                until_us: due + PERIOD
+            }
+        );
+        assert_eq!(l.poll(due + PERIOD), send(k + 1, true));
+    }
+    assert_eq!(l.counters().missed, 0);
+}
+
+#[test]
+fn paced_lockstep_waits_for_a_late_reply_instead_of_holding_the_command() {
+    let mut l = paced(1.0);
+    l.on_autopilot_heard(0);
+    assert_eq!(l.poll(0), send(0, false));
+    // Given no reply to frame 0 when frame 1 is due (a loaded machine)
+    // Then frame 1 is not sent: the simulator waits, resending after the reply timeout
+    assert!(matches!(l.poll(PERIOD), Action::Wait { .. }));
+    assert_eq!(l.poll(20 * MS), resend(0));
+    // When the reply comes 30 ms late, the next frame goes out at once (it is overdue), and
+    // the plant never stepped on a held command
+    assert_eq!(l.on_reply(0, 30 * MS), ReplyOutcome::Accepted);
+    assert_eq!(l.poll(30 * MS), send(1, true));
+    assert_eq!(l.counters().missed, 0);
+    // A reply to an older frame is a duplicate, as in lockstep
+    assert_eq!(l.on_reply(0, 31 * MS), ReplyOutcome::Duplicate);
+    assert_eq!(l.counters().late_applied, 0);
+}
+
+#[test]
+fn paced_lockstep_reanchors_after_a_long_stall_and_goes_lost_like_lockstep() {
+    let mut l = paced(1.0);
+    l.on_autopilot_heard(0);
+    l.poll(0);
+    // Given a reply 500 ms late
+    l.on_reply(0, 500 * MS);
+    // Then the schedule restarts from there: one frame per period, no burst
+    assert_eq!(l.poll(500 * MS), send(1, true));
+    assert_eq!(l.counters().overruns, 1);
+    l.on_reply(PERIOD, 500 * MS + 10);
+    assert!(matches!(l.poll(500 * MS + 20), Action::Wait { .. }));
+    assert_eq!(l.poll(500 * MS + PERIOD), send(2, true));
+    // And no reply for a second: the autopilot is lost, as in lockstep
+    let lost = 500 * MS + 10 + 1000 * MS;
+    assert_eq!(l.poll(lost), resend(2));
+    assert_eq!(l.state(), LinkState::AutopilotLost);
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! Failsafes and process faults end to end (issue 12, item 3): the real binaries, the
 //! `ground` scenario, a ground station over UDP (`gcs_wire`) that arms and takes off as a
-//! user would, in lockstep (`--speed 0`) and in real time (`--speed 1`):
+//! user would, in lockstep (`--speed 0`) and in real time (`--speed 1`, paced lockstep; the
+//! HIL-loss tests with `--no-lockstep`, real-time HIL pacing that holds the last command):
 //!
 //! - the ground station goes silent → `FS_GCS_ACTION` (return, or land), the vehicle lands;
 //! - the plant's battery drains (a small pack, no floor) → `BAT_CRIT_THR` returns,
@@ -112,7 +113,16 @@ struct Stack {
     speed: &'static str,
 }
 
-fn start_ground_sim(port: u16, scenario: &Path, speed: &str, trace: Option<&Path>) -> Proc {
+/// `hold_commands`: real-time HIL pacing (`--no-lockstep`: the plant steps on the wall
+/// clock holding the last command), what frame loss through the relay needs to be loss and
+/// not only a slower run.
+fn start_ground_sim(
+    port: u16,
+    scenario: &Path,
+    speed: &str,
+    trace: Option<&Path>,
+    hold_commands: bool,
+) -> Proc {
     let mut args = vec![
         "--scenario",
         scenario.to_str().expect("utf-8"),
@@ -121,6 +131,9 @@ fn start_ground_sim(port: u16, scenario: &Path, speed: &str, trace: Option<&Path
         "--duration",
         "100000",
     ];
+    if hold_commands {
+        args.push("--no-lockstep");
+    }
     if let Some(t) = trace {
         args.extend(["--trace", t.to_str().expect("utf-8")]);
     }
@@ -151,7 +164,7 @@ impl Stack {
     ) -> (Stack, Option<Relay>) {
         let dir = scratch_dir(name);
         let sim_port = free_udp_port();
-        let sim = start_ground_sim(sim_port, scenario, speed, None);
+        let sim = start_ground_sim(sim_port, scenario, speed, None, relay.is_some());
         let relay = relay.map(|(f, seed)| Relay::start(sim_port, f, seed));
         let hil_port = relay.as_ref().map_or(sim_port, |r| r.port);
         let mut gcs = Gcs::bind();
@@ -444,7 +457,7 @@ fn simulator_killed_and_restarted(speed: &'static str) {
     assert!(reported, "{:?}", st.seen);
     // And when a simulator comes back on the same port (a new run, on the ground), the
     // autopilot takes its frames and flies again
-    st.sim = start_ground_sim(st.sim_port, &scenario("ground"), st.speed, None);
+    st.sim = start_ground_sim(st.sim_port, &scenario("ground"), st.speed, None, false);
     st.seen.landed_state = 0;
     let back = st.watch(Duration::from_secs(60), |s| s.landed_state == ON_GROUND);
     assert!(back, "no frames from the new simulator: {:?}", st.seen);
@@ -466,7 +479,7 @@ fn autopilot_killed_and_restarted(speed: &'static str) {
     let dir = scratch_dir(&format!("fault-ap-kill-{speed}"));
     let trace = dir.join("trace.csv");
     let sim_port = free_udp_port();
-    let sim = start_ground_sim(sim_port, &scenario("ground"), speed, Some(&trace));
+    let sim = start_ground_sim(sim_port, &scenario("ground"), speed, Some(&trace), false);
     let mut gcs = Gcs::bind();
     let remote = gcs.addr().to_string();
     let data = dir.join("data");
