@@ -120,8 +120,11 @@ rm -f target/wheels/pyslung-*.whl
 
 # The Python suite spends most of its time waiting on the vehicle's real-time telemetry
 # (the clients keep wall-clock timeouts, so its stacks fly at real time): it runs in the
-# background while the Rust tests build and run, its output kept for the end. One
-# pytest-xdist worker per core (SLUNG_PYTEST_WORKERS overrides), each with its own stack on
+# background while the Rust tests build and run, its output kept for the end. Three
+# pytest-xdist workers (SLUNG_PYTEST_WORKERS overrides), one more than this 2-core machine's
+# cores since the flights mostly wait on the wall clock (warm target, side by side: 2 workers
+# 321-357 s, 3 workers 234 s, all passing; the stacks run paced lockstep, so a busy machine
+# slows a flight but does not change it), each with its own stack on
 # its own ports (tests/python/conftest.py); a module's tests share its stack, so a module
 # runs whole on one worker (--dist loadfile). The Rust tests start stacks of their own, so
 # the suite's ports move off the defaults (SLUNG_E2E_PORT_OFFSET, here 10000 unless set:
@@ -129,7 +132,7 @@ rm -f target/wheels/pyslung-*.whl
 PYTEST_LOG="$PWD/target/pytest-e2e.log"
 PYTEST_T0=$(date +%s%N)
 SLUNG_E2E_PORT_OFFSET="${SLUNG_E2E_PORT_OFFSET:-10000}" setsid "$SLUNG_PYTHON" -m pytest \
-  tests/python -q -n "${SLUNG_PYTEST_WORKERS:-2}" --dist loadfile --durations=15 \
+  tests/python -q -n "${SLUNG_PYTEST_WORKERS:-3}" --dist loadfile --durations=15 \
   >"$PYTEST_LOG" 2>&1 </dev/null &
 PYTEST_PID=$!
 echo "== python end-to-end client tests started in the background (pid $PYTEST_PID, log $PYTEST_LOG)"

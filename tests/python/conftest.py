@@ -12,7 +12,7 @@ checked on the vehicle's clock.
 Ports are the defaults users get (simulator 4560, ground stations UDP 14550 and 14540, TCP
 5760), all on 127.0.0.1; ``SLUNG_E2E_PORT_OFFSET=N`` moves all four by N to run beside
 another stack or ground station. A port already taken fails the start-up with a clear error.
-Run in parallel (pytest-xdist, ``-n 2 --dist loadfile`` as ``tools/test.sh`` does), worker
+Run in parallel (pytest-xdist, ``-n 3 --dist loadfile`` as ``tools/test.sh`` does), worker
 ``gwK`` adds K × 100 to the offset: each worker has its own stack on its own ports, and the
 check that ours is the only vehicle sending to the ground-station port is per worker.
 ``--dist loadfile`` keeps a module's tests on one worker, in file order: they share the
