@@ -330,18 +330,15 @@ fn window<'a>(m: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
         .unwrap_or_else(|| panic!("no window {name} in {m}"))
 }
 
-/// KNOWN DEFECT (reproducer, ignored so the suite stays green): PBC on the `gps` estimate
-/// does not land. The hanging-payload law (eqs. 34–35) commands (m_Q + m_l)(g + u_z) with
-/// the payload already on the ground; with the navigator's 0.5 m landing lead that stays
-/// above m_Q·g unless k_p + k_d > ≈ 5.8 s⁻², so the vehicle lifts off again after
-/// touchdown, hops, the EKF's GNSS gate starts rejecting, and it never settles for the land
-/// detector (measured: plan not finished in 400 s, the vehicle wandering metres about
-/// home). On the exact state the same law lands because the estimate's height is the
-/// ground's. A fix needs slack-aware thrust (the swing estimator's slack flag is not
-/// reliable here: rotor lag makes thrust-model "tension" of a few N) or PX4's
-/// maybe-landed thrust cut. ADRC lands on `gps` (its ESO absorbs the ground reaction).
+/// PBC lands the survey on the `gps` estimate. It did not (this was an ignored reproducer):
+/// the hanging-payload law (eqs. 34–35) commands (m_Q + m_l)(g + u_z) with the payload
+/// already on the ground, which stays above m_Q·g, so after touchdown the vehicle lifted off
+/// again, hopped, and never settled for the land detector (plan not finished in 400 s).
+/// It passes since the impulse-aware IMU came back (the IMU reports the plant's touchdown
+/// impulse, so the EKF's height no longer runs into the ground after touchdown); the
+/// takeoff gate's idle-once-landed is not what fixed it (the test passes with that
+/// transition disabled). Not isolated further.
 #[test]
-#[ignore = "known defect: PBC does not land on the gps estimate (see the doc comment)"]
 fn pbc_lands_the_survey_on_gps() {
     let scn = Scenario::find_and_load("survey").unwrap();
     let opt = RunOptions {
@@ -375,9 +372,9 @@ fn survey_flies_with_both_controllers_over_mavlink() {
             "survey",
             "--controller",
             "both",
-            // The exact state, as the in-process twin above: PBC cannot land on an estimate
-            // yet (see `pbc_lands_the_survey_on_gps`, ignored); ADRC on `gps` over MAVLink is
-            // flown by fly_vs_run's shipped-plan test.
+            // The exact state, as the in-process twin above (PBC's landing on `gps` is
+            // `pbc_lands_the_survey_on_gps`, in-process; ADRC on `gps` over MAVLink is flown
+            // by fly_vs_run's shipped-plan test).
             "--sensing",
             "ideal",
             "--speed",
