@@ -206,6 +206,93 @@ async fn tcp_client_gets_heartbeats_and_split_frames_decode() {
 }
 
 #[tokio::test]
+async fn a_tcp_reader_behind_on_telemetry_still_gets_its_replies_and_events() {
+    use autopilot::commander::status::StatusText;
+    use autopilot::gcs::messages::{Destination, GcsOutbound};
+    use std::io::{Read, Write};
+    // Given a TCP client that sent a HEARTBEAT and then stops reading
+    let cfg = GcsLinkConfig {
+        udp: vec![],
+        tcp_listen: Some(local(0)),
+        ..GcsLinkConfig::default()
+    };
+    let mut link = GcsLink::start(&cfg, 1, 1).await.expect("start");
+    let addr = link.tcp_addr().expect("tcp");
+    let mut s = std::net::TcpStream::connect(addr).expect("connect");
+    s.write_all(&gcs_bytes(&gcs_heartbeat())).expect("w");
+    let from = tokio::time::timeout(Duration::from_secs(5), link.recv())
+        .await
+        .expect("the heartbeat arrives")
+        .expect("a frame")
+        .from;
+    // When telemetry floods it until the connection's telemetry queue overflows (the
+    // kernel's socket buffers full first: nothing is read), then a reply to it and a
+    // broadcast event (the regression: the soak's TCP clients lost COMMAND_ACKs and
+    // PARAM_VALUE echoes queued behind 256 telemetry frames)
+    let telemetry = GcsOutbound::SystemTime {
+        time_unix_usec: 0,
+        time_boot_ms: 0,
+    };
+    let mut sent = 0u64;
+    while link.tcp_dropped() == 0 && sent < 5_000_000 {
+        link.send(Destination::All, &telemetry);
+        sent += 1;
+        if sent % 256 == 0 {
+            tokio::task::yield_now().await;
+        }
+    }
+    assert!(link.tcp_dropped() > 0, "{sent} frames, none dropped");
+    link.send(
+        Destination::Peer(from),
+        &GcsOutbound::CommandAck {
+            command: 400,
+            result: 0,
+            target_system: 255,
+            target_component: 190,
+        },
+    );
+    link.send(
+        Destination::All,
+        &GcsOutbound::StatusText(StatusText::new(4, "event after the flood")),
+    );
+    let dropped = link.tcp_dropped();
+    // Then, reading it all, the client finds both: only telemetry was dropped
+    let bytes = tokio::task::spawn_blocking(move || {
+        s.set_read_timeout(Some(Duration::from_millis(300)))
+            .expect("timeout");
+        let mut all = Vec::new();
+        let mut buf = vec![0u8; 1 << 16];
+        while let Ok(n) = s.read(&mut buf) {
+            if n == 0 {
+                break;
+            }
+            all.extend_from_slice(&buf[..n]);
+        }
+        all
+    })
+    .await
+    .expect("join");
+    let msgs = decode_all(&bytes);
+    assert!(
+        msgs.iter()
+            .any(|m| matches!(m, MavMessage::COMMAND_ACK(a) if a.command as u16 == 400)),
+        "no COMMAND_ACK among {} frames",
+        msgs.len()
+    );
+    assert!(
+        msgs.iter().any(|m| matches!(m, MavMessage::STATUSTEXT(t)
+            if t.text.to_str().is_ok_and(|x| x.contains("event after the flood")))),
+        "no STATUSTEXT among {} frames",
+        msgs.len()
+    );
+    assert_eq!(
+        link.tcp_dropped(),
+        dropped,
+        "the reply and the event were not dropped"
+    );
+}
+
+#[tokio::test]
 async fn silent_peers_are_dropped_after_the_timeout() {
     // Given: a link with a 0.2 s peer timeout and one peer that spoke once.
     let cfg = GcsLinkConfig {
