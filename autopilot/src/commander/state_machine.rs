@@ -164,7 +164,9 @@ pub struct Commander {
     landed: bool,
     home: Option<[f64; 3]>,
     inputs: CommanderInputs,
-    armed_at_s: f64,
+    /// Link-clock time of the arming (`CommanderInputs::link_now_s`, else the step clock):
+    /// `COM_DISARM_PRFLT` waits for the operator's takeoff, a peer in wall time.
+    armed_at_link_s: f64,
     flown_since_arming: bool,
     landed_since_s: Option<f64>,
     gcs: GcsLossMonitor,
@@ -212,7 +214,7 @@ impl Commander {
             landed: true,
             home: None,
             inputs: CommanderInputs::default(),
-            armed_at_s: 0.0,
+            armed_at_link_s: 0.0,
             flown_since_arming: false,
             landed_since_s: None,
             gcs: GcsLossMonitor::default(),
@@ -358,7 +360,7 @@ impl Commander {
 
     fn arm(&mut self) {
         self.armed = true;
-        self.armed_at_s = self.now_s;
+        self.armed_at_link_s = self.inputs.link_now_s.unwrap_or(self.now_s);
         self.flown_since_arming = false;
         self.landed_since_s = None;
         if self.landed && self.inputs.state_valid && finite_state(&self.inputs.state) {
@@ -488,8 +490,13 @@ impl Commander {
                     return;
                 }
             } else if self.params.disarm_preflight_s > 0.0
-                && now - self.armed_at_s >= self.params.disarm_preflight_s
+                && inputs.link_now_s.unwrap_or(now) - self.armed_at_link_s
+                    >= self.params.disarm_preflight_s
             {
+                // Counted on the link clock (wall time in SITL): the wait is for a ground
+                // station's takeoff command, which at full lockstep speed would otherwise
+                // come "late" by hundreds of simulated seconds (a GCS's arm-then-takeoff
+                // was disarmed in between once the takeoff gate kept the vehicle landed).
                 self.disarm("No takeoff after arming: disarmed", severity::INFO);
                 return;
             }

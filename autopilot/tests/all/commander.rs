@@ -411,6 +411,22 @@ fn auto_disarm_after_landing_only_once_flown_and_preflight_timeout() {
 }
 
 #[test]
+fn the_preflight_disarm_counts_the_link_clock_the_operator_lives_in() {
+    // Given a SITL link clock (wall time) standing still while simulated time races (full
+    // lockstep speed: the ground station has not had time to send its takeoff yet)
+    let mut r = Rig::new();
+    r.inp.link_now_s = Some(100.0);
+    r.step();
+    assert!(accepted(&r.arm()));
+    // Then 30 simulated seconds on the ground do not disarm it
+    assert!(r.run(30.0).armed, "disarmed on the simulation clock");
+    // When 10 s pass on the link clock, Then COM_DISARM_PRFLT disarms it
+    r.inp.link_now_s = Some(110.5);
+    assert!(!r.run(0.1).armed);
+    assert!(r.has_text("No takeoff"));
+}
+
+#[test]
 fn gcs_loss_holds_then_returns_and_regain_is_reported() {
     // Given a vehicle flying a mission with a ground station heard at t0.
     let mut r = Rig::new();
