@@ -210,23 +210,26 @@ fn late_replies_keep_the_link_alive_in_lockstep() {
 
 #[test]
 fn real_time_sends_on_the_wall_clock_and_holds_the_last_command() {
-    // Given real time at speed 1, frame 0 at t0 = 1 s
-    let t0 = 1000 * MS;
+    // Given real time at speed 1
     let mut l = real_time(1.0);
+    prompt_replies_go_out_on_the_wall_clock(&mut l);
+}
+
+/// From frame 0 at t0 = 1 s, the autopilot answering every frame within 1 ms: nothing is
+/// sent before the next due time, the next frame goes out exactly when due, none missed.
+fn prompt_replies_go_out_on_the_wall_clock(l: &mut Lockstep) {
+    let t0 = 1000 * MS;
     l.on_autopilot_heard(t0);
     assert_eq!(l.poll(t0), send(0, false));
-    // When the autopilot answers every frame within 1 ms
     for k in 0..250u64 {
         let due = t0 + k * PERIOD;
         assert_eq!(l.on_reply(k * PERIOD, due + MS), ReplyOutcome::Accepted);
-        // Then nothing is sent before the next due time
         assert_eq!(
             l.poll(due + MS),
             Action::Wait {
                 until_us: due + PERIOD
             }
         );
-        // And the next frame goes out exactly when due.
         assert_eq!(l.poll(due + PERIOD), send(k + 1, true));
     }
     assert_eq!(l.counters().missed, 0);
@@ -347,25 +350,9 @@ fn real_time_pauses_when_the_autopilot_is_lost_and_resumes_on_its_reply() {
 
 #[test]
 fn paced_lockstep_sends_on_the_wall_clock_while_replies_are_prompt() {
-    // Given paced lockstep at speed 1, frame 0 at t0 = 1 s
-    let t0 = 1000 * MS;
+    // Given paced lockstep at speed 1
     let mut l = paced(1.0);
-    l.on_autopilot_heard(t0);
-    assert_eq!(l.poll(t0), send(0, false));
-    // When the autopilot answers every frame within 1 ms
-    for k in 0..250u64 {
-        let due = t0 + k * PERIOD;
-        assert_eq!(l.on_reply(k * PERIOD, due + MS), ReplyOutcome::Accepted);
-        // Then nothing goes out before the next due time, and the frame goes out then
-        assert_eq!(
-            l.poll(due + MS),
-            Action::Wait {
-                until_us: due + PERIOD
-            }
-        );
-        assert_eq!(l.poll(due + PERIOD), send(k + 1, true));
-    }
-    assert_eq!(l.counters().missed, 0);
+    prompt_replies_go_out_on_the_wall_clock(&mut l);
 }
 
 #[test]
