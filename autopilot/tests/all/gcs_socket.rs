@@ -63,6 +63,18 @@ async fn run_vehicle(link: &mut GcsLink, v: &mut Vehicle, secs: f64) {
     }
 }
 
+/// A link with only the TCP server, on an ephemeral port, and that port.
+async fn tcp_only_link() -> (GcsLink, SocketAddr) {
+    let cfg = GcsLinkConfig {
+        udp: vec![],
+        tcp_listen: Some(local(0)),
+        ..GcsLinkConfig::default()
+    };
+    let link = GcsLink::start(&cfg, 1, 1).await.expect("start");
+    let addr = link.tcp_addr().expect("tcp");
+    (link, addr)
+}
+
 fn decode_all(bytes: &[u8]) -> Vec<MavMessage> {
     let mut r = MavlinkReader::new(bytes);
     let mut out = Vec::new();
@@ -143,13 +155,7 @@ async fn udp_sends_first_and_answers_two_peers() {
 #[tokio::test]
 async fn tcp_client_gets_heartbeats_and_split_frames_decode() {
     // Given: the TCP server on an ephemeral port.
-    let cfg = GcsLinkConfig {
-        udp: vec![],
-        tcp_listen: Some(local(0)),
-        ..GcsLinkConfig::default()
-    };
-    let mut link = GcsLink::start(&cfg, 1, 1).await.expect("start");
-    let addr = link.tcp_addr().expect("tcp");
+    let (mut link, addr) = tcp_only_link().await;
     let mut v = Vehicle::new();
 
     // When: a client connects and writes a PARAM_REQUEST_LIST one byte at a time, after
@@ -211,13 +217,7 @@ async fn a_tcp_reader_behind_on_telemetry_still_gets_its_replies_and_events() {
     use autopilot::gcs::messages::{Destination, GcsOutbound};
     use std::io::{Read, Write};
     // Given a TCP client that sent a HEARTBEAT and then stops reading
-    let cfg = GcsLinkConfig {
-        udp: vec![],
-        tcp_listen: Some(local(0)),
-        ..GcsLinkConfig::default()
-    };
-    let mut link = GcsLink::start(&cfg, 1, 1).await.expect("start");
-    let addr = link.tcp_addr().expect("tcp");
+    let (mut link, addr) = tcp_only_link().await;
     let mut s = std::net::TcpStream::connect(addr).expect("connect");
     s.write_all(&gcs_bytes(&gcs_heartbeat())).expect("w");
     let from = tokio::time::timeout(Duration::from_secs(5), link.recv())
